@@ -1,0 +1,8 @@
+//! The teaching core of EC Studio: from one demonstration to a policy of environmental-constraint
+//! primitives (Li & Brock). No I/O, no MuJoCo, no HTTP: observations in, commands and data out.
+
+pub mod demonstration;
+pub mod error;
+
+pub use demonstration::{DemoEvent, Demonstration, Waypoint};
+pub use error::{Error, Result};

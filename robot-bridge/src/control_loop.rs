@@ -1,0 +1,315 @@
+//! The 1 kHz control loop: one robot tick per millisecond, commands in, telemetry out.
+//!
+//! Each tick: drain the lock-free command queue (external producers: the browser's e-stop,
+//! teleop), poll the in-loop [`SetpointSource`] at the supervisory rate, tick the robot, push a
+//! telemetry sample into the bounded ring, account the tick's compute time against its
+//! deadline, and (when paced) wait for the next millisecond. Nothing in the tick allocates,
+//! locks or blocks; a slow reader only loses its oldest samples.
+//!
+//! Headless runs call the same loop without pacing: deterministic, faster than real time.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::robot::{Command, Robot, RobotState};
+use crate::telemetry::{Sample, TelemetryRing};
+
+/// Whether the loop keeps to the wall clock.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Pacing {
+    /// One tick per wall-clock millisecond (a person is watching, or real hardware).
+    RealTime,
+    /// As fast as the machine allows (headless evaluation, tests).
+    FreeRun,
+}
+
+/// What a setpoint source asks of the loop after a poll.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    /// Keep running.
+    Continue,
+    /// The source is done; the loop ends after this tick.
+    Finished,
+}
+
+/// A producer of commands that runs inside the loop, in lockstep with the robot: the policy
+/// executor, a scripted demonstrator, an experiment.
+pub trait SetpointSource {
+    /// Called every `supervisory_period_ticks` ticks with the latest state. Commands go out
+    /// through `send`, which rejects invalid ones.
+    fn poll(&mut self, state: &RobotState, send: &mut dyn FnMut(Command) -> Result<()>) -> Flow;
+}
+
+/// How the loop runs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LoopConfig {
+    /// Wall-clock pacing or free-running.
+    pub pacing: Pacing,
+    /// The in-loop source is polled every this many ticks (10 → 100 Hz).
+    pub supervisory_period_ticks: u32,
+    /// End after this many ticks (None: until the source finishes or shutdown).
+    pub max_ticks: Option<u64>,
+}
+
+impl Default for LoopConfig {
+    fn default() -> Self {
+        LoopConfig {
+            pacing: Pacing::FreeRun,
+            supervisory_period_ticks: 10,
+            max_ticks: None,
+        }
+    }
+}
+
+/// Deadline accounting, readable from any thread while the loop runs.
+#[derive(Debug, Default)]
+pub struct LoopStats {
+    /// Ticks run.
+    pub ticks: AtomicU64,
+    /// Ticks whose work ended after their deadline (paced only).
+    pub overruns: AtomicU64,
+    /// Compute time of the last tick, ns.
+    pub last_compute_ns: AtomicU64,
+    /// Longest tick compute time so far, ns.
+    pub max_compute_ns: AtomicU64,
+    /// Sum of tick compute times, ns (mean = sum / ticks).
+    pub total_compute_ns: AtomicU64,
+    /// Commands the in-loop source sent that the robot rejected.
+    pub rejected_commands: AtomicU64,
+}
+
+/// A snapshot of [`LoopStats`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LoopReport {
+    pub ticks: u64,
+    pub overruns: u64,
+    pub max_compute_ns: u64,
+    pub mean_compute_ns: u64,
+    pub rejected_commands: u64,
+}
+
+impl LoopStats {
+    /// The numbers so far.
+    pub fn report(&self) -> LoopReport {
+        let ticks = self.ticks.load(Ordering::Relaxed);
+        LoopReport {
+            ticks,
+            overruns: self.overruns.load(Ordering::Relaxed),
+            max_compute_ns: self.max_compute_ns.load(Ordering::Relaxed),
+            mean_compute_ns: self.total_compute_ns.load(Ordering::Relaxed) / ticks.max(1),
+            rejected_commands: self.rejected_commands.load(Ordering::Relaxed),
+        }
+    }
+}
+
+/// Everything the loop reads from and writes to besides the robot.
+#[derive(Debug, Default)]
+pub struct LoopIo<'a> {
+    /// External commands (lock-free SPSC), drained every tick.
+    pub commands: Option<&'a mut CommandConsumer>,
+    /// Telemetry ring; one sample per tick.
+    pub telemetry: Option<&'a TelemetryRing>,
+    /// Deadline accounting.
+    pub stats: Option<&'a LoopStats>,
+    /// Set from another thread to end the loop.
+    pub shutdown: Option<&'a AtomicBool>,
+}
+
+/// Runs the loop on the calling thread until the source finishes, `max_ticks` pass, or
+/// shutdown is requested. Returns the deadline accounting.
+pub fn run<R: Robot + ?Sized, S: SetpointSource + ?Sized>(
+    robot: &mut R,
+    mut source: Option<&mut S>,
+    cfg: &LoopConfig,
+    io: LoopIo<'_>,
+) -> LoopReport {
+    let local_stats = LoopStats::default();
+    let stats = io.stats.unwrap_or(&local_stats);
+    let mut commands = io.commands;
+    let period = Duration::from_millis(1);
+    let start = Instant::now();
+    let mut deadline = start + period;
+    // Tick numbers continue across runs that share `stats` (headless runs in stretches).
+    let first_tick = stats.ticks.load(Ordering::Relaxed);
+    let mut tick = first_tick;
+    let supervisory = u64::from(cfg.supervisory_period_ticks.max(1));
+    loop {
+        if io.shutdown.is_some_and(|s| s.load(Ordering::Relaxed)) {
+            break;
+        }
+        if cfg.max_ticks.is_some_and(|m| tick - first_tick >= m) {
+            break;
+        }
+        let t0 = Instant::now();
+        if let Some(q) = commands.as_deref_mut() {
+            while let Ok(cmd) = q.pop() {
+                // Commands were validated when queued (CellHandle::send).
+                if robot.command(&cmd).is_err() {
+                    stats.rejected_commands.fetch_add(1, Ordering::Relaxed);
+                }
+            }
+        }
+        let mut finished = false;
+        if let Some(src) = source.as_deref_mut()
+            && tick.is_multiple_of(supervisory)
+        {
+            let state = *robot.state();
+            let mut send = |c: Command| robot.command(&c);
+            if src.poll(&state, &mut send) == Flow::Finished {
+                finished = true;
+            }
+        }
+        robot.tick();
+        let compute_ns = t0.elapsed().as_nanos() as u64;
+        let overrun = cfg.pacing == Pacing::RealTime && Instant::now() > deadline;
+        if let Some(ring) = io.telemetry {
+            ring.push(Sample {
+                tick,
+                state: *robot.state(),
+                goal: robot.state().base_from_desired,
+                compute_ns,
+                overrun,
+            });
+        }
+        stats.ticks.fetch_add(1, Ordering::Relaxed);
+        stats.last_compute_ns.store(compute_ns, Ordering::Relaxed);
+        stats
+            .max_compute_ns
+            .fetch_max(compute_ns, Ordering::Relaxed);
+        stats
+            .total_compute_ns
+            .fetch_add(compute_ns, Ordering::Relaxed);
+        if overrun {
+            stats.overruns.fetch_add(1, Ordering::Relaxed);
+        }
+        tick += 1;
+        if finished {
+            break;
+        }
+        if cfg.pacing == Pacing::RealTime {
+            wait_until(deadline);
+            deadline += period;
+            let now = Instant::now();
+            if now > deadline + 10 * period {
+                // Far behind (the machine was suspended): resynchronise instead of racing.
+                deadline = now + period;
+            }
+        }
+    }
+    stats.report()
+}
+
+/// Sleeps most of the way, then spins the last stretch (sleep granularity is ~50–100 µs).
+fn wait_until(deadline: Instant) {
+    const SPIN: Duration = Duration::from_micros(150);
+    loop {
+        let now = Instant::now();
+        if now >= deadline {
+            return;
+        }
+        let left = deadline - now;
+        if left > SPIN {
+            std::thread::sleep(left - SPIN);
+        } else {
+            std::hint::spin_loop();
+        }
+    }
+}
+
+/// Capacity of the command queue into a loop thread.
+pub const COMMAND_QUEUE_CAPACITY: usize = 256;
+
+/// The producer end of a loop's command queue (lock-free, single producer).
+pub type CommandProducer = rtrb::Producer<Command>;
+/// The consumer end, drained by the loop every tick.
+pub type CommandConsumer = rtrb::Consumer<Command>;
+
+/// A new command queue of [`COMMAND_QUEUE_CAPACITY`].
+pub fn command_queue() -> (CommandProducer, CommandConsumer) {
+    rtrb::RingBuffer::new(COMMAND_QUEUE_CAPACITY)
+}
+
+/// A control loop running on its own thread, and the ends of its queues.
+#[derive(Debug)]
+pub struct CellHandle {
+    commands: CommandProducer,
+    /// Telemetry out of the loop.
+    pub telemetry: Arc<TelemetryRing>,
+    /// Deadline accounting.
+    pub stats: Arc<LoopStats>,
+    shutdown: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl CellHandle {
+    /// Moves `robot` onto a new thread and runs the loop there.
+    pub fn spawn<R: Robot + Send + 'static>(
+        mut robot: R,
+        mut source: Option<Box<dyn SetpointSource + Send>>,
+        cfg: LoopConfig,
+        telemetry_capacity: usize,
+    ) -> Result<Self> {
+        let (producer, mut consumer) = command_queue();
+        let telemetry = TelemetryRing::new(telemetry_capacity);
+        let stats = Arc::new(LoopStats::default());
+        let shutdown = Arc::new(AtomicBool::new(false));
+        let (t, s, d) = (
+            Arc::clone(&telemetry),
+            Arc::clone(&stats),
+            Arc::clone(&shutdown),
+        );
+        let thread = std::thread::Builder::new()
+            .name("control-1khz".into())
+            .spawn(move || {
+                let io = LoopIo {
+                    commands: Some(&mut consumer),
+                    telemetry: Some(&t),
+                    stats: Some(&s),
+                    shutdown: Some(&d),
+                };
+                run(&mut robot, source.as_deref_mut(), &cfg, io);
+            })
+            .map_err(|_| Error::LoopStopped)?;
+        Ok(CellHandle {
+            commands: producer,
+            telemetry,
+            stats,
+            shutdown,
+            thread: Some(thread),
+        })
+    }
+
+    /// Validates and queues a command for the next tick.
+    pub fn send(&mut self, command: Command) -> Result<()> {
+        command.validate()?;
+        if self.thread.as_ref().is_none_or(|t| t.is_finished()) {
+            return Err(Error::LoopStopped);
+        }
+        self.commands.push(command).map_err(|_| Error::QueueFull)
+    }
+
+    /// Whether the loop thread still runs.
+    pub fn is_running(&self) -> bool {
+        self.thread.as_ref().is_some_and(|t| !t.is_finished())
+    }
+
+    /// Asks the loop to end and waits for it.
+    pub fn shutdown(&mut self) {
+        self.shutdown.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for CellHandle {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}

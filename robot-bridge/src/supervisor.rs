@@ -1,0 +1,318 @@
+//! The safety supervisor: every tick it checks the robot's state and, on any of the stop
+//! reasons below, the cell holds its pose until an explicit recovery.
+//!
+//! Model (`SupervisorConfig`) apart from state (`SupervisorState`). No allocation, no clock:
+//! time is the robot's time, passed in.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::robot::ARM_DOF;
+
+/// Why the robot stopped. Every variant carries the numbers that explain it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "reason")]
+pub enum StopReason {
+    /// A person or program asked for an emergency stop.
+    EStop,
+    /// The external wrench exceeded the hard limit on one axis (0–5 = x y z rx ry rz, EE frame).
+    WrenchOverLimit { axis: usize, value: f64, limit: f64 },
+    /// A state value (joint position/velocity, wrench, pose) was NaN or infinite.
+    NonFinite { what: NonFiniteSource },
+    /// The physics became unstable (MuJoCo warned of bad positions, velocities or
+    /// accelerations, or a joint moved faster than any Panda can).
+    SimulationUnstable { joint_speed_rad_s: f64 },
+    /// The end-effector left the configured workspace box (base frame, m).
+    Workspace { position_m: [f64; 3] },
+    /// A joint came within the margin of its limit.
+    JointLimit {
+        joint: usize,
+        q_rad: f64,
+        lower_rad: f64,
+        upper_rad: f64,
+    },
+    /// No setpoint arrived for longer than the watchdog timeout while the robot was driven.
+    Watchdog {
+        silence_secs: f64,
+        timeout_secs: f64,
+    },
+}
+
+/// Which value was not finite.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NonFiniteSource {
+    JointState,
+    Wrench,
+    Pose,
+    Torque,
+}
+
+impl std::fmt::Display for StopReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        const AXES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
+        match self {
+            StopReason::EStop => write!(f, "emergency stop requested"),
+            StopReason::WrenchOverLimit { axis, value, limit } => write!(
+                f,
+                "wrench {} = {value:.1} over the hard limit {limit:.1}",
+                AXES.get(*axis).unwrap_or(&"?")
+            ),
+            StopReason::NonFinite { what } => write!(f, "non-finite value in {what:?}"),
+            StopReason::SimulationUnstable { joint_speed_rad_s } => {
+                write!(
+                    f,
+                    "simulation unstable (joint speed {joint_speed_rad_s:.1} rad/s)"
+                )
+            }
+            StopReason::Workspace { position_m: p } => write!(
+                f,
+                "end-effector left the workspace at ({:.3}, {:.3}, {:.3}) m",
+                p[0], p[1], p[2]
+            ),
+            StopReason::JointLimit {
+                joint,
+                q_rad,
+                lower_rad,
+                upper_rad,
+            } => write!(
+                f,
+                "joint {} at {q_rad:.3} rad is near its limit [{lower_rad:.3}, {upper_rad:.3}]",
+                joint + 1
+            ),
+            StopReason::Watchdog {
+                silence_secs,
+                timeout_secs,
+            } => write!(
+                f,
+                "setpoint producer stalled: no setpoint for {silence_secs:.3} s (timeout {timeout_secs:.3} s)"
+            ),
+        }
+    }
+}
+
+/// Limits the supervisor enforces.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SupervisorConfig {
+    /// Hard wrench limit, EE frame, N and N·m; above the controller's `F_m`.
+    pub hard_wrench_limit: [f64; 6],
+    /// Workspace box of the TCP, base frame, m: `[min, max]` per axis.
+    pub workspace_min_m: [f64; 3],
+    /// Upper corner of the workspace box, m.
+    pub workspace_max_m: [f64; 3],
+    /// Joint position limits from the model, rad.
+    pub joint_lower_rad: [f64; ARM_DOF],
+    /// Upper joint limits, rad.
+    pub joint_upper_rad: [f64; ARM_DOF],
+    /// Stop when a joint is closer than this to a limit, rad.
+    pub joint_margin_rad: f64,
+    /// Joint speed treated as a sign of numerical blow-up, rad/s (far above Panda's 2.6).
+    pub unstable_joint_speed_rad_s: f64,
+    /// Longest silence of the setpoint producer while driven (Track or Guided), s.
+    pub watchdog_timeout_secs: f64,
+}
+
+impl Default for SupervisorConfig {
+    fn default() -> Self {
+        SupervisorConfig {
+            hard_wrench_limit: [40.0, 40.0, 40.0, 10.0, 10.0, 10.0],
+            workspace_min_m: [-0.9, -0.9, -0.02],
+            workspace_max_m: [0.9, 0.9, 1.2],
+            joint_lower_rad: [
+                -2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973,
+            ],
+            joint_upper_rad: [2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973],
+            joint_margin_rad: 0.02,
+            unstable_joint_speed_rad_s: 20.0,
+            watchdog_timeout_secs: 0.1,
+        }
+    }
+}
+
+impl SupervisorConfig {
+    /// Checks the limits, naming the first bad parameter.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name: String, value: f64, reason| {
+            Err(Error::InvalidParameter {
+                name,
+                value: value.to_string(),
+                reason,
+            })
+        };
+        for (i, x) in self.hard_wrench_limit.iter().enumerate() {
+            if !(x.is_finite() && *x > 0.0) {
+                return bad(
+                    format!("hard_wrench_limit[{i}]"),
+                    *x,
+                    "must be finite and > 0",
+                );
+            }
+        }
+        for i in 0..3 {
+            let (lo, hi) = (self.workspace_min_m[i], self.workspace_max_m[i]);
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return bad(
+                    format!("workspace_min_m[{i}]"),
+                    lo,
+                    "must be finite and below the max",
+                );
+            }
+        }
+        if !(self.joint_margin_rad.is_finite() && self.joint_margin_rad >= 0.0) {
+            return bad(
+                "joint_margin_rad".into(),
+                self.joint_margin_rad,
+                "must be finite and >= 0",
+            );
+        }
+        if !(self.watchdog_timeout_secs.is_finite() && self.watchdog_timeout_secs > 0.0) {
+            return bad(
+                "watchdog_timeout_secs".into(),
+                self.watchdog_timeout_secs,
+                "must be finite and > 0",
+            );
+        }
+        Ok(())
+    }
+}
+
+/// What the supervisor looks at each tick.
+#[derive(Debug, Clone, Copy)]
+pub struct SupervisorInput<'a> {
+    pub time_secs: f64,
+    pub q: &'a [f64; ARM_DOF],
+    pub dq: &'a [f64; ARM_DOF],
+    pub tcp_position_m: &'a [f64; 3],
+    pub wrench_ee: &'a [f64; 6],
+    /// Whether a setpoint producer is expected to be streaming (Track or Guided).
+    pub driven: bool,
+    /// Robot time of the last setpoint received.
+    pub last_setpoint_secs: f64,
+}
+
+/// What the supervisor remembers between ticks: after an explicit recovery outside the
+/// workspace or inside a joint's margin, the robot may move back, but not further out.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct SupervisorState {
+    /// Distance outside the workspace box tolerated since recovery, m.
+    pub tolerated_workspace_excess_m: Option<f64>,
+    /// Per joint, intrusion into the limit margin tolerated since recovery, rad.
+    pub tolerated_joint_excess_rad: [Option<f64>; ARM_DOF],
+}
+
+/// Slack on the tolerated excess after recovery (noise while moving back), m or rad.
+const RECOVERY_SLACK: f64 = 1e-3;
+
+fn workspace_excess_m(cfg: &SupervisorConfig, p: &[f64; 3]) -> f64 {
+    let mut sq = 0.0;
+    for i in 0..3 {
+        let d = (cfg.workspace_min_m[i] - p[i])
+            .max(p[i] - cfg.workspace_max_m[i])
+            .max(0.0);
+        sq += d * d;
+    }
+    f64::sqrt(sq)
+}
+
+fn joint_excess_rad(cfg: &SupervisorConfig, joint: usize, q: f64) -> f64 {
+    let lo = cfg.joint_lower_rad[joint] + cfg.joint_margin_rad;
+    let hi = cfg.joint_upper_rad[joint] - cfg.joint_margin_rad;
+    (lo - q).max(q - hi).max(0.0)
+}
+
+impl SupervisorState {
+    /// Called on explicit recovery: tolerates the current workspace and joint-limit
+    /// violations (so the robot can be moved back), but no worse ones.
+    pub fn on_recover(
+        &mut self,
+        cfg: &SupervisorConfig,
+        q: &[f64; ARM_DOF],
+        tcp_position_m: &[f64; 3],
+    ) {
+        let ws = workspace_excess_m(cfg, tcp_position_m);
+        self.tolerated_workspace_excess_m = (ws > 0.0).then_some(ws);
+        for j in 0..ARM_DOF {
+            let e = joint_excess_rad(cfg, j, q[j]);
+            self.tolerated_joint_excess_rad[j] = (e > 0.0).then_some(e);
+        }
+    }
+}
+
+/// Checks the state; returns the first stop reason found, in order of severity.
+pub fn check(
+    cfg: &SupervisorConfig,
+    state: &mut SupervisorState,
+    input: &SupervisorInput<'_>,
+) -> Option<StopReason> {
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    if !finite(input.q) || !finite(input.dq) {
+        return Some(StopReason::NonFinite {
+            what: NonFiniteSource::JointState,
+        });
+    }
+    if !finite(input.tcp_position_m) {
+        return Some(StopReason::NonFinite {
+            what: NonFiniteSource::Pose,
+        });
+    }
+    if !finite(input.wrench_ee) {
+        return Some(StopReason::NonFinite {
+            what: NonFiniteSource::Wrench,
+        });
+    }
+    let max_speed = input.dq.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if max_speed > cfg.unstable_joint_speed_rad_s {
+        return Some(StopReason::SimulationUnstable {
+            joint_speed_rad_s: max_speed,
+        });
+    }
+    for axis in 0..6 {
+        let value = input.wrench_ee[axis];
+        if value.abs() > cfg.hard_wrench_limit[axis] {
+            return Some(StopReason::WrenchOverLimit {
+                axis,
+                value,
+                limit: cfg.hard_wrench_limit[axis],
+            });
+        }
+    }
+    let p = input.tcp_position_m;
+    let ws = workspace_excess_m(cfg, p);
+    match state.tolerated_workspace_excess_m {
+        _ if ws == 0.0 => state.tolerated_workspace_excess_m = None,
+        Some(t) if ws <= t + RECOVERY_SLACK => state.tolerated_workspace_excess_m = Some(ws.min(t)),
+        _ => return Some(StopReason::Workspace { position_m: *p }),
+    }
+    for joint in 0..ARM_DOF {
+        let (lo, hi, q) = (
+            cfg.joint_lower_rad[joint],
+            cfg.joint_upper_rad[joint],
+            input.q[joint],
+        );
+        let e = joint_excess_rad(cfg, joint, q);
+        match state.tolerated_joint_excess_rad[joint] {
+            _ if e == 0.0 => state.tolerated_joint_excess_rad[joint] = None,
+            Some(t) if e <= t + RECOVERY_SLACK => {
+                state.tolerated_joint_excess_rad[joint] = Some(e.min(t))
+            }
+            _ => {
+                return Some(StopReason::JointLimit {
+                    joint,
+                    q_rad: q,
+                    lower_rad: lo,
+                    upper_rad: hi,
+                });
+            }
+        }
+    }
+    if input.driven {
+        let silence = input.time_secs - input.last_setpoint_secs;
+        if silence > cfg.watchdog_timeout_secs {
+            return Some(StopReason::Watchdog {
+                silence_secs: silence,
+                timeout_secs: cfg.watchdog_timeout_secs,
+            });
+        }
+    }
+    None
+}

@@ -1,0 +1,61 @@
+//! The one error type at the HTTP boundary: a status and a message a technician can act on.
+
+use axum::Json;
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+
+/// An error answered over HTTP as `{"error": message}`.
+#[derive(Debug, thiserror::Error)]
+pub enum ApiError {
+    /// The request is malformed or asks for something invalid.
+    #[error("{0}")]
+    BadRequest(String),
+    /// The thing asked for does not exist.
+    #[error("{0}")]
+    NotFound(String),
+    /// The request conflicts with the current state (a recording already running…).
+    #[error("{0}")]
+    Conflict(String),
+    /// The cell or the disk failed.
+    #[error("{0}")]
+    Internal(String),
+}
+
+impl From<robot_bridge::Error> for ApiError {
+    fn from(e: robot_bridge::Error) -> Self {
+        match e {
+            robot_bridge::Error::InvalidCommand { .. }
+            | robot_bridge::Error::InvalidParameter { .. }
+            | robot_bridge::Error::UnknownProfile { .. } => ApiError::BadRequest(e.to_string()),
+            robot_bridge::Error::QueueFull | robot_bridge::Error::LoopStopped => {
+                ApiError::Internal(e.to_string())
+            }
+            other => ApiError::Internal(other.to_string()),
+        }
+    }
+}
+
+impl From<crate::recording::RecordingError> for ApiError {
+    fn from(e: crate::recording::RecordingError) -> Self {
+        ApiError::Internal(e.to_string())
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let status = match &self {
+            ApiError::BadRequest(_) => StatusCode::BAD_REQUEST,
+            ApiError::NotFound(_) => StatusCode::NOT_FOUND,
+            ApiError::Conflict(_) => StatusCode::CONFLICT,
+            ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
+        };
+        if status.is_server_error() {
+            tracing::error!("{self}");
+        }
+        (
+            status,
+            Json(serde_json::json!({ "error": self.to_string() })),
+        )
+            .into_response()
+    }
+}

@@ -1,0 +1,142 @@
+//! The paper's Fig. 8: the end-effector approaches a rigid surface at 2 cm/s under wrench limits
+//! F_m,z ∈ {5, 10} N with translational stiffness 500–2500 N/m; the contact force settles at the
+//! limit whatever the stiffness.
+
+use nalgebra::Translation3;
+use robot_bridge::{
+    CellConfig, Command, Flow, Gains, LoopConfig, LoopIo, Robot, RobotState, Setpoint,
+    SetpointSource, SimCell, TelemetryRing, control_loop,
+};
+use serde::Serialize;
+
+use crate::paths;
+
+/// The wrench limits of Fig. 8, N.
+pub const WRENCH_LIMITS_N: [f64; 2] = [5.0, 10.0];
+/// The translational stiffnesses of Fig. 8, N/m.
+pub const STIFFNESSES_N_PER_M: [f64; 5] = [500.0, 1000.0, 1500.0, 2000.0, 2500.0];
+/// Approach speed, m/s.
+pub const APPROACH_SPEED_M_S: f64 = 0.02;
+
+/// One run of the experiment.
+#[derive(Debug, Clone, Serialize)]
+pub struct ContactForceCase {
+    pub wrench_limit_n: f64,
+    pub stiffness_n_per_m: f64,
+    /// Time of first contact (force over 0.5 N), s.
+    pub contact_time_secs: Option<f64>,
+    /// Mean contact force over the last second, N.
+    pub steady_force_n: f64,
+    /// Largest contact force, N.
+    pub peak_force_n: f64,
+    /// Contact force (surface normal, N) sampled every `sample_period_secs`.
+    pub force_n: Vec<f64>,
+    pub sample_period_secs: f64,
+}
+
+/// Settings of the run.
+#[derive(Debug, Clone, Copy)]
+pub struct ContactForceSettings {
+    /// How long each case runs, s.
+    pub duration_secs: f64,
+    /// How far below the start the goal lies, m (far enough to be blocked by the surface).
+    pub goal_depth_m: f64,
+}
+
+impl Default for ContactForceSettings {
+    fn default() -> Self {
+        ContactForceSettings {
+            duration_secs: 4.0,
+            goal_depth_m: 0.05,
+        }
+    }
+}
+
+struct Approach {
+    setpoint: Setpoint,
+}
+
+impl SetpointSource for Approach {
+    fn poll(
+        &mut self,
+        _: &RobotState,
+        send: &mut dyn FnMut(Command) -> robot_bridge::Result<()>,
+    ) -> Flow {
+        match send(Command::Setpoint(self.setpoint)) {
+            Ok(()) => Flow::Continue,
+            Err(_) => Flow::Finished,
+        }
+    }
+}
+
+/// Runs one case in a fresh cell on the `contact_surface` scene.
+pub fn run_case(
+    wrench_limit_n: f64,
+    stiffness_n_per_m: f64,
+    settings: &ContactForceSettings,
+) -> robot_bridge::Result<ContactForceCase> {
+    let mut cell = SimCell::new(CellConfig::new(paths::scene("contact_surface.xml")))?;
+    let start = cell.state().base_from_ee;
+    let mut gains = Gains::TABLE_I;
+    gains.stiffness[..3].fill(stiffness_n_per_m);
+    gains.twist_limit[2] = APPROACH_SPEED_M_S;
+    gains.wrench_limit[2] = wrench_limit_n;
+    gains.validate()?;
+    // The EE z axis points down: the goal lies `goal_depth_m` below the start.
+    let goal = start * Translation3::new(0.0, 0.0, settings.goal_depth_m);
+    let mut source = Approach {
+        setpoint: Setpoint {
+            base_from_goal: goal,
+            gains,
+        },
+    };
+    let ticks = (settings.duration_secs * 1000.0).round() as u64;
+    let ring = TelemetryRing::new(ticks as usize);
+    let cfg = LoopConfig {
+        max_ticks: Some(ticks),
+        ..LoopConfig::default()
+    };
+    let io = LoopIo {
+        telemetry: Some(&ring),
+        ..LoopIo::default()
+    };
+    control_loop::run(&mut cell, Some(&mut source), &cfg, io);
+    let sample_every = 10;
+    let mut force = Vec::with_capacity((ticks / sample_every) as usize + 1);
+    let mut peak = 0.0f64;
+    let mut contact_time = None;
+    while let Some(sample) = ring.pop() {
+        // Contact force on the surface normal: the environment pushes the EE up (+z base).
+        let f = sample.state.wrench_base[2];
+        peak = peak.max(f);
+        if contact_time.is_none() && f > 0.5 {
+            contact_time = Some(sample.state.time_secs);
+        }
+        if sample.tick % sample_every == 0 {
+            force.push(f);
+        }
+    }
+    let last = (1000 / sample_every) as usize;
+    let tail = &force[force.len().saturating_sub(last)..];
+    let steady = tail.iter().sum::<f64>() / tail.len().max(1) as f64;
+    Ok(ContactForceCase {
+        wrench_limit_n,
+        stiffness_n_per_m,
+        contact_time_secs: contact_time,
+        steady_force_n: steady,
+        peak_force_n: peak,
+        force_n: force,
+        sample_period_secs: sample_every as f64 * 1e-3,
+    })
+}
+
+/// Runs all ten cases of Fig. 8.
+pub fn run_all(settings: &ContactForceSettings) -> robot_bridge::Result<Vec<ContactForceCase>> {
+    let mut out = Vec::new();
+    for f in WRENCH_LIMITS_N {
+        for k in STIFFNESSES_N_PER_M {
+            out.push(run_case(f, k, settings)?);
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,13 @@
+//! EC Studio's server side: the HTTP app, recordings, benchmarks and experiments.
+
+pub mod api_error;
+pub mod app;
+pub mod bench;
+pub mod cell_service;
+pub mod experiments;
+pub mod paths;
+pub mod plot;
+pub mod record;
+pub mod recording;
+pub mod runner;
+pub mod sources;

@@ -1,0 +1,20 @@
+//! Where the project's files are: the assets folder (robot, scenes, tasks).
+
+use std::path::PathBuf;
+
+/// The assets folder: `$EC_STUDIO_ASSETS`, else `./assets`, else the one in the source tree.
+pub fn assets_dir() -> PathBuf {
+    if let Some(dir) = std::env::var_os("EC_STUDIO_ASSETS") {
+        return PathBuf::from(dir);
+    }
+    let cwd = PathBuf::from("assets");
+    if cwd.join("robot").is_dir() {
+        return cwd;
+    }
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets"))
+}
+
+/// A scene file under `assets/scenes`.
+pub fn scene(name: &str) -> PathBuf {
+    assets_dir().join("scenes").join(name)
+}

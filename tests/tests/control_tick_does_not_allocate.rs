@@ -1,0 +1,96 @@
+//! The 1 kHz tick never allocates: after start-up, running the loop (commands in from a queue
+//! and an in-loop source, controller, supervisor, physics, telemetry out) makes no heap
+//! allocation at all. Counted by a global allocator on this test's thread.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use nalgebra::Translation3;
+use robot_bridge::{Command, Gains, LoopConfig, LoopIo, Robot, TelemetryRing, control_loop};
+use studio_server::sources::GoalTour;
+
+struct Counting;
+
+thread_local! {
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+}
+
+// SAFETY: forwards to the system allocator unchanged; only counts calls on this thread.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.with(|a| a.set(a.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new: usize) -> *mut u8 {
+        ALLOCS.with(|a| a.set(a.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> u64 {
+    ALLOCS.with(|a| a.get())
+}
+
+#[test]
+fn the_loop_makes_no_allocation_per_tick() {
+    let mut cell = studio_tests::cell("contact_surface.xml");
+    let start = cell.state().base_from_ee;
+    // A tour that also dips into the surface (contacts), and external commands via the queue.
+    let mut tour = GoalTour::new(
+        vec![
+            Translation3::new(0.05, 0.0, 0.0) * start,
+            Translation3::new(0.0, 0.0, -0.05) * start,
+            Translation3::new(0.0, 0.0, -0.05) * start,
+        ],
+        Gains::TABLE_I,
+        0.7,
+    );
+    let ring = TelemetryRing::new(512);
+    let (mut producer, mut consumer) = robot_bridge::control_loop::command_queue();
+    let cfg = LoopConfig {
+        max_ticks: Some(200),
+        ..LoopConfig::default()
+    };
+    // Warm-up: first calls may size internal buffers.
+    control_loop::run(
+        &mut cell,
+        Some(&mut tour),
+        &cfg,
+        LoopIo {
+            commands: Some(&mut consumer),
+            telemetry: Some(&ring),
+            ..LoopIo::default()
+        },
+    );
+    producer
+        .push(Command::Gripper { g: 0.5 })
+        .expect("queue has room");
+    let before = allocations();
+    let cfg = LoopConfig {
+        max_ticks: Some(1800),
+        ..LoopConfig::default()
+    };
+    let report = control_loop::run(
+        &mut cell,
+        Some(&mut tour),
+        &cfg,
+        LoopIo {
+            commands: Some(&mut consumer),
+            telemetry: Some(&ring),
+            ..LoopIo::default()
+        },
+    );
+    let during = allocations() - before;
+    assert_eq!(report.ticks, 1800);
+    assert!(cell.state().wrench_base[2] > 1.0, "the run reached contact");
+    assert_eq!(during, 0, "{during} allocations in 1800 ticks");
+}

@@ -1,0 +1,201 @@
+//! The headless HTTP API of the cell: status, commands (with clear errors), e-stop and
+//! recovery, recordings — the same calls the status page makes.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::body::Body;
+use axum::http::{Request, StatusCode};
+use http_body_util::BodyExt;
+use studio_server::app::{AppState, router, start_cell};
+use tower::ServiceExt;
+
+async fn call(
+    app: &axum::Router,
+    method: &str,
+    uri: &str,
+    body: Option<&str>,
+) -> (StatusCode, serde_json::Value) {
+    let mut req = Request::builder().method(method).uri(uri);
+    if body.is_some() {
+        req = req.header("content-type", "application/json");
+    }
+    let req = req
+        .body(
+            body.map(|b| Body::from(b.to_string()))
+                .unwrap_or_else(Body::empty),
+        )
+        .expect("request");
+    let resp = app.clone().oneshot(req).await.expect("the router answers");
+    let status = resp.status();
+    let bytes = resp.into_body().collect().await.expect("body").to_bytes();
+    let v = serde_json::from_slice(&bytes)
+        .unwrap_or_else(|_| serde_json::Value::String(String::from_utf8_lossy(&bytes).into()));
+    (status, v)
+}
+
+async fn wait_for(
+    app: &axum::Router,
+    pred: impl Fn(&serde_json::Value) -> bool,
+) -> serde_json::Value {
+    for _ in 0..200 {
+        let (_, s) = call(app, "GET", "/api/status", None).await;
+        if pred(&s) {
+            return s;
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    panic!("status never matched");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn status_commands_estop_recover_and_recordings() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let cell = start_cell(&studio_tests::scene("cell.xml")).expect("the cell starts");
+    let app = router(AppState {
+        cell: Arc::clone(&cell),
+        recordings_dir: dir.path().to_path_buf(),
+    });
+
+    let (code, page) = call(&app, "GET", "/", None).await;
+    assert_eq!(code, StatusCode::OK);
+    assert!(page.as_str().is_some_and(|p| p.contains("E-STOP")));
+
+    let s = wait_for(&app, |s| s["time_secs"].as_f64().unwrap_or(0.0) > 0.05).await;
+    assert_eq!(s["mode"], "hold");
+    assert!(s["loop"]["running"].as_bool().unwrap_or(false));
+    assert!(
+        (s["ee_position_m"][2].as_f64().unwrap_or(0.0) - 0.487).abs() < 0.01,
+        "{s}"
+    );
+
+    // Bad commands are named and rejected.
+    let (code, e) = call(
+        &app,
+        "POST",
+        "/api/cell/command",
+        Some(r#"{"type":"gripper","g":3}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::BAD_REQUEST);
+    assert!(
+        e["error"]
+            .as_str()
+            .is_some_and(|m| m.contains("g") && m.contains("outside [0, 1]")),
+        "{e}"
+    );
+    let (code, e) = call(
+        &app,
+        "POST",
+        "/api/cell/command",
+        Some(r#"{"type":"teleport"}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::BAD_REQUEST);
+    assert!(
+        e["error"]
+            .as_str()
+            .is_some_and(|m| m.contains("unknown variant")),
+        "{e}"
+    );
+
+    // Recording: bad names are refused; a run is recorded and closed.
+    let (code, _) = call(
+        &app,
+        "POST",
+        "/api/recordings",
+        Some(r#"{"name":"../etc"}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::BAD_REQUEST);
+    let (code, r) = call(
+        &app,
+        "POST",
+        "/api/recordings",
+        Some(r#"{"name":"demo-1"}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::OK, "{r}");
+    let (code, _) = call(
+        &app,
+        "POST",
+        "/api/recordings",
+        Some(r#"{"name":"demo-2"}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::CONFLICT);
+
+    // A gripper command goes through.
+    let (code, _) = call(
+        &app,
+        "POST",
+        "/api/cell/command",
+        Some(r#"{"type":"gripper","g":0.25}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::OK);
+    wait_for(&app, |s| {
+        (s["gripper"]["command_g"].as_f64().unwrap_or(1.0) - 0.25).abs() < 1e-9
+    })
+    .await;
+
+    // E-stop: the stop and its reason show in the status and the events.
+    let (code, _) = call(&app, "POST", "/api/cell/estop", None).await;
+    assert_eq!(code, StatusCode::OK);
+    let s = wait_for(&app, |s| s["mode"] == "stopped").await;
+    assert_eq!(s["stop"]["reason"], "e_stop");
+    assert!(
+        s["stop_text"]
+            .as_str()
+            .is_some_and(|t| t.contains("emergency stop"))
+    );
+    let (_, ev) = call(&app, "GET", "/api/events", None).await;
+    let evs = ev.as_array().cloned().unwrap_or_default();
+    assert!(
+        evs.iter()
+            .any(|e| e["kind"]["event"] == "stopped" && e["kind"]["stop"]["reason"] == "e_stop"),
+        "{ev}"
+    );
+    let last_id = evs.last().and_then(|e| e["id"].as_u64()).unwrap_or(0);
+
+    let (code, _) = call(&app, "POST", "/api/cell/recover", None).await;
+    assert_eq!(code, StatusCode::OK);
+    wait_for(&app, |s| s["mode"] == "hold" && s["stop"].is_null()).await;
+    let (_, ev) = call(
+        &app,
+        "GET",
+        &format!("/api/events?since={}", last_id + 1),
+        None,
+    )
+    .await;
+    assert!(
+        ev.as_array()
+            .is_some_and(|a| a.iter().any(|e| e["kind"]["event"] == "recovered")),
+        "{ev}"
+    );
+
+    let (code, fin) = call(&app, "POST", "/api/recordings/stop", None).await;
+    assert_eq!(code, StatusCode::OK, "{fin}");
+    assert!(fin["samples"].as_u64().unwrap_or(0) > 10, "{fin}");
+    let (code, _) = call(&app, "POST", "/api/recordings/stop", None).await;
+    assert_eq!(code, StatusCode::NOT_FOUND);
+    let (_, list) = call(&app, "GET", "/api/recordings", None).await;
+    assert_eq!(list, serde_json::json!(["demo-1.mcap"]));
+    let readout =
+        studio_server::recording::read_recording(&dir.path().join("demo-1.mcap")).expect("reads");
+    assert!(
+        readout
+            .demonstration
+            .events
+            .iter()
+            .any(|e| e.kind == "stopped")
+    );
+    assert_eq!(
+        readout.demonstration.len() as u64,
+        fin["samples"].as_u64().unwrap_or(0)
+    );
+
+    let (code, _) = call(&app, "GET", "/api/health", None).await;
+    assert_eq!(code, StatusCode::OK);
+    cell.shutdown();
+}
