@@ -13,6 +13,7 @@
 
   Include this file from a scene (<include file="../robot/panda.xml"/>); the scene sets the
   compiler, options and keyframes. Names used by robot-bridge: joints joint1..joint7,
+  custom numeric joint_velocity_limits,
   actuators torque1..torque7, finger_left/finger_right, sites tcp and ft, body link7 (where the
   kinesthetic teaching hand pulls) and hand, sensors ft_force/ft_torque, camera wrist_rgbd.
 -->
@@ -126,6 +127,12 @@
   <contact>
     <exclude body1="link7" body2="hand"/>
   </contact>
+
+  <!-- Joint velocity limits (rad/s, joints 1-7): MuJoCo has no such joint attribute, so the
+       model carries them as data and the safety supervisor enforces them. -->
+  <custom>
+    <numeric name="joint_velocity_limits" size="7" data="2.175 2.175 2.175 2.175 2.61 2.61 2.61"/>
+  </custom>
 
   <actuator>
     <motor name="torque1" class="panda" joint="joint1" ctrlrange="-87 87"/>

@@ -172,7 +172,6 @@ pub fn run<R: Robot + ?Sized, S: SetpointSource + ?Sized>(
             ring.push(Sample {
                 tick,
                 state: *robot.state(),
-                goal: robot.state().base_from_desired,
                 compute_ns,
                 overrun,
             });

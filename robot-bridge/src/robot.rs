@@ -86,6 +86,8 @@ pub struct RobotState {
     pub stop: Option<StopReason>,
     /// Controller's desired pose `T*` (after twist- and wrench-limiting), base frame.
     pub base_from_desired: Isometry3<f64>,
+    /// Goal pose `T_BG` the controller is heading to, base frame (the hold pose when holding).
+    pub base_from_goal: Isometry3<f64>,
 }
 
 /// A compliant-controller setpoint: where to go and how compliantly.

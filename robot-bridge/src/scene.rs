@@ -23,6 +23,8 @@ pub struct CellLayout {
     pub arm_actuator: [usize; ARM_DOF],
     /// Joint position range of each arm joint, rad.
     pub arm_range_rad: [[f64; 2]; ARM_DOF],
+    /// Joint velocity limit of each arm joint, rad/s (custom numeric `joint_velocity_limits`).
+    pub arm_velocity_limit_rad_s: [f64; ARM_DOF],
     /// `qpos` addresses of the left and right finger.
     pub finger_qpos: [usize; 2],
     /// `qvel` addresses of the fingers.
@@ -107,6 +109,23 @@ fn resolve(model: &MjModel, path: &Path) -> Result<CellLayout> {
         finger_dof[i] = dofadr[j] as usize;
         finger_actuator[i] = find(MjtObjBase::mjOBJ_ACTUATOR, "actuator", name)?;
     }
+    let numeric = find(
+        MjtObjBase::mjOBJ_NUMERIC,
+        "custom numeric",
+        "joint_velocity_limits",
+    )?;
+    let adr = model.numeric_adr()[numeric] as usize;
+    let size = model.numeric_size()[numeric] as usize;
+    if size != ARM_DOF {
+        return Err(Error::SceneInvalid {
+            path: path.to_path_buf(),
+            reason: format!(
+                "custom numeric joint_velocity_limits has {size} values, needs {ARM_DOF}"
+            ),
+        });
+    }
+    let mut arm_velocity_limit_rad_s = [0.0; ARM_DOF];
+    arm_velocity_limit_rad_s.copy_from_slice(&model.numeric_data()[adr..adr + ARM_DOF]);
     let sensor_adr = model.sensor_adr();
     let force = find(MjtObjBase::mjOBJ_SENSOR, "sensor", "ft_force")?;
     let torque = find(MjtObjBase::mjOBJ_SENSOR, "sensor", "ft_torque")?;
@@ -123,6 +142,7 @@ fn resolve(model: &MjModel, path: &Path) -> Result<CellLayout> {
         arm_dof,
         arm_actuator,
         arm_range_rad,
+        arm_velocity_limit_rad_s,
         finger_qpos,
         finger_dof,
         finger_actuator,

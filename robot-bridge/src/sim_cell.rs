@@ -113,6 +113,8 @@ pub struct SimCell {
     physics_warnings: i32,
     supervisor: SupervisorState,
     pending_fault: Option<SimFault>,
+    /// Whether the first command ignored since the last stop was reported.
+    ignored_reported: bool,
     /// Wall time of the last tick's control section (sense, supervise, control), ns. Deadline
     /// accounting only: no control decision reads the clock.
     control_ns: u64,
@@ -147,6 +149,7 @@ impl SimCell {
         for i in 0..ARM_DOF {
             supervisor_cfg.joint_lower_rad[i] = layout.arm_range_rad[i][0];
             supervisor_cfg.joint_upper_rad[i] = layout.arm_range_rad[i][1];
+            supervisor_cfg.joint_velocity_limit_rad_s[i] = layout.arm_velocity_limit_rad_s[i];
         }
         let nv = layout.nv;
         let mut data = MjData::new(Box::new(model));
@@ -199,6 +202,7 @@ impl SimCell {
             physics_warnings: 0,
             supervisor: SupervisorState::default(),
             pending_fault: None,
+            ignored_reported: false,
             control_ns: 0,
             layout,
         };
@@ -354,6 +358,7 @@ impl SimCell {
 
     fn halt(&mut self, reason: StopReason) {
         self.stop = Some(reason);
+        self.ignored_reported = false;
         self.hold_here();
         self.gains = self.profile.gains;
         self.gains.damping = self.config.stop_damping;
@@ -494,6 +499,7 @@ impl SimCell {
         s.mode = self.mode;
         s.stop = self.stop;
         s.base_from_desired = self.controller.base_from_desired;
+        s.base_from_goal = self.goal;
     }
 
     fn apply_fault(&mut self) {
@@ -558,6 +564,7 @@ fn empty_state() -> RobotState {
         mode: ControlMode::Hold,
         stop: None,
         base_from_desired: Isometry3::identity(),
+        base_from_goal: Isometry3::identity(),
     }
 }
 
@@ -589,7 +596,11 @@ impl Robot for SimCell {
                     });
                 }
                 Command::EStop => {}
-                _ => self.emit(CellEventKind::CommandIgnoredWhileStopped),
+                _ if !self.ignored_reported => {
+                    self.ignored_reported = true;
+                    self.emit(CellEventKind::CommandIgnoredWhileStopped);
+                }
+                _ => {}
             }
             return Ok(());
         }
@@ -747,6 +758,7 @@ impl Robot for SimCell {
         }
         self.state.tau_cmd = tau.into();
         self.state.base_from_desired = self.controller.base_from_desired;
+        self.state.base_from_goal = self.goal;
         self.state.mode = self.mode;
         self.state.stop = self.stop;
         if self.mode != ControlMode::Stopped {

@@ -31,6 +31,12 @@ pub enum StopReason {
         lower_rad: f64,
         upper_rad: f64,
     },
+    /// A joint moved faster than its velocity limit.
+    JointVelocity {
+        joint: usize,
+        dq_rad_s: f64,
+        limit_rad_s: f64,
+    },
     /// No setpoint arrived for longer than the watchdog timeout while the robot was driven.
     Watchdog {
         silence_secs: f64,
@@ -80,6 +86,15 @@ impl std::fmt::Display for StopReason {
                 "joint {} at {q_rad:.3} rad is near its limit [{lower_rad:.3}, {upper_rad:.3}]",
                 joint + 1
             ),
+            StopReason::JointVelocity {
+                joint,
+                dq_rad_s,
+                limit_rad_s,
+            } => write!(
+                f,
+                "joint {} moved at {dq_rad_s:.2} rad/s, over its limit {limit_rad_s:.2} rad/s",
+                joint + 1
+            ),
             StopReason::Watchdog {
                 silence_secs,
                 timeout_secs,
@@ -104,6 +119,8 @@ pub struct SupervisorConfig {
     pub joint_lower_rad: [f64; ARM_DOF],
     /// Upper joint limits, rad.
     pub joint_upper_rad: [f64; ARM_DOF],
+    /// Joint velocity limits from the model, rad/s.
+    pub joint_velocity_limit_rad_s: [f64; ARM_DOF],
     /// Stop when a joint is closer than this to a limit, rad.
     pub joint_margin_rad: f64,
     /// Joint speed treated as a sign of numerical blow-up, rad/s (far above Panda's 2.6).
@@ -122,6 +139,7 @@ impl Default for SupervisorConfig {
                 -2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973,
             ],
             joint_upper_rad: [2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973],
+            joint_velocity_limit_rad_s: [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61],
             joint_margin_rad: 0.02,
             unstable_joint_speed_rad_s: 20.0,
             watchdog_timeout_secs: 0.1,
@@ -155,6 +173,15 @@ impl SupervisorConfig {
                     format!("workspace_min_m[{i}]"),
                     lo,
                     "must be finite and below the max",
+                );
+            }
+        }
+        for (i, v) in self.joint_velocity_limit_rad_s.iter().enumerate() {
+            if !(v.is_finite() && *v > 0.0) {
+                return bad(
+                    format!("joint_velocity_limit_rad_s[{i}]"),
+                    *v,
+                    "must be finite and > 0",
                 );
             }
         }
@@ -303,6 +330,16 @@ pub fn check(
                     upper_rad: hi,
                 });
             }
+        }
+    }
+    for joint in 0..ARM_DOF {
+        let (dq, limit) = (input.dq[joint], cfg.joint_velocity_limit_rad_s[joint]);
+        if dq.abs() > limit {
+            return Some(StopReason::JointVelocity {
+                joint,
+                dq_rad_s: dq,
+                limit_rad_s: limit,
+            });
         }
     }
     if input.driven {

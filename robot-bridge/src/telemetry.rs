@@ -15,8 +15,6 @@ pub struct Sample {
     pub tick: u64,
     /// The robot's state after sensing in this tick.
     pub state: RobotState,
-    /// Goal pose of the setpoint in force (base frame) and its gains, when tracking.
-    pub goal: nalgebra::Isometry3<f64>,
     /// Time the tick's own work took (command intake, source, sense, control, physics), ns.
     pub compute_ns: u64,
     /// Whether this tick finished after its 1 ms deadline (real-time pacing only).

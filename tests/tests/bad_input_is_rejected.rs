@@ -145,7 +145,10 @@ fn nan_or_negative_gains_name_the_parameter_and_change_nothing() {
 fn invalid_supervisor_limits_are_refused() {
     let mut c = cell("cell.xml");
     let before = c.config().supervisor;
-    let s = SupervisorConfig { watchdog_timeout_secs: -1.0, ..SupervisorConfig::default() };
+    let s = SupervisorConfig {
+        watchdog_timeout_secs: -1.0,
+        ..SupervisorConfig::default()
+    };
     let e = c
         .set_supervisor(s)
         .expect_err("negative timeout")

@@ -16,7 +16,7 @@ fn assert_stopped_and_holding(cell: &mut SimCell, expect: fn(&StopReason) -> boo
     assert_eq!(s.mode, ControlMode::Stopped, "not stopped: {s:?}");
     let reason = s.stop.expect("a stopped cell says why");
     assert!(expect(&reason), "unexpected reason {reason:?}");
-    let events: Vec<_> = std::iter::from_fn(|| cell.events().pop()).collect();
+    let mut events: Vec<_> = std::iter::from_fn(|| cell.events().pop()).collect();
     assert!(
         events
             .iter()
@@ -43,9 +43,14 @@ fn assert_stopped_and_holding(cell: &mut SimCell, expect: fn(&StopReason) -> boo
         "still moving: {settled:.5} m in the last 0.2 s"
     );
     assert!(s.q.iter().chain(&s.dq).all(|x| x.is_finite()));
-    assert!(
-        std::iter::from_fn(|| cell.events().pop())
-            .any(|e| e.kind == CellEventKind::CommandIgnoredWhileStopped)
+    events.extend(std::iter::from_fn(|| cell.events().pop()));
+    let ignored = events
+        .iter()
+        .filter(|e| e.kind == CellEventKind::CommandIgnoredWhileStopped)
+        .count();
+    assert_eq!(
+        ignored, 1,
+        "the first ignored command is reported, once per stop"
     );
     let held = s.base_from_ee;
     // Recovery is explicit and lands in Hold at the current pose.
@@ -185,4 +190,67 @@ fn a_stalled_setpoint_producer_trips_the_watchdog() {
         "stopped at {stopped_at}"
     );
     assert_stopped_and_holding(&mut c, |r| matches!(r, StopReason::Watchdog { .. }));
+}
+
+#[test]
+fn a_joint_moving_faster_than_its_velocity_limit_stops() {
+    let mut c = cell("cell.xml");
+    // A lower velocity limit on joint 1 than a fast (0.3 rad/s) turn about the base needs.
+    let mut sup = c.config().supervisor;
+    sup.joint_velocity_limit_rad_s[0] = 0.1;
+    c.set_supervisor(sup).expect("valid limits");
+    let start = c.state().base_from_ee;
+    let turned = UnitQuaternion::from_scaled_axis(Vector3::new(0.0, 0.0, 0.5)) * start;
+    let mut src = goal(turned, Gains::TABLE_I);
+    run(&mut c, Some(&mut src), 3000);
+    assert_stopped_and_holding(&mut c, |r| {
+        matches!(r, StopReason::JointVelocity { joint: 0, .. })
+    });
+}
+
+#[test]
+fn the_model_carries_the_panda_velocity_limits() {
+    let c = cell("cell.xml");
+    assert_eq!(
+        c.layout().arm_velocity_limit_rad_s,
+        [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]
+    );
+    assert_eq!(
+        c.config().supervisor.joint_velocity_limit_rad_s,
+        c.layout().arm_velocity_limit_rad_s
+    );
+}
+
+#[test]
+fn after_recovering_outside_the_workspace_the_arm_may_move_back_but_not_further_out() {
+    let mut c = cell("cell.xml");
+    let mut sup = c.config().supervisor;
+    sup.workspace_min_m[2] = 0.45;
+    c.set_supervisor(sup).expect("valid box");
+    let start = c.state().base_from_ee;
+    let mut down = goal(Translation3::new(0.0, 0.0, -0.1) * start, Gains::TABLE_I);
+    run(&mut c, Some(&mut down), 3000);
+    assert!(matches!(c.state().stop, Some(StopReason::Workspace { .. })));
+    c.command(&Command::Recover).expect("valid");
+    idle(&mut c, 100);
+    assert_eq!(
+        c.state().mode,
+        ControlMode::Hold,
+        "recovery holds, outside the box"
+    );
+    // Further out: stops again.
+    let here = c.state().base_from_ee;
+    let mut further = goal(Translation3::new(0.0, 0.0, -0.02) * here, Gains::TABLE_I);
+    run(&mut c, Some(&mut further), 2000);
+    assert!(
+        matches!(c.state().stop, Some(StopReason::Workspace { .. })),
+        "{:?}",
+        c.state().stop
+    );
+    // Back in: allowed, and the box is enforced in full again once inside.
+    c.command(&Command::Recover).expect("valid");
+    let mut back = goal(start, Gains::TABLE_I);
+    run(&mut c, Some(&mut back), 3000);
+    assert_eq!(c.state().mode, ControlMode::Track, "{:?}", c.state().stop);
+    assert!(dist(&c.state().base_from_ee, &start) < 2e-3);
 }

@@ -118,11 +118,13 @@ pub struct Gripper {
     pub state: robot_bridge::GripperState,
 }
 
-/// `ecstudio.ControllerSetpoint`: the controller's desired pose T* and the mode.
+/// `ecstudio.ControllerSetpoint`: the goal the controller heads to, its desired pose T*
+/// after twist and wrench limiting, and the mode.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ControllerSetpoint {
     pub time_secs: f64,
     pub mode: robot_bridge::ControlMode,
+    pub goal: Pose,
     pub desired: Pose,
 }
 
@@ -164,5 +166,5 @@ const LOG: &str = concat!(
 const JOINT_STATE: &str = r#"{"title":"ecstudio.JointState","type":"object","properties":{"time_secs":{"type":"number"},"tick":{"type":"integer"},"q":{"type":"array","items":{"type":"number"}},"dq":{"type":"array","items":{"type":"number"}},"tau_cmd":{"type":"array","items":{"type":"number"}},"compute_ns":{"type":"integer"},"overrun":{"type":"boolean"}}}"#;
 const WRENCH: &str = r#"{"title":"ecstudio.Wrench","description":"External wrench on the end-effector about the TCP, N and N·m, tared","type":"object","properties":{"time_secs":{"type":"number"},"wrench_ee":{"type":"array","items":{"type":"number"}},"wrench_base":{"type":"array","items":{"type":"number"}}}}"#;
 const GRIPPER: &str = r#"{"title":"ecstudio.Gripper","type":"object","properties":{"time_secs":{"type":"number"},"opening_m":{"type":"number"},"g":{"type":"number"},"command_g":{"type":"number"},"state":{"type":"string","enum":["moving","open","closed","holding"]}}}"#;
-const CONTROLLER_SETPOINT: &str = r#"{"title":"ecstudio.ControllerSetpoint","type":"object","properties":{"time_secs":{"type":"number"},"mode":{"type":"string"},"desired":{"type":"object"}}}"#;
+const CONTROLLER_SETPOINT: &str = r#"{"title":"ecstudio.ControllerSetpoint","type":"object","properties":{"time_secs":{"type":"number"},"mode":{"type":"string"},"goal":{"type":"object"},"desired":{"type":"object"}}}"#;
 const CELL_EVENT: &str = r#"{"title":"ecstudio.CellEvent","type":"object","properties":{"time_secs":{"type":"number"},"kind":{"type":"object"}}}"#;

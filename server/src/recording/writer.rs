@@ -242,6 +242,7 @@ impl Recorder {
             &schemas::ControllerSetpoint {
                 time_secs: st.time_secs,
                 mode: st.mode,
+                goal: to_pose(&st.base_from_goal),
                 desired: to_pose(&st.base_from_desired),
             },
         )?;
