@@ -30,3 +30,29 @@ pub enum CellEventKind {
     /// The gripper was commanded to g ∈ [0, 1].
     GripperCommanded { g: f64 },
 }
+
+impl std::fmt::Display for CellEventKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CellEventKind::Stopped { stop } => write!(f, "robot stopped: {stop}"),
+            CellEventKind::Recovered => write!(f, "recovered from the stop"),
+            CellEventKind::ModeChanged { from, to } => write!(f, "mode {from:?} → {to:?}"),
+            CellEventKind::CommandIgnoredWhileStopped => {
+                write!(f, "commands are ignored while stopped (recover first)")
+            }
+            CellEventKind::GripperCommanded { g } => write!(f, "gripper to g = {g:.2}"),
+        }
+    }
+}
+
+impl CellEventKind {
+    /// Severity for logs: 1 debug, 2 info, 3 warning, 4 error (Foxglove's levels).
+    pub fn level(&self) -> u8 {
+        match self {
+            CellEventKind::Stopped { .. } => 4,
+            CellEventKind::CommandIgnoredWhileStopped => 3,
+            CellEventKind::Recovered | CellEventKind::GripperCommanded { .. } => 2,
+            CellEventKind::ModeChanged { .. } => 1,
+        }
+    }
+}

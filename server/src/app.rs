@@ -104,7 +104,8 @@ struct EventOut {
     id: u64,
     #[serde(flatten)]
     event: robot_bridge::CellEvent,
-    text: Option<String>,
+    /// The event in words, for people.
+    text: String,
 }
 
 async fn events(State(s): State<AppState>, Query(q): Query<EventsQuery>) -> Json<Vec<EventOut>> {
@@ -114,10 +115,7 @@ async fn events(State(s): State<AppState>, Query(q): Query<EventsQuery>) -> Json
             .into_iter()
             .map(|(id, event)| EventOut {
                 id,
-                text: match event.kind {
-                    robot_bridge::CellEventKind::Stopped { stop } => Some(stop.to_string()),
-                    _ => None,
-                },
+                text: event.kind.to_string(),
                 event,
             })
             .collect(),

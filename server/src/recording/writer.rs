@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use mcap::records::{MessageHeader, Metadata};
-use robot_bridge::{CellEvent, CellEventKind, Sample};
+use robot_bridge::{CellEvent, Sample};
 use serde::Serialize;
 
 use super::RecordingError;
@@ -255,15 +255,7 @@ impl Recorder {
     pub fn write_event(&mut self, e: &CellEvent) -> Result<(), RecordingError> {
         let t = ns(e.time_secs);
         self.put(self.channels.events, t, e)?;
-        let (level, message) = match &e.kind {
-            CellEventKind::Stopped { stop } => (4, format!("robot stopped: {stop}")),
-            CellEventKind::Recovered => (2, "recovered from stop".to_string()),
-            CellEventKind::ModeChanged { from, to } => (1, format!("mode {from:?} -> {to:?}")),
-            CellEventKind::CommandIgnoredWhileStopped => {
-                (3, "command ignored while stopped".to_string())
-            }
-            CellEventKind::GripperCommanded { g } => (2, format!("gripper to g = {g:.2}")),
-        };
+        let (level, message) = (e.kind.level(), e.kind.to_string());
         self.put(
             self.channels.log,
             t,
