@@ -3,6 +3,10 @@
 
 pub mod demonstration;
 pub mod error;
+pub mod segmentation;
+pub mod tvd;
+pub mod zvc;
 
 pub use demonstration::{DemoEvent, Demonstration, Waypoint};
 pub use error::{Error, Result};
+pub use segmentation::{Segmentation, SegmentationParams, segment};
