@@ -3,6 +3,9 @@
 
 pub mod demonstration;
 pub mod error;
+pub mod fitting;
+pub mod initial_policy;
+pub mod policy_graph;
 pub mod segmentation;
 pub mod tvd;
 pub mod zvc;
