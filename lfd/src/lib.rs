@@ -7,6 +7,7 @@ pub mod fitting;
 pub mod initial_policy;
 pub mod policy_graph;
 pub mod segmentation;
+pub mod synthetic;
 pub mod tvd;
 pub mod zvc;
 

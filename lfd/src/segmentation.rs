@@ -243,15 +243,12 @@ pub fn segment(demo: &Demonstration, params: &SegmentationParams) -> Segmentatio
         .map(|c| c.0)
         .filter(|i| *i > 0 && *i < n)
         .collect();
-    loop {
-        let segs = bounds(n, &kept);
-        if segs.len() <= 1 {
-            break;
-        }
-        let motion: Vec<f64> = segs
-            .iter()
-            .map(|&(s, e)| motion_m(&out.positions_m, &rotations, s, e, params.rotation_length_m))
-            .collect();
+    let mut segs = bounds(n, &kept);
+    let mut motion: Vec<f64> = segs
+        .iter()
+        .map(|&(s, e)| motion_m(&out.positions_m, &rotations, s, e, params.rotation_length_m))
+        .collect();
+    while segs.len() > 1 {
         let Some((worst, m)) = motion
             .iter()
             .copied()
@@ -266,8 +263,18 @@ pub fn segment(demo: &Demonstration, params: &SegmentationParams) -> Segmentatio
         // Merge into the neighbour that moves less (boundary k separates segments k, k + 1).
         let merge_left =
             worst == segs.len() - 1 || (worst > 0 && motion[worst - 1] <= motion[worst + 1]);
-        let remove = if merge_left { worst - 1 } else { worst };
-        kept.remove(remove);
+        let k = if merge_left { worst - 1 } else { worst };
+        kept.remove(k);
+        let merged = (segs[k].0, segs[k + 1].1);
+        segs.splice(k..=k + 1, [merged]);
+        let m = motion_m(
+            &out.positions_m,
+            &rotations,
+            merged.0,
+            merged.1,
+            params.rotation_length_m,
+        );
+        motion.splice(k..=k + 1, [m]);
     }
     out.boundaries = cuts
         .iter()
@@ -367,7 +374,9 @@ fn path_length(p: &[[f64; 3]]) -> f64 {
 }
 
 fn rotation_path(r: &[nalgebra::UnitQuaternion<f64>]) -> f64 {
-    r.windows(2).map(|w| w[0].angle_to(&w[1])).sum()
+    r.windows(2)
+        .map(|w| crate::zvc::angle_between(&w[0], &w[1]))
+        .sum()
 }
 
 /// How much a segment moves, for the merge rule: the larger of the TCP's farthest excursion
@@ -381,9 +390,11 @@ fn motion_m(
     rot_len: f64,
 ) -> f64 {
     let reach = p[s..e].iter().map(|x| dist(x, &p[s])).fold(0.0, f64::max);
-    let turn = r[s..e]
+    // The largest angle is where |⟨q, q_s⟩| is smallest: one acos per segment.
+    let min_dot = r[s..e]
         .iter()
-        .map(|x| x.angle_to(&r[s]))
-        .fold(0.0, f64::max);
+        .map(|x| x.coords.dot(&r[s].coords).abs())
+        .fold(1.0, f64::min);
+    let turn = 2.0 * min_dot.min(1.0).acos();
     reach.max(turn * rot_len)
 }

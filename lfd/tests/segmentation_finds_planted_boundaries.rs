@@ -1,85 +1,13 @@
 //! Segmentation on synthetic demonstrations with planted force edges, gripper actions and
 //! zero-velocity crossings; and on broken input, which must give diagnostics, not panics.
 
+use lfd::Demonstration;
 use lfd::segmentation::{BoundarySource, SegmentLabel, SegmentationParams, segment};
-use lfd::{Demonstration, Waypoint};
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-const RATE: f64 = 1000.0;
-
-struct Noise(u64);
-impl Noise {
-    /// Roughly Gaussian, σ ≈ 1 (sum of uniforms).
-    fn next(&mut self) -> f64 {
-        let mut s = 0.0;
-        for _ in 0..12 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            s += ((self.0 >> 11) as f64) / ((1u64 << 53) as f64);
-        }
-        s - 6.0
-    }
-}
-
-/// A phase of a synthetic demonstration: duration, motion (m, rad about z) done smoothly over
-/// it, force norm (N, along z), gripper g.
-#[derive(Clone, Copy)]
-struct Phase {
-    secs: f64,
-    moves: [f64; 3],
-    turn_rad: f64,
-    force_n: f64,
-    g: f64,
-}
-
-fn phase(secs: f64, moves: [f64; 3], turn_rad: f64, force_n: f64, g: f64) -> Phase {
-    Phase {
-        secs,
-        moves,
-        turn_rad,
-        force_n,
-        g,
-    }
-}
+use lfd::synthetic::{Phase, phase};
 
 fn demo(phases: &[Phase], force_noise_n: f64, seed: u64) -> Demonstration {
-    let mut noise = Noise(seed);
-    let mut w = Vec::new();
-    let mut p = Vector3::new(0.4, 0.0, 0.3);
-    let mut yaw = 0.0;
-    let mut t = 0.0;
-    for ph in phases {
-        let n = (ph.secs * RATE) as usize;
-        let start = p;
-        let yaw0 = yaw;
-        for k in 0..n {
-            let a = (k + 1) as f64 / n as f64;
-            let s = a * a * (3.0 - 2.0 * a);
-            p = start + Vector3::from(ph.moves) * s;
-            yaw = yaw0 + ph.turn_rad * s;
-            let pose = Isometry3::from_parts(
-                Translation3::from(p),
-                UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, yaw),
-            );
-            let f = ph.force_n + force_noise_n * noise.next();
-            w.push(Waypoint {
-                time_secs: t,
-                base_from_ee: pose,
-                wrench_ee: [0.0, 0.0, -f, 0.0, 0.0, 0.0],
-                wrench_base: [0.0, 0.0, f, 0.0, 0.0, 0.0],
-                gripper_g: ph.g,
-                q: [0.0; 7],
-                dq: [0.0; 7],
-            });
-            t += 1.0 / RATE;
-        }
-    }
-    Demonstration {
-        waypoints: w,
-        events: Vec::new(),
-    }
+    lfd::synthetic::demonstration(phases, 1000.0, force_noise_n, seed)
 }
 
 fn survivors(s: &lfd::Segmentation, src: BoundarySource) -> Vec<f64> {

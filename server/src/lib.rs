@@ -10,4 +10,5 @@ pub mod plot;
 pub mod record;
 pub mod recording;
 pub mod runner;
+pub mod segment;
 pub mod sources;

@@ -42,6 +42,22 @@ enum Cmd {
         #[command(subcommand)]
         what: ExperimentCmd,
     },
+    /// Segment a recorded demonstration (paper Sec. V-A) and fit its constraint models.
+    Segment {
+        /// The recording (MCAP).
+        recording: PathBuf,
+        /// Print segments, fits, the un-augmented policy and the plot data as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Draw the paper's Fig. 3 layout to this PNG.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+    },
+    /// The policy graph format.
+    Policy {
+        #[command(subcommand)]
+        what: PolicyCmd,
+    },
     /// Record a short free-space run of the cell to an MCAP file.
     Record {
         /// Output file.
@@ -66,6 +82,27 @@ enum BenchCmd {
         /// Repetitions (medians are reported).
         #[arg(long, default_value_t = 5)]
         repetitions: usize,
+    },
+    /// Condat TVD ns/sample against the tv1d crate, and a 60 s segmentation.
+    Tvd {
+        #[arg(long)]
+        json: bool,
+        #[arg(long, default_value_t = 1_000_000)]
+        samples: usize,
+        #[arg(long, default_value_t = 7)]
+        repetitions: usize,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum PolicyCmd {
+    /// Print the JSON Schema of policy graphs.
+    Schema,
+    /// Check a policy graph file; print it as Graphviz DOT with --dot.
+    Check {
+        file: PathBuf,
+        #[arg(long)]
+        dot: bool,
     },
 }
 
@@ -121,6 +158,92 @@ fn main() -> anyhow::Result<()> {
                     b.full_loop_rtf,
                     b.raw_mujoco_rtf,
                     100.0 * b.full_over_raw
+                );
+            }
+            Ok(())
+        }
+        Cmd::Bench {
+            what:
+                BenchCmd::Tvd {
+                    json,
+                    samples,
+                    repetitions,
+                },
+        } => {
+            let b = bench::tvd(samples, repetitions);
+            if json {
+                println!("{}", serde_json::to_string_pretty(&b)?);
+            } else {
+                println!(
+                    "TVD on {} samples: ours {:.2} ns/sample, tv1d {:.2} ns/sample (ours/tv1d {:.2}); 60 s segmentation {:.2} ms",
+                    b.samples,
+                    b.ours_ns_per_sample,
+                    b.tv1d_ns_per_sample,
+                    b.ours_over_tv1d,
+                    b.segmentation_60s_ms
+                );
+            }
+            Ok(())
+        }
+        Cmd::Segment {
+            recording,
+            json,
+            plot: png,
+        } => {
+            let report =
+                studio_server::segment::segment_recording(&recording, &Default::default())?;
+            if let Some(p) = &png {
+                let title = format!(
+                    "{} — {} segments",
+                    recording.display(),
+                    report.segmentation.segments.len()
+                );
+                plot::segmentation_png(&report.segmentation, &title, p)?;
+                eprintln!("wrote {}", p.display());
+            }
+            if json {
+                println!("{}", serde_json::to_string(&report)?);
+            } else if png.is_none() {
+                for (i, s) in report.segmentation.segments.iter().enumerate() {
+                    println!(
+                        "{:>2}  {:>7.3}–{:>7.3} s  {:<10}  {:>5.1} N  moved {:>5.1} cm  turned {:>5.1}°",
+                        i + 1,
+                        s.start_secs,
+                        s.end_secs,
+                        format!("{:?}", s.label),
+                        s.mean_force_n,
+                        100.0 * s.displacement_m,
+                        s.rotation_rad.to_degrees()
+                    );
+                }
+                for d in &report.segmentation.diagnostics {
+                    eprintln!("note: {d}");
+                }
+            }
+            Ok(())
+        }
+        Cmd::Policy {
+            what: PolicyCmd::Schema,
+        } => {
+            println!("{}", lfd::policy_graph::policy_graph_schema());
+            Ok(())
+        }
+        Cmd::Policy {
+            what: PolicyCmd::Check { file, dot },
+        } => {
+            let text = std::fs::read_to_string(&file)
+                .with_context(|| format!("reading {}", file.display()))?;
+            let g = lfd::policy_graph::PolicyGraph::from_json(&text)
+                .with_context(|| file.display().to_string())?;
+            if dot {
+                print!("{}", g.to_dot());
+            } else {
+                println!(
+                    "{}: valid, version {}, {} nodes, {} edges",
+                    file.display(),
+                    g.version,
+                    g.nodes.len(),
+                    g.edges.len()
                 );
             }
             Ok(())
