@@ -31,7 +31,10 @@
       </default>
       <default class="finger">
         <joint type="slide" range="0 0.04" damping="2" armature="0.01" frictionloss="0"/>
-        <geom type="box" rgba="0.2 0.2 0.22 1" friction="1.2 0.01 0.0005" condim="4"/>
+        <!-- solmix 0.01: a pad contact takes the solref of what the finger touches, so an
+             object decides how stiff it is to grasp (the fingers are light, and MuJoCo scales
+             contact stiffness with the mass involved). -->
+        <geom type="box" rgba="0.2 0.2 0.22 1" friction="1.2 0.01 0.0005" condim="4" solmix="0.01"/>
       </default>
     </default>
     <default class="world">
@@ -143,8 +146,8 @@
     <motor name="torque6" class="panda" joint="joint6" ctrlrange="-12 12"/>
     <motor name="torque7" class="panda" joint="joint7" ctrlrange="-12 12"/>
     <!-- Franka Hand: position-controlled fingers, 0–40 mm each (0–80 mm opening), 70 N. -->
-    <position name="finger_left" joint="finger_left" kp="800" kv="15" ctrlrange="0 0.04" forcerange="-70 70"/>
-    <position name="finger_right" joint="finger_right" kp="800" kv="15" ctrlrange="0 0.04" forcerange="-70 70"/>
+    <position name="finger_left" joint="finger_left" kp="3000" kv="25" ctrlrange="0 0.04" forcerange="-70 70"/>
+    <position name="finger_right" joint="finger_right" kp="3000" kv="25" ctrlrange="0 0.04" forcerange="-70 70"/>
   </actuator>
 
   <sensor>

@@ -65,6 +65,36 @@ pub fn load(path: &Path) -> Result<(MjModel, CellLayout)> {
     Ok((model, layout))
 }
 
+/// The names in a compiled scene that task files may refer to.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct SceneNames {
+    pub joints: Vec<String>,
+    pub bodies: Vec<String>,
+}
+
+impl SceneNames {
+    pub fn has_joint(&self, name: &str) -> bool {
+        self.joints.iter().any(|j| j == name)
+    }
+    pub fn has_body(&self, name: &str) -> bool {
+        self.bodies.iter().any(|b| b == name)
+    }
+}
+
+/// Loads a scene like [`load`] (same checks and errors) and lists its joint and body names.
+pub fn inspect(path: &Path) -> Result<SceneNames> {
+    let (model, _) = load(path)?;
+    let names = |kind: MjtObjBase, count: usize| -> Vec<String> {
+        (0..count)
+            .filter_map(|i| model.id_to_name(kind, i).map(str::to_string))
+            .collect()
+    };
+    Ok(SceneNames {
+        joints: names(MjtObjBase::mjOBJ_JOINT, model.ffi().njnt as usize),
+        bodies: names(MjtObjBase::mjOBJ_BODY, model.ffi().nbody as usize),
+    })
+}
+
 fn describe_load_error(e: mujoco_rs::error::MjModelError) -> String {
     match e {
         mujoco_rs::error::MjModelError::LoadFailed(msg) => msg.trim().to_string(),

@@ -302,6 +302,107 @@ impl SimCell {
         Ok(())
     }
 
+    /// Places the arm at rest with its TCP at `target` (damped least-squares inverse
+    /// kinematics from the current posture, drawn to the null-space posture), holding there.
+    /// For setting up an episode, not mid-task. Errors when the pose is out of reach.
+    pub fn place_ee(&mut self, target: &Isometry3<f64>) -> Result<()> {
+        if !crate::math::pose_is_finite(target) {
+            return Err(Error::InvalidCommand {
+                field: "target",
+                reason: "pose must be finite".into(),
+            });
+        }
+        // Homotopy: walk the target from the current pose to the goal in small steps, so the
+        // joints follow a continuous path instead of jumping into a poor local solution.
+        let start = self.state.base_from_ee;
+        let mut q = self.state.q;
+        let mut err = f64::INFINITY;
+        const STAGES: usize = 60;
+        for stage in 1..=STAGES {
+            let a = stage as f64 / STAGES as f64;
+            let goal = Isometry3::from_parts(
+                Translation3::from(start.translation.vector.lerp(&target.translation.vector, a)),
+                start.rotation.slerp(&target.rotation, a),
+            );
+            let iterations = if stage == STAGES { 1500 } else { 15 };
+            for _ in 0..iterations {
+                self.teleport(&q)?;
+                let pose = self.state.base_from_ee;
+                let ep = goal.translation.vector - pose.translation.vector;
+                let er = crate::math::rotation_error(&goal.rotation, &pose.rotation);
+                let e = nalgebra::Vector6::new(ep.x, ep.y, ep.z, er.x, er.y, er.z);
+                err = ep.norm() + 0.1 * er.norm();
+                if err < 1e-7 {
+                    break;
+                }
+                let j = self.jacobian;
+                let jjt = j * j.transpose() + nalgebra::Matrix6::identity() * 1e-4;
+                let Some(ch) = jjt.cholesky() else { break };
+                let task = j.transpose() * ch.solve(&e);
+                let posture =
+                    JointVec::from_fn(|i, _| 0.2 * (self.config.null_space.posture_q[i] - q[i]));
+                let null = posture - j.transpose() * ch.solve(&(j * posture));
+                for i in 0..ARM_DOF {
+                    let (lo, hi) = (
+                        self.layout.arm_range_rad[i][0] + 0.05,
+                        self.layout.arm_range_rad[i][1] - 0.05,
+                    );
+                    q[i] = (q[i] + (task[i] + null[i]).clamp(-0.2, 0.2)).clamp(lo, hi);
+                }
+            }
+        }
+        self.teleport(&q)?;
+        // Within half a millimetre (rotation counted at 0.1 m per rad).
+        if err > 5e-4 {
+            return Err(Error::InvalidCommand {
+                field: "target",
+                reason: format!("pose out of reach (closest {err:.4} m away)"),
+            });
+        }
+        Ok(())
+    }
+
+    /// Ground truth for diagnosing scenes, never for policies: the active contacts as
+    /// (geom, geom, normal force N), named where the geoms have names (else `body/#id`).
+    pub fn ground_truth_contacts(&self) -> Vec<(String, String, f64)> {
+        let m = self.data.model();
+        let name = |g: i32| {
+            let g = g.max(0) as usize;
+            m.id_to_name(mujoco_rs::prelude::MjtObjBase::mjOBJ_GEOM, g)
+                .map(str::to_string)
+                .unwrap_or_else(|| {
+                    let b = m.geom_bodyid()[g].max(0) as usize;
+                    let body = m
+                        .id_to_name(mujoco_rs::prelude::MjtObjBase::mjOBJ_BODY, b)
+                        .unwrap_or("?");
+                    format!("{body}/#{g}")
+                })
+        };
+        self.data
+            .contact()
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                (
+                    name(c.geom[0]),
+                    name(c.geom[1]),
+                    self.data.contact_force(i)[0],
+                )
+            })
+            .collect()
+    }
+
+    /// Ground truth for success checks, never for policies: a joint's position (rad or m, the
+    /// first coordinate of its `qpos`).
+    pub fn ground_truth_joint_position(&self, joint: &str) -> Option<f64> {
+        let id = self
+            .data
+            .model()
+            .name_to_id(mujoco_rs::prelude::MjtObjBase::mjOBJ_JOINT, joint)?;
+        let adr = self.data.model().jnt_qposadr()[id] as usize;
+        self.data.qpos().get(adr).copied()
+    }
+
     /// Ground truth for success checks and experiments, never for policies: a body's pose.
     pub fn ground_truth_body_pose(&self, body: &str) -> Option<Isometry3<f64>> {
         let id = self

@@ -42,6 +42,28 @@ enum Cmd {
         #[command(subcommand)]
         what: ExperimentCmd,
     },
+    /// List the tasks (task files under assets/tasks or --tasks-dir).
+    Tasks {
+        #[arg(long)]
+        tasks_dir: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Record a task's scripted demonstration (through the kinesthetic teaching hand).
+    Demo {
+        #[arg(long)]
+        task: String,
+        /// Variant (default: the one the task's demo is written for).
+        #[arg(long)]
+        variant: Option<String>,
+        /// Seed of the hand tremor.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        tasks_dir: Option<PathBuf>,
+    },
     /// Segment a recorded demonstration (paper Sec. V-A) and fit its constraint models.
     Segment {
         /// The recording (MCAP).
@@ -245,6 +267,56 @@ fn main() -> anyhow::Result<()> {
                     g.nodes.len(),
                     g.edges.len()
                 );
+            }
+            Ok(())
+        }
+        Cmd::Tasks { tasks_dir, json } => {
+            let dir = tasks_dir.unwrap_or_else(paths::tasks_dir);
+            let results = studio_server::tasks::load_tasks(&dir);
+            let mut ok = Vec::new();
+            let mut failed = false;
+            for r in results {
+                match r {
+                    Ok(t) => ok.push(t),
+                    Err(e) => {
+                        failed = true;
+                        eprintln!("error: {e}");
+                    }
+                }
+            }
+            if json {
+                println!("{}", serde_json::to_string_pretty(&ok)?);
+            } else {
+                for t in &ok {
+                    let variants: Vec<&str> =
+                        t.file.variants.iter().map(|v| v.name.as_str()).collect();
+                    println!(
+                        "{:<20} {:<16} variants: {}",
+                        t.file.name,
+                        t.file.profile,
+                        variants.join(", ")
+                    );
+                }
+            }
+            if failed {
+                anyhow::bail!("some tasks in {} did not load (see above)", dir.display());
+            }
+            Ok(())
+        }
+        Cmd::Demo {
+            task,
+            variant,
+            seed,
+            out,
+            tasks_dir,
+        } => {
+            let dir = tasks_dir.unwrap_or_else(paths::tasks_dir).join(&task);
+            let t = studio_server::tasks::load_task(&dir)?;
+            let variant = variant.unwrap_or_else(|| t.file.demo.variant.clone());
+            let summary = studio_server::demo::record_demo(&t, &variant, seed, &out)?;
+            println!("{}", serde_json::to_string_pretty(&summary)?);
+            if let Some(p) = &summary.problem {
+                anyhow::bail!("the demonstration did not go as scripted: {p}");
             }
             Ok(())
         }

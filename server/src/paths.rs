@@ -18,3 +18,8 @@ pub fn assets_dir() -> PathBuf {
 pub fn scene(name: &str) -> PathBuf {
     assets_dir().join("scenes").join(name)
 }
+
+/// The task folder: `assets/tasks`.
+pub fn tasks_dir() -> PathBuf {
+    assets_dir().join("tasks")
+}

@@ -1,0 +1,96 @@
+//! `studio demo`: a task's scripted demonstration, recorded like a person's.
+
+use std::path::Path;
+
+use robot_bridge::{CellConfig, Robot, SimCell};
+use serde::Serialize;
+
+use crate::recording::{Recorder, RecorderOptions};
+use crate::runner::run_headless;
+use crate::tasks::demonstrator::Demonstrator;
+use crate::tasks::{Task, Variant};
+
+/// The longest a demonstration may run, s.
+pub const MAX_DEMO_SECS: f64 = 120.0;
+
+/// What a recorded demonstration did.
+#[derive(Debug, Clone, Serialize)]
+pub struct DemoSummary {
+    pub task: String,
+    pub variant: String,
+    pub seed: u64,
+    pub ticks: u64,
+    pub duration_secs: f64,
+    /// Success stages reached (ground truth), in order.
+    pub stages: Vec<(String, bool)>,
+    /// What went wrong in the program, if anything (a contact never found…).
+    pub problem: Option<String>,
+    /// A supervisor stop during the demonstration, if any.
+    pub stop: Option<String>,
+}
+
+/// The cell a task variant starts in: its scene, profile and initial conditions (unperturbed).
+pub fn task_cell(task: &Task, variant: &Variant) -> anyhow::Result<SimCell> {
+    let mut cfg = CellConfig::new(task.scene(variant));
+    cfg.profile = task.file.profile.clone();
+    cfg.initial_gripper_g = task.file.initial.gripper_g;
+    if let Some(q) = task.file.initial.q {
+        cfg.initial_q = q;
+    }
+    let mut cell = SimCell::new(cfg)?;
+    if let Some(p) = task.file.initial.start_pose {
+        cell.place_ee(&p.isometry())?;
+    }
+    Ok(cell)
+}
+
+/// Runs the task's scripted demonstration on `variant` with tremor from `seed`, recording it
+/// to `out` (MCAP).
+pub fn record_demo(
+    task: &Task,
+    variant: &str,
+    seed: u64,
+    out: &Path,
+) -> anyhow::Result<DemoSummary> {
+    let v = task.variant(variant)?;
+    let mut cell = task_cell(task, v)?;
+    let mut demo = Demonstrator::new(
+        task.file.demo.steps.clone(),
+        cell.config().hand.stiffness_n_per_m,
+        task.file.demo.jitter_m,
+        seed,
+    );
+    let mut options = RecorderOptions::default();
+    for (k, val) in [
+        ("kind", "demonstration".to_string()),
+        ("task", task.file.name.clone()),
+        ("variant", v.name.clone()),
+        ("seed", seed.to_string()),
+        ("scene", task.scene(v).display().to_string()),
+        ("profile", task.file.profile.clone()),
+    ] {
+        options.metadata.insert(k.into(), val);
+    }
+    let mut rec = Recorder::create(out, options)?;
+    let report = run_headless(
+        &mut cell,
+        Some(&mut demo),
+        (MAX_DEMO_SECS * 1000.0) as u64,
+        Some(&mut rec),
+    )?;
+    rec.finish()?;
+    Ok(DemoSummary {
+        task: task.file.name.clone(),
+        variant: v.name.clone(),
+        seed,
+        ticks: report.ticks,
+        duration_secs: report.ticks as f64 * 1e-3,
+        stages: v
+            .success
+            .iter()
+            .map(|s| (s.stage.clone(), s.holds(&cell)))
+            .collect(),
+        problem: demo.problem.clone(),
+        stop: cell.state().stop.map(|r| r.to_string()),
+    })
+}

@@ -1,0 +1,346 @@
+//! Scripted demonstrations: a small program per task, executed through the simulated
+//! kinesthetic teaching hand, behaving like a skilled person — smooth moves, no more force than
+//! the task needs, and a slight seeded hand tremor. The result is an ordinary recording.
+//!
+//! The person's hand pose is the *nominal* pose the program moves, plus a pressing offset
+//! along `press_dir` (force / hand stiffness, so the spring presses with that force), plus
+//! tremor. The person feels what the robot feels: the wrench at the wrist and where the hand
+//! went — never the simulator's ground truth.
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use rand::Rng;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use robot_bridge::{Command, Flow, RobotState, SetpointSource};
+use serde::{Deserialize, Serialize};
+
+/// An axis to turn about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TurnAxis {
+    /// The hand's own approach axis (the TCP z axis), about the TCP.
+    ToolZ,
+    BaseX,
+    BaseY,
+    BaseZ,
+}
+
+/// One step of a demonstration program. Distances in m (base frame), angles in degrees,
+/// forces in N, times in s.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "do", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Step {
+    /// Move the hand by `by_m` over `secs`, smoothly.
+    Move { by_m: [f64; 3], secs: f64 },
+    /// Turn the hand by `deg` about `axis` over `secs`.
+    Turn { axis: TurnAxis, deg: f64, secs: f64 },
+    /// Open or close the gripper to g and wait `secs` for it.
+    Gripper { g: f64, secs: f64 },
+    /// Keep still for `secs`.
+    Wait { secs: f64 },
+    /// Move along `dir` at `speed_m_s` until the environment pushes back with `force_n` (or
+    /// `max_m` is covered); then keep pressing with `force_n` along `dir`.
+    PushUntilContact {
+        dir: [f64; 3],
+        speed_m_s: f64,
+        force_n: f64,
+        max_m: f64,
+    },
+    /// While pressing, turn about `axis` at `speed_deg_s` until the hand gives way along the
+    /// press direction by `free_m` (or `max_deg` is reached).
+    TurnUntilFree {
+        axis: TurnAxis,
+        speed_deg_s: f64,
+        max_deg: f64,
+        free_m: f64,
+    },
+    /// Stop pressing (the spring relaxes) over `secs`.
+    Release { secs: f64 },
+}
+
+impl Step {
+    /// Checks the numbers, saying which is wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{name} must be a positive number, not {v}"))
+            }
+        };
+        let dir_ok = |d: &[f64; 3]| {
+            let n = Vector3::from(*d).norm();
+            if n.is_finite() && n > 1e-9 {
+                Ok(())
+            } else {
+                Err("dir must be a non-zero vector".to_string())
+            }
+        };
+        match self {
+            Step::Move { by_m, secs } => {
+                if !by_m.iter().all(|x| x.is_finite()) {
+                    return Err("by_m must be finite".into());
+                }
+                pos("secs", *secs)
+            }
+            Step::Turn { deg, secs, .. } => {
+                if !deg.is_finite() {
+                    return Err("deg must be finite".into());
+                }
+                pos("secs", *secs)
+            }
+            Step::Gripper { g, secs } => {
+                if !(0.0..=1.0).contains(g) {
+                    return Err(format!("g = {g} is outside [0, 1]"));
+                }
+                pos("secs", *secs)
+            }
+            Step::Wait { secs } | Step::Release { secs } => pos("secs", *secs),
+            Step::PushUntilContact {
+                dir,
+                speed_m_s,
+                force_n,
+                max_m,
+            } => {
+                dir_ok(dir)?;
+                pos("speed_m_s", *speed_m_s)?;
+                pos("force_n", *force_n)?;
+                pos("max_m", *max_m)
+            }
+            Step::TurnUntilFree {
+                speed_deg_s,
+                max_deg,
+                free_m,
+                ..
+            } => {
+                pos("speed_deg_s", *speed_deg_s)?;
+                pos("max_deg", *max_deg)?;
+                pos("free_m", *free_m)
+            }
+        }
+    }
+}
+
+fn smooth(a: f64) -> f64 {
+    let a = a.clamp(0.0, 1.0);
+    a * a * a * (10.0 + a * (-15.0 + 6.0 * a)) // minimum-jerk profile
+}
+
+fn turn(axis: TurnAxis, pose: &Isometry3<f64>, rad: f64) -> Isometry3<f64> {
+    let (r, local) = match axis {
+        TurnAxis::ToolZ => (Vector3::z(), true),
+        TurnAxis::BaseX => (Vector3::x(), false),
+        TurnAxis::BaseY => (Vector3::y(), false),
+        TurnAxis::BaseZ => (Vector3::z(), false),
+    };
+    let q = UnitQuaternion::from_scaled_axis(r * rad);
+    let rotation = if local {
+        pose.rotation * q
+    } else {
+        q * pose.rotation
+    };
+    Isometry3::from_parts(pose.translation, rotation)
+}
+
+/// Where a running step is.
+#[derive(Debug, Clone, Copy)]
+struct Running {
+    started_secs: f64,
+    from: Isometry3<f64>,
+    /// For contact steps: the TCP position when the step began.
+    tcp_start: Vector3<f64>,
+}
+
+/// Runs a program as a [`SetpointSource`] of `Guide` commands.
+#[derive(Debug)]
+pub struct Demonstrator {
+    steps: Vec<Step>,
+    index: usize,
+    running: Option<Running>,
+    nominal: Option<Isometry3<f64>>,
+    press_dir: Vector3<f64>,
+    press_n: f64,
+    release_from_n: f64,
+    hand_stiffness_n_per_m: f64,
+    jitter_m: f64,
+    tremor: Vector3<f64>,
+    rng: ChaCha8Rng,
+    last_time: f64,
+    /// Why the program ended early, if it did (a contact never found, …).
+    pub problem: Option<String>,
+}
+
+impl Demonstrator {
+    /// A person executing `steps`, pulling the arm through a spring of `hand_stiffness_n_per_m`,
+    /// with tremor of σ `jitter_m` drawn from `seed`.
+    pub fn new(steps: Vec<Step>, hand_stiffness_n_per_m: f64, jitter_m: f64, seed: u64) -> Self {
+        Demonstrator {
+            steps,
+            index: 0,
+            running: None,
+            nominal: None,
+            press_dir: Vector3::zeros(),
+            press_n: 0.0,
+            release_from_n: 0.0,
+            hand_stiffness_n_per_m,
+            jitter_m,
+            tremor: Vector3::zeros(),
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            last_time: 0.0,
+            problem: None,
+        }
+    }
+
+    fn hand(&self, nominal: &Isometry3<f64>) -> Isometry3<f64> {
+        let offset = self.press_dir * (self.press_n / self.hand_stiffness_n_per_m) + self.tremor;
+        Translation3::from(offset) * nominal
+    }
+
+    /// The force the environment pushes back with, along `dir` (N, positive = resisting).
+    fn resisting_n(state: &RobotState, dir: &Vector3<f64>) -> f64 {
+        let f = Vector3::new(
+            state.wrench_base[0],
+            state.wrench_base[1],
+            state.wrench_base[2],
+        );
+        -f.dot(dir)
+    }
+
+    fn tcp(state: &RobotState) -> Vector3<f64> {
+        state.base_from_ee.translation.vector
+    }
+
+    /// Advances the program; returns false when it has ended.
+    fn advance(
+        &mut self,
+        state: &RobotState,
+        nominal: &mut Isometry3<f64>,
+        send: &mut dyn FnMut(Command) -> robot_bridge::Result<()>,
+    ) -> bool {
+        let now = state.time_secs;
+        let Some(step) = self.steps.get(self.index).cloned() else {
+            return false;
+        };
+        let run = *self.running.get_or_insert(Running {
+            started_secs: now,
+            from: *nominal,
+            tcp_start: Self::tcp(state),
+        });
+        let t = now - run.started_secs;
+        let done = match step {
+            Step::Move { by_m, secs } => {
+                let d = Vector3::from(by_m) * smooth(t / secs);
+                *nominal = Translation3::from(d) * run.from;
+                t >= secs
+            }
+            Step::Turn { axis, deg, secs } => {
+                *nominal = turn(axis, &run.from, deg.to_radians() * smooth(t / secs));
+                t >= secs
+            }
+            Step::Gripper { g, secs } => {
+                if t == 0.0 {
+                    let _ = send(Command::Gripper { g });
+                }
+                t >= secs
+            }
+            Step::Wait { secs } => t >= secs,
+            Step::PushUntilContact {
+                dir,
+                speed_m_s,
+                force_n,
+                max_m,
+            } => {
+                let dir = Vector3::from(dir).normalize();
+                let travelled = (speed_m_s * t).min(max_m);
+                *nominal = Translation3::from(dir * travelled) * run.from;
+                if Self::resisting_n(state, &dir) >= force_n {
+                    // Contact: from here on, hold the arm where it is and press with force_n.
+                    *nominal = Isometry3::from_parts(
+                        Translation3::from(Self::tcp(state)),
+                        nominal.rotation,
+                    );
+                    self.press_dir = dir;
+                    self.press_n = force_n;
+                    true
+                } else if travelled >= max_m && t > max_m / speed_m_s + 1.0 {
+                    self.problem = Some(format!("no contact along {dir:?} within {max_m} m"));
+                    true
+                } else {
+                    false
+                }
+            }
+            Step::TurnUntilFree {
+                axis,
+                speed_deg_s,
+                max_deg,
+                free_m,
+            } => {
+                let angle = (speed_deg_s * t).min(max_deg).to_radians();
+                *nominal = turn(axis, &run.from, angle);
+                let gave_way = (Self::tcp(state) - run.tcp_start).dot(&self.press_dir);
+                if self.press_dir.norm() > 0.0 && gave_way >= free_m {
+                    *nominal = Isometry3::from_parts(
+                        Translation3::from(Self::tcp(state)),
+                        nominal.rotation,
+                    );
+                    true
+                } else if angle >= max_deg.to_radians() && t > max_deg / speed_deg_s + 1.0 {
+                    self.problem = Some(format!("still blocked after turning {max_deg}°"));
+                    true
+                } else {
+                    false
+                }
+            }
+            Step::Release { secs } => {
+                if t == 0.0 {
+                    self.release_from_n = self.press_n;
+                }
+                self.press_n = self.release_from_n * (1.0 - smooth(t / secs));
+                t >= secs
+            }
+        };
+        if done {
+            self.index += 1;
+            self.running = None;
+        }
+        true
+    }
+}
+
+impl SetpointSource for Demonstrator {
+    fn poll(
+        &mut self,
+        state: &RobotState,
+        send: &mut dyn FnMut(Command) -> robot_bridge::Result<()>,
+    ) -> Flow {
+        let mut nominal = *self.nominal.get_or_insert(state.base_from_ee);
+        // Tremor: a slow random walk pulled back to zero (a person's hand drifts a little).
+        let dt = (state.time_secs - self.last_time).clamp(0.0, 0.1);
+        self.last_time = state.time_secs;
+        if self.jitter_m > 0.0 && dt > 0.0 {
+            let tau = 0.3;
+            let k = (dt / tau).min(1.0);
+            let kick = Vector3::new(
+                self.rng.random::<f64>() - 0.5,
+                self.rng.random::<f64>() - 0.5,
+                self.rng.random::<f64>() - 0.5,
+            );
+            self.tremor = self.tremor * (1.0 - k) + kick * (self.jitter_m * (24.0 * k).sqrt());
+        }
+        let more = self.problem.is_none() && self.advance(state, &mut nominal, send);
+        self.nominal = Some(nominal);
+        if !more {
+            let _ = send(Command::Hold);
+            return Flow::Finished;
+        }
+        match send(Command::Guide {
+            base_from_hand: self.hand(&nominal),
+        }) {
+            Ok(()) => Flow::Continue,
+            Err(e) => {
+                self.problem = Some(e.to_string());
+                Flow::Finished
+            }
+        }
+    }
+}

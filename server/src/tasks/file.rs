@@ -1,0 +1,252 @@
+//! The task file format and its loader.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::demonstrator::Step;
+use super::success::SuccessStage;
+
+/// Errors loading a task: each names the file and what is wrong in it.
+#[derive(Debug, thiserror::Error)]
+pub enum TaskError {
+    #[error("{path}: {reason}")]
+    Unreadable { path: String, reason: String },
+    /// TOML syntax or an unknown/missing/mistyped field (the message has line and column).
+    #[error("{path}: {reason}")]
+    Invalid { path: String, reason: String },
+    /// A field that parses but makes no sense; `field` is its path in the file.
+    #[error("{path}: {field}: {reason}")]
+    Field {
+        path: String,
+        field: String,
+        reason: String,
+    },
+}
+
+/// Initial conditions and their perturbation distributions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Initial {
+    /// Arm joint positions, rad (defaults to the ready posture).
+    #[serde(default)]
+    pub q: Option<[f64; 7]>,
+    /// Where the TCP starts (reached by inverse kinematics from `q`), base frame.
+    #[serde(default)]
+    pub start_pose: Option<StartPose>,
+    /// Gripper opening g ∈ [0, 1].
+    #[serde(default = "one")]
+    pub gripper_g: f64,
+    /// The start pose is rotated by U(−r, r) about each of the three axes, degrees (the paper's
+    /// 15°); 0 for no perturbation.
+    #[serde(default)]
+    pub start_rotation_deg: f64,
+}
+
+/// A pose in a task file: position in m, orientation as roll-pitch-yaw in degrees
+/// (R = Rz(yaw)·Ry(pitch)·Rx(roll)), base frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartPose {
+    pub position_m: [f64; 3],
+    pub rpy_deg: [f64; 3],
+}
+
+impl StartPose {
+    /// As an isometry.
+    pub fn isometry(&self) -> nalgebra::Isometry3<f64> {
+        let [r, p, y] = self.rpy_deg.map(f64::to_radians);
+        nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::from(nalgebra::Vector3::from(self.position_m)),
+            nalgebra::UnitQuaternion::from_euler_angles(r, p, y),
+        )
+    }
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// One variant of a task: its own scene and success predicate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Variant {
+    pub name: String,
+    /// Scene file, relative to the task folder.
+    pub scene: PathBuf,
+    #[serde(default)]
+    pub description: String,
+    /// Success stages in order (e.g. insertion, completion), evaluated on ground truth.
+    pub success: Vec<SuccessStage>,
+}
+
+/// The scripted demonstration of a task.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Demo {
+    /// The variant the demonstration is given on.
+    pub variant: String,
+    /// Standard deviation of the person's hand jitter, m.
+    #[serde(default = "default_jitter")]
+    pub jitter_m: f64,
+    pub steps: Vec<Step>,
+}
+
+fn default_jitter() -> f64 {
+    0.0003
+}
+
+/// A task file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskFile {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// Parameter profile (see `robot_bridge::params::PROFILES`).
+    #[serde(default = "default_profile")]
+    pub profile: String,
+    pub initial: Initial,
+    pub variants: Vec<Variant>,
+    pub demo: Demo,
+}
+
+fn default_profile() -> String {
+    "default".into()
+}
+
+/// A loaded task: the file's content and where it lives.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Task {
+    #[serde(flatten)]
+    pub file: TaskFile,
+    /// The task folder.
+    pub dir: PathBuf,
+}
+
+impl Task {
+    /// The variant named `name`; the error lists the known ones.
+    pub fn variant(&self, name: &str) -> Result<&Variant, TaskError> {
+        self.file
+            .variants
+            .iter()
+            .find(|v| v.name == name)
+            .ok_or_else(|| TaskError::Field {
+                path: self.dir.join("task.toml").display().to_string(),
+                field: "variants".into(),
+                reason: format!(
+                    "no variant '{name}'; known: {}",
+                    self.file
+                        .variants
+                        .iter()
+                        .map(|v| v.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            })
+    }
+
+    /// The scene file of a variant.
+    pub fn scene(&self, variant: &Variant) -> PathBuf {
+        self.dir.join(&variant.scene)
+    }
+}
+
+/// Loads `dir/task.toml` and checks it: the profile exists, every variant's scene compiles
+/// with the robot in it, every success stage names a joint or body of that scene, the demo's
+/// variant exists.
+pub fn load_task(dir: &Path) -> Result<Task, TaskError> {
+    let path = dir.join("task.toml");
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(&path).map_err(|e| TaskError::Unreadable {
+        path: name.clone(),
+        reason: e.to_string(),
+    })?;
+    let file: TaskFile = toml::from_str(&text).map_err(|e| TaskError::Invalid {
+        path: name.clone(),
+        reason: e.to_string(),
+    })?;
+    let field = |field: String, reason: String| TaskError::Field {
+        path: name.clone(),
+        field,
+        reason,
+    };
+    robot_bridge::params::profile(&file.profile)
+        .map_err(|e| field("profile".into(), e.to_string()))?;
+    if !(0.0..=1.0).contains(&file.initial.gripper_g) {
+        return Err(field(
+            "initial.gripper_g".into(),
+            "must lie in [0, 1]".into(),
+        ));
+    }
+    if !(0.0..=45.0).contains(&file.initial.start_rotation_deg) {
+        return Err(field(
+            "initial.start_rotation_deg".into(),
+            "must lie in [0, 45] degrees".into(),
+        ));
+    }
+    if file.variants.is_empty() {
+        return Err(field(
+            "variants".into(),
+            "a task needs at least one variant".into(),
+        ));
+    }
+    let mut names = BTreeSet::new();
+    for (i, v) in file.variants.iter().enumerate() {
+        if !names.insert(v.name.as_str()) {
+            return Err(field(
+                format!("variants[{i}].name"),
+                format!("'{}' is used twice", v.name),
+            ));
+        }
+        if v.success.is_empty() {
+            return Err(field(
+                format!("variants[{i}].success"),
+                format!("variant '{}' has no success predicate", v.name),
+            ));
+        }
+        let scene = dir.join(&v.scene);
+        let model = robot_bridge::scene::inspect(&scene)
+            .map_err(|e| field(format!("variants[{i}].scene"), e.to_string()))?;
+        for (k, stage) in v.success.iter().enumerate() {
+            stage
+                .check_against(&model)
+                .map_err(|reason| field(format!("variants[{i}].success[{k}]"), reason))?;
+        }
+    }
+    if !names.contains(file.demo.variant.as_str()) {
+        return Err(field(
+            "demo.variant".into(),
+            format!("no variant '{}'", file.demo.variant),
+        ));
+    }
+    for (i, s) in file.demo.steps.iter().enumerate() {
+        s.validate()
+            .map_err(|reason| field(format!("demo.steps[{i}]"), reason))?;
+    }
+    Ok(Task {
+        file,
+        dir: dir.to_path_buf(),
+    })
+}
+
+/// Loads every task folder under `root` (sorted by name). One bad task is an error naming it;
+/// the caller decides whether to go on without it.
+pub fn load_tasks(root: &Path) -> Vec<Result<Task, TaskError>> {
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(root)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.join("task.toml").is_file())
+        .collect();
+    dirs.sort();
+    if dirs.is_empty() {
+        return vec![Err(TaskError::Unreadable {
+            path: root.display().to_string(),
+            reason: "no task folders (each needs a task.toml)".into(),
+        })];
+    }
+    dirs.iter().map(|d| load_task(d)).collect()
+}
