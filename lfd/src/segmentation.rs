@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::demonstration::Demonstration;
 use crate::tvd::tvd;
-use crate::zvc::{ZvcParams, zero_velocity_crossings};
+use crate::zvc::{ZvcParams, twist, zero_velocity_crossings};
 
 /// Thresholds of the segmentation; defaults are the paper's.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -195,13 +195,14 @@ pub fn segment(demo: &Demonstration, params: &SegmentationParams) -> Segmentatio
         1000.0
     };
     out.denoised_force_n = tvd(&out.force_n, params.tvd_lambda_n_s * rate_hz);
-    out.speed_m_s = crate::zvc::speed(
+    let twist = twist(
         &out.time_secs,
         &out.positions_m,
         &rotations,
         params.rotation_length_m,
         &params.zvc,
     );
+    out.speed_m_s = crate::zvc::speed(&twist);
     if n < 2 {
         out.diagnostics
             .push("a single waypoint: one segment, nothing to split".into());
@@ -229,7 +230,7 @@ pub fn segment(demo: &Demonstration, params: &SegmentationParams) -> Segmentatio
     for (s, e) in coarse {
         let mean = mean(&out.denoised_force_n[s..e]);
         if mean >= params.free_space_mean_force_n {
-            for i in zero_velocity_crossings(&out.speed_m_s, s, e, rate_hz, &params.zvc) {
+            for i in zero_velocity_crossings(&twist, s, e, rate_hz, &params.zvc) {
                 cuts.push((i, BoundarySource::Zvc));
             }
         }

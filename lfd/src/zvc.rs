@@ -1,11 +1,12 @@
-//! Zero-velocity crossings of the end-effector velocity (paper Sec. V-A): where the hand comes
-//! to rest between two motions — the discontinuities in end-effector velocity that mark a
-//! change of constraint inside an in-contact segment.
+//! Zero-velocity crossings of the end-effector velocity (paper Sec. V-A): the points where a
+//! component of the end-effector twist comes to zero after a motion — the discontinuities in
+//! end-effector velocity that mark a change of constraint inside an in-contact segment (a push
+//! that stops on a pin, a turn that stops when the part drops through).
 //!
-//! The speed combines translation and rotation (`|v| + ρ|ω|`, ρ in m/rad), smoothed over a
-//! short window; a crossing is the slowest point of each interval where the speed stays below
-//! `threshold_fraction` of the segment's peak speed (and below `max_threshold_m_s`), between
-//! two stretches of motion.
+//! The twist is `[v; ρω]` (base frame, m/s, with rotation scaled by ρ m/rad), from finite
+//! differences smoothed over a short window. For each component that moved clearly in the
+//! segment, every time it falls from above `active_fraction` of its peak to below
+//! `rest_fraction` of it is a crossing; crossings closer than `min_separation_secs` are one.
 
 use nalgebra::UnitQuaternion;
 use serde::{Deserialize, Serialize};
@@ -14,56 +15,32 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ZvcParams {
-    /// Half-width of the moving-average window on the speed, s.
+    /// Half-width of the moving-average window on the velocity, s.
     pub smoothing_secs: f64,
-    /// "At rest" below this fraction of the segment's peak speed.
-    pub threshold_fraction: f64,
-    /// …and below this absolute speed, m/s.
-    pub max_threshold_m_s: f64,
-    /// Rest intervals shorter than this are ignored, s.
-    pub min_rest_secs: f64,
+    /// A component is moving above this fraction of its peak in the segment…
+    pub active_fraction: f64,
+    /// …and has come to rest below this fraction.
+    pub rest_fraction: f64,
+    /// Components whose peak stays below this speed are ignored (tremor), m/s.
+    pub min_peak_m_s: f64,
+    /// …and so are components whose peak is below this fraction of the segment's largest
+    /// component peak (the side motions a main motion drags along).
+    pub min_component_fraction: f64,
+    /// Crossings closer than this are merged into the first, s.
+    pub min_separation_secs: f64,
 }
 
 impl Default for ZvcParams {
     fn default() -> Self {
         ZvcParams {
-            smoothing_secs: 0.02,
-            threshold_fraction: 0.1,
-            max_threshold_m_s: 0.004,
-            min_rest_secs: 0.05,
+            smoothing_secs: 0.03,
+            active_fraction: 0.3,
+            rest_fraction: 0.08,
+            min_peak_m_s: 0.006,
+            min_component_fraction: 0.25,
+            min_separation_secs: 0.2,
         }
     }
-}
-
-/// Smoothed speed `|v| + ρ|ω|` of the TCP at each waypoint, m/s.
-pub fn speed(
-    t: &[f64],
-    p: &[[f64; 3]],
-    r: &[UnitQuaternion<f64>],
-    rotation_length_m: f64,
-    params: &ZvcParams,
-) -> Vec<f64> {
-    let n = t.len().min(p.len()).min(r.len());
-    if n < 2 {
-        return vec![0.0; n];
-    }
-    let mut raw = vec![0.0; n];
-    for i in 1..n {
-        let dt = (t[i] - t[i - 1]).max(1e-6);
-        let dp = ((p[i][0] - p[i - 1][0]).powi(2)
-            + (p[i][1] - p[i - 1][1]).powi(2)
-            + (p[i][2] - p[i - 1][2]).powi(2))
-        .sqrt();
-        raw[i] = (dp + rotation_length_m * angle_between(&r[i - 1], &r[i])) / dt;
-    }
-    raw[0] = raw[1];
-    let dt_mean = (t[n - 1] - t[0]) / (n - 1) as f64;
-    let half = if dt_mean > 0.0 {
-        (params.smoothing_secs / dt_mean).round() as usize
-    } else {
-        0
-    };
-    moving_average(&raw, half)
 }
 
 /// Angle between two orientations, rad; the small-angle form `2·sqrt(1 − d²)` (error below
@@ -75,6 +52,59 @@ pub fn angle_between(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {
     } else {
         2.0 * d.acos()
     }
+}
+
+/// Smoothed twist `[vx vy vz ρωx ρωy ρωz]` at each waypoint, base frame, m/s.
+pub fn twist(
+    t: &[f64],
+    p: &[[f64; 3]],
+    r: &[UnitQuaternion<f64>],
+    rotation_length_m: f64,
+    params: &ZvcParams,
+) -> Vec<[f64; 6]> {
+    let n = t.len().min(p.len()).min(r.len());
+    if n < 2 {
+        return vec![[0.0; 6]; n];
+    }
+    let mut raw = vec![[0.0; 6]; n];
+    for i in 1..n {
+        let dt = (t[i] - t[i - 1]).max(1e-6);
+        let w = (r[i] * r[i - 1].inverse()).scaled_axis() * (rotation_length_m / dt);
+        raw[i] = [
+            (p[i][0] - p[i - 1][0]) / dt,
+            (p[i][1] - p[i - 1][1]) / dt,
+            (p[i][2] - p[i - 1][2]) / dt,
+            w.x,
+            w.y,
+            w.z,
+        ];
+    }
+    raw[0] = raw[1];
+    let dt_mean = (t[n - 1] - t[0]) / (n - 1) as f64;
+    let half = if dt_mean > 0.0 {
+        (params.smoothing_secs / dt_mean).round() as usize
+    } else {
+        0
+    };
+    let mut out = vec![[0.0; 6]; n];
+    for c in 0..6 {
+        let col: Vec<f64> = raw.iter().map(|x| x[c]).collect();
+        for (i, v) in moving_average(&col, half).into_iter().enumerate() {
+            out[i][c] = v;
+        }
+    }
+    out
+}
+
+/// Speed `|v| + |ρω|` of a twist, m/s (for plots).
+pub fn speed(twist: &[[f64; 6]]) -> Vec<f64> {
+    twist
+        .iter()
+        .map(|x| {
+            (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt()
+                + (x[3] * x[3] + x[4] * x[4] + x[5] * x[5]).sqrt()
+        })
+        .collect()
 }
 
 fn moving_average(x: &[f64], half: usize) -> Vec<f64> {
@@ -95,48 +125,56 @@ fn moving_average(x: &[f64], half: usize) -> Vec<f64> {
         .collect()
 }
 
-/// Zero-velocity crossings inside `start..end`: the slowest index of every rest interval that
-/// has motion on both sides and lasts at least `min_rest_secs` (`rate_hz`: samples per s).
+/// Zero-velocity crossings inside `start..end` (waypoint indices; `rate_hz` samples per s),
+/// at least `min_separation_secs` from either end.
 pub fn zero_velocity_crossings(
-    speed: &[f64],
+    twist: &[[f64; 6]],
     start: usize,
     end: usize,
     rate_hz: f64,
     params: &ZvcParams,
 ) -> Vec<usize> {
-    let end = end.min(speed.len());
+    let end = end.min(twist.len());
     if end <= start + 2 {
         return Vec::new();
     }
-    let seg = &speed[start..end];
-    let peak = seg.iter().copied().fold(0.0, f64::max);
-    if peak <= 0.0 {
-        return Vec::new();
-    }
-    let threshold = (params.threshold_fraction * peak).min(params.max_threshold_m_s);
     let mut out = Vec::new();
-    let mut moved_before = false;
-    let mut rest: Option<usize> = None;
-    for (i, &v) in seg.iter().enumerate() {
-        if v < threshold {
-            if rest.is_none() {
-                rest = Some(i);
+    let peaks: Vec<f64> = (0..6)
+        .map(|c| {
+            twist[start..end]
+                .iter()
+                .map(|x| x[c].abs())
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    let largest = peaks.iter().copied().fold(0.0, f64::max);
+    for (c, &peak) in peaks.iter().enumerate() {
+        if peak < params.min_peak_m_s || peak < params.min_component_fraction * largest {
+            continue;
+        }
+        let (high, low) = (params.active_fraction * peak, params.rest_fraction * peak);
+        let mut active = false;
+        for (i, x) in twist[start..end].iter().enumerate() {
+            let v = x[c].abs();
+            if !active && v > high {
+                active = true;
+            } else if active && v < low {
+                active = false;
+                out.push(start + i);
             }
-        } else {
-            if let Some(r0) = rest.take()
-                && moved_before
-            {
-                let slowest = (r0..i)
-                    .min_by(|a, b| seg[*a].total_cmp(&seg[*b]))
-                    .unwrap_or(r0);
-                out.push((start + slowest, i - r0));
-            }
-            moved_before = true;
         }
     }
-    let min_rest = (params.min_rest_secs * rate_hz).round() as usize;
-    out.into_iter()
-        .filter(|(_, len)| *len >= min_rest)
-        .map(|(i, _)| i)
-        .collect()
+    out.sort_unstable();
+    let min_sep = (params.min_separation_secs * rate_hz).round() as usize;
+    let mut merged: Vec<usize> = Vec::new();
+    // A crossing next to the segment's own ends is that boundary again: skip it.
+    for i in out
+        .into_iter()
+        .filter(|&i| i >= start + min_sep && i + min_sep <= end)
+    {
+        if merged.last().is_none_or(|&l| i >= l + min_sep) {
+            merged.push(i);
+        }
+    }
+    merged
 }

@@ -71,9 +71,9 @@ fn planted_zero_velocity_crossings_split_an_in_contact_segment() {
     let s = segment(&d, &SegmentationParams::default());
     let zvc = survivors(&s, BoundarySource::Zvc);
     assert_eq!(zvc.len(), 2, "{:?}", s.boundaries);
-    // Each crossing lies inside its planted rest (0.8–1.1 s and 1.9–2.2 s).
+    // Each crossing is where a planted motion comes to rest (at 0.8 s and 1.9 s).
     assert!(
-        zvc[0] > 0.8 && zvc[0] < 1.1 && zvc[1] > 1.9 && zvc[1] < 2.2,
+        (zvc[0] - 0.8).abs() < 0.05 && (zvc[1] - 1.9).abs() < 0.05,
         "{zvc:?}"
     );
     assert_eq!(s.segments.len(), 3);
@@ -140,16 +140,25 @@ fn thresholds_are_parameters() {
         0.2,
         5,
     );
+    let rising = |s: &lfd::Segmentation| {
+        s.boundaries
+            .iter()
+            .filter(|b| b.source == BoundarySource::ForceRising)
+            .count()
+    };
     assert_eq!(
-        segment(&d, &SegmentationParams::default()).segments.len(),
-        1,
+        rising(&segment(&d, &SegmentationParams::default())),
+        0,
         "8 N is under the paper's 10 N"
     );
     let low = SegmentationParams {
         edge_threshold_n: 5.0,
         ..SegmentationParams::default()
     };
-    assert_eq!(segment(&d, &low).segments.len(), 2);
+    let s = segment(&d, &low);
+    assert_eq!(rising(&s), 1);
+    assert_eq!(s.segments.len(), 2);
+    assert_eq!(s.segments[0].label, SegmentLabel::FreeSpace);
 }
 
 #[test]
