@@ -1,31 +1,30 @@
-//! Zero-velocity crossings of the end-effector velocity (paper Sec. V-A): the points where a
-//! component of the end-effector twist comes to zero after a motion — the discontinuities in
-//! end-effector velocity that mark a change of constraint inside an in-contact segment (a push
-//! that stops on a pin, a turn that stops when the part drops through).
+//! Zero-velocity crossings of the end-effector velocity (paper Sec. V-A): the points where the
+//! translational or the rotational velocity of the end-effector comes to zero after a motion —
+//! the discontinuities in end-effector velocity that mark a change of constraint inside an
+//! in-contact segment (a push that stops on a pin, a turn that stops when the part drops).
 //!
 //! The twist is `[v; ρω]` (base frame, m/s, with rotation scaled by ρ m/rad), from finite
-//! differences smoothed over a short window. For each component that moved clearly in the
-//! segment, every time it falls from above `active_fraction` of its peak to below
-//! `rest_fraction` of it is a crossing; crossings closer than `min_separation_secs` are one.
+//! differences smoothed over a short window. Each channel (|v| and |ρω|) that falls from
+//! moving (above `moving_m_s`) to rest (below `rest_m_s`) after covering `min_motion_m` makes
+//! a crossing; crossings closer than `min_separation_secs` are one.
 
 use nalgebra::UnitQuaternion;
 use serde::{Deserialize, Serialize};
 
-/// Parameters of zero-velocity crossing detection.
+/// Parameters of zero-velocity crossing detection. Speeds are of the TCP, m/s, rotation
+/// counted as ρ|ω|.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ZvcParams {
     /// Half-width of the moving-average window on the velocity, s.
     pub smoothing_secs: f64,
-    /// A component is moving above this fraction of its peak in the segment…
-    pub active_fraction: f64,
-    /// …and has come to rest below this fraction.
-    pub rest_fraction: f64,
-    /// Components whose peak stays below this speed are ignored (tremor), m/s.
-    pub min_peak_m_s: f64,
-    /// …and so are components whose peak is below this fraction of the segment's largest
-    /// component peak (the side motions a main motion drags along).
-    pub min_component_fraction: f64,
+    /// A channel is moving above this speed…
+    pub moving_m_s: f64,
+    /// …and has come to rest below this one (above hand tremor).
+    pub rest_m_s: f64,
+    /// A rest counts only after a motion of at least this much in that channel, m (rotation
+    /// as ρ·angle): wobble and side motions dragged along by the main one do not.
+    pub min_motion_m: f64,
     /// Crossings closer than this are merged into the first, s.
     pub min_separation_secs: f64,
 }
@@ -34,10 +33,9 @@ impl Default for ZvcParams {
     fn default() -> Self {
         ZvcParams {
             smoothing_secs: 0.03,
-            active_fraction: 0.3,
-            rest_fraction: 0.08,
-            min_peak_m_s: 0.006,
-            min_component_fraction: 0.25,
+            moving_m_s: 0.008,
+            rest_m_s: 0.0025,
+            min_motion_m: 0.02,
             min_separation_secs: 0.2,
         }
     }
@@ -138,29 +136,30 @@ pub fn zero_velocity_crossings(
     if end <= start + 2 {
         return Vec::new();
     }
+    // Two channels: the translational speed |v| and the rotational speed |ρω|. Signed
+    // components would also cross zero in the middle of a turn whose axis misses the TCP.
+    let channel = |x: &[f64; 6], c: usize| {
+        let k = 3 * c;
+        (x[k] * x[k] + x[k + 1] * x[k + 1] + x[k + 2] * x[k + 2]).sqrt()
+    };
     let mut out = Vec::new();
-    let peaks: Vec<f64> = (0..6)
-        .map(|c| {
-            twist[start..end]
-                .iter()
-                .map(|x| x[c].abs())
-                .fold(0.0, f64::max)
-        })
-        .collect();
-    let largest = peaks.iter().copied().fold(0.0, f64::max);
-    for (c, &peak) in peaks.iter().enumerate() {
-        if peak < params.min_peak_m_s || peak < params.min_component_fraction * largest {
-            continue;
-        }
-        let (high, low) = (params.active_fraction * peak, params.rest_fraction * peak);
+    let dt = 1.0 / rate_hz.max(1e-9);
+    for c in 0..2 {
         let mut active = false;
+        let mut moved = 0.0;
         for (i, x) in twist[start..end].iter().enumerate() {
-            let v = x[c].abs();
-            if !active && v > high {
+            let v = channel(x, c);
+            if active {
+                moved += v * dt;
+            }
+            if !active && v > params.moving_m_s {
                 active = true;
-            } else if active && v < low {
+                moved = 0.0;
+            } else if active && v < params.rest_m_s {
                 active = false;
-                out.push(start + i);
+                if moved >= params.min_motion_m {
+                    out.push(start + i);
+                }
             }
         }
     }

@@ -113,6 +113,9 @@ pub struct SimCell {
     physics_warnings: i32,
     supervisor: SupervisorState,
     pending_fault: Option<SimFault>,
+    /// A load held in the hand whose weight the F/T tare removes (mass kg, centre of mass in
+    /// the TCP frame m), as Franka's configured load: set by `grasp_at_start`.
+    payload: Option<(f64, Vector3<f64>)>,
     /// Whether the first command ignored since the last stop was reported.
     ignored_reported: bool,
     /// Wall time of the last tick's control section (sense, supervise, control), ns. Deadline
@@ -203,6 +206,7 @@ impl SimCell {
             supervisor: SupervisorState::default(),
             pending_fault: None,
             ignored_reported: false,
+            payload: None,
             control_ns: 0,
             layout,
         };
@@ -359,6 +363,61 @@ impl SimCell {
                 reason: format!("pose out of reach (closest {err:.4} m away)"),
             });
         }
+        Ok(())
+    }
+
+    /// Starts an episode with `body` (a free body of the scene) held in the hand: placed at
+    /// `tcp_from_body` relative to the TCP, the fingers at `width_m` around it and commanded
+    /// closed, so that they grip it; its weight is tared from the F/T reading from then on (a
+    /// configured load). The paper's assumption of a part firmly grasped at start.
+    pub fn grasp_at_start(
+        &mut self,
+        body: &str,
+        tcp_from_body: &Isometry3<f64>,
+        width_m: f64,
+    ) -> Result<()> {
+        let bad = |reason: String| Error::InvalidCommand {
+            field: "grasped",
+            reason,
+        };
+        if !(0.0..=GRIPPER_MAX_OPENING_M).contains(&width_m) {
+            return Err(bad(format!(
+                "width {width_m} m is outside the gripper's 0–0.08 m"
+            )));
+        }
+        let m = self.data.model();
+        let id = m
+            .name_to_id(mujoco_rs::prelude::MjtObjBase::mjOBJ_BODY, body)
+            .ok_or_else(|| bad(format!("no body '{body}' in the scene")))?;
+        let jnt = m.body_jntadr()[id];
+        let free =
+            jnt >= 0 && m.jnt_type()[jnt as usize] == mujoco_rs::prelude::MjtJoint::mjJNT_FREE;
+        if !free {
+            return Err(bad(format!("body '{body}' has no free joint")));
+        }
+        let (qadr, dadr) = (
+            m.jnt_qposadr()[jnt as usize] as usize,
+            m.jnt_dofadr()[jnt as usize] as usize,
+        );
+        let pose = self.state.base_from_ee * tcp_from_body;
+        let t = pose.translation.vector;
+        let q = pose.rotation.quaternion();
+        let (f0, f1) = (self.layout.finger_qpos[0], self.layout.finger_qpos[1]);
+        {
+            let qpos = self.data.qpos_mut();
+            qpos[qadr..qadr + 7].copy_from_slice(&[t.x, t.y, t.z, q.w, q.i, q.j, q.k]);
+            qpos[f0] = 0.5 * width_m;
+            qpos[f1] = 0.5 * width_m;
+        }
+        self.data.qvel_mut()[dadr..dadr + 6].fill(0.0);
+        self.gripper_g = 0.0;
+        let mass = self.data.model().body_mass()[id];
+        let ipos = self.data.model().body_ipos()[id];
+        let com_tcp = tcp_from_body * nalgebra::Point3::new(ipos[0], ipos[1], ipos[2]);
+        self.payload = Some((mass, com_tcp.coords));
+        self.data.forward();
+        self.sense();
+        self.hold_here();
         Ok(())
     }
 
@@ -562,8 +621,16 @@ impl SimCell {
         // Statics of the hand subtree: F_parent + m·g + F_ext = 0 (torques about the site alike).
         let f_parent = ft_r * f_site;
         let t_parent = ft_r * t_site;
-        let f_ext = -f_parent - weight;
-        let t_ext_site = -t_parent - lever.cross(&weight);
+        let mut f_ext = -f_parent - weight;
+        let mut t_ext_site = -t_parent - lever.cross(&weight);
+        if let Some((m, com_tcp)) = self.payload {
+            // The configured load: its weight at its centre of mass is not the environment's.
+            let w = Vector3::new(g[0], g[1], g[2]) * m;
+            let com = Isometry3::from_parts(Translation3::new(tcp_p[0], tcp_p[1], tcp_p[2]), tcp_r)
+                * nalgebra::Point3::from(com_tcp);
+            f_ext += w;
+            t_ext_site += (com.coords - p_site).cross(&w);
+        }
         let p_tcp = s.base_from_ee.translation.vector;
         let t_ext_tcp = t_ext_site + (p_site - p_tcp).cross(&f_ext);
         s.wrench_base = [

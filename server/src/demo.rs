@@ -41,6 +41,11 @@ pub fn task_cell(task: &Task, variant: &Variant) -> anyhow::Result<SimCell> {
     if let Some(p) = task.file.initial.start_pose {
         cell.place_ee(&p.isometry())?;
     }
+    if let Some(g) = &task.file.initial.grasped {
+        cell.grasp_at_start(&g.body, &g.tcp_from_body.isometry(), g.width_m)?;
+        // Let the fingers settle on the part before anything is recorded.
+        crate::runner::run_headless(&mut cell, None, 300, None)?;
+    }
     Ok(cell)
 }
 

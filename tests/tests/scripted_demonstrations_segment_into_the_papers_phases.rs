@@ -1,6 +1,7 @@
 //! The scripted demonstrations, recorded through the kinesthetic teaching hand and read back
 //! like a person's, segment into the paper's phase counts for 10 seeds each: the drawer into
-//! three (grasp; push the handle down; pull).
+//! three (grasp; push the handle down; pull), the insertion puzzle into seven (approach; slide
+//! on the board; push down; turn; push down; turn; push down).
 
 use lfd::segmentation::SegmentLabel;
 use studio_server::segment::segment_recording;
@@ -47,6 +48,24 @@ fn the_drawer_demonstration_has_three_phases_for_ten_seeds() {
         assert!(
             stages.iter().all(|(_, ok)| *ok),
             "seed {seed}: the demonstration itself must open the drawer: {stages:?}"
+        );
+    }
+}
+
+#[test]
+fn the_puzzle_demonstration_has_seven_phases_for_ten_seeds() {
+    use SegmentLabel::{FreeSpace, InContact};
+    for (seed, labels, stages) in phases("insertion_puzzle", 0..10) {
+        assert_eq!(
+            labels,
+            [
+                FreeSpace, InContact, InContact, InContact, InContact, InContact, InContact
+            ],
+            "seed {seed}"
+        );
+        assert!(
+            stages.iter().all(|(_, ok)| *ok),
+            "seed {seed}: the demonstration itself must complete the puzzle: {stages:?}"
         );
     }
 }

@@ -38,8 +38,8 @@ pub enum Step {
     Gripper { g: f64, secs: f64 },
     /// Keep still for `secs`.
     Wait { secs: f64 },
-    /// Move along `dir` at `speed_m_s` until the environment pushes back with `force_n` (or
-    /// `max_m` is covered); then keep pressing with `force_n` along `dir`.
+    /// Move along `dir` at `speed_m_s` (not pressing meanwhile) until the environment pushes
+    /// back with `force_n` (or `max_m` is covered); then keep pressing with `force_n` along `dir`.
     PushUntilContact {
         dir: [f64; 3],
         speed_m_s: f64,
@@ -56,6 +56,24 @@ pub enum Step {
     },
     /// Stop pressing (the spring relaxes) over `secs`.
     Release { secs: f64 },
+    /// While pressing, move by up to `by_m` at `speed_m_s` until the hand gives way along the
+    /// press direction by `free_m` (a part sliding on a surface drops into a hole).
+    MoveUntilFree {
+        by_m: [f64; 3],
+        speed_m_s: f64,
+        free_m: f64,
+    },
+    /// Lean on the part with `force_n` along `dir` (ramped over `secs`), on top of any
+    /// pressing: a person keeping a part against the side of a hole while pushing it down.
+    /// `dir` is in the base frame, or with `in_tool_frame` in the hand's frame (it then turns
+    /// with the hand). Force 0 stops leaning.
+    Lean {
+        dir: [f64; 3],
+        force_n: f64,
+        secs: f64,
+        #[serde(default)]
+        in_tool_frame: bool,
+    },
 }
 
 impl Step {
@@ -117,6 +135,26 @@ impl Step {
                 pos("max_deg", *max_deg)?;
                 pos("free_m", *free_m)
             }
+            Step::MoveUntilFree {
+                by_m,
+                speed_m_s,
+                free_m,
+            } => {
+                dir_ok(by_m)?;
+                pos("speed_m_s", *speed_m_s)?;
+                pos("free_m", *free_m)
+            }
+            Step::Lean {
+                dir, force_n, secs, ..
+            } => {
+                dir_ok(dir)?;
+                pos("secs", *secs)?;
+                if force_n.is_finite() && *force_n >= 0.0 {
+                    Ok(())
+                } else {
+                    Err(format!("force_n must be ≥ 0, not {force_n}"))
+                }
+            }
         }
     }
 }
@@ -161,6 +199,11 @@ pub struct Demonstrator {
     press_dir: Vector3<f64>,
     press_n: f64,
     release_from_n: f64,
+    /// Leaning force, N (base frame, or the hand's frame when `lean_in_tool`).
+    lean: Vector3<f64>,
+    lean_in_tool: bool,
+    /// The leaning force when a `Lean` step began.
+    lean_from: Vector3<f64>,
     hand_stiffness_n_per_m: f64,
     jitter_m: f64,
     tremor: Vector3<f64>,
@@ -182,6 +225,9 @@ impl Demonstrator {
             press_dir: Vector3::zeros(),
             press_n: 0.0,
             release_from_n: 0.0,
+            lean: Vector3::zeros(),
+            lean_in_tool: false,
+            lean_from: Vector3::zeros(),
             hand_stiffness_n_per_m,
             jitter_m,
             tremor: Vector3::zeros(),
@@ -192,7 +238,13 @@ impl Demonstrator {
     }
 
     fn hand(&self, nominal: &Isometry3<f64>) -> Isometry3<f64> {
-        let offset = self.press_dir * (self.press_n / self.hand_stiffness_n_per_m) + self.tremor;
+        let lean = if self.lean_in_tool {
+            nominal.rotation * self.lean
+        } else {
+            self.lean
+        };
+        let offset =
+            (self.press_dir * self.press_n + lean) / self.hand_stiffness_n_per_m + self.tremor;
         Translation3::from(offset) * nominal
     }
 
@@ -251,8 +303,21 @@ impl Demonstrator {
                 max_m,
             } => {
                 let dir = Vector3::from(dir).normalize();
+                if t == 0.0 {
+                    // Move from where the arm is, without pressing ahead: the person presses
+                    // once the contact is felt.
+                    self.press_n = 0.0;
+                    let from = Isometry3::from_parts(
+                        Translation3::from(Self::tcp(state)),
+                        run.from.rotation,
+                    );
+                    if let Some(r) = self.running.as_mut() {
+                        r.from = from;
+                    }
+                }
+                let from = self.running.map_or(run.from, |r| r.from);
                 let travelled = (speed_m_s * t).min(max_m);
-                *nominal = Translation3::from(dir * travelled) * run.from;
+                *nominal = Translation3::from(dir * travelled) * from;
                 if Self::resisting_n(state, &dir) >= force_n {
                     // Contact: from here on, hold the arm where it is and press with force_n.
                     *nominal = Isometry3::from_parts(
@@ -290,6 +355,49 @@ impl Demonstrator {
                 } else {
                     false
                 }
+            }
+            Step::MoveUntilFree {
+                by_m,
+                speed_m_s,
+                free_m,
+            } => {
+                let total = Vector3::from(by_m);
+                let len = total.norm();
+                let travelled = (speed_m_s * t).min(len);
+                *nominal = Translation3::from(total * (travelled / len)) * run.from;
+                let gave_way = (Self::tcp(state) - run.tcp_start).dot(&self.press_dir);
+                if self.press_dir.norm() > 0.0 && gave_way >= free_m {
+                    *nominal = Isometry3::from_parts(
+                        Translation3::from(Self::tcp(state)),
+                        nominal.rotation,
+                    );
+                    true
+                } else if travelled >= len && t > len / speed_m_s + 1.0 {
+                    self.problem = Some(format!("did not give way within {len} m"));
+                    true
+                } else {
+                    false
+                }
+            }
+            Step::Lean {
+                dir,
+                force_n,
+                secs,
+                in_tool_frame,
+            } => {
+                if t == 0.0 {
+                    self.lean_from = if in_tool_frame == self.lean_in_tool {
+                        self.lean
+                    } else if in_tool_frame {
+                        nominal.rotation.inverse() * self.lean
+                    } else {
+                        nominal.rotation * self.lean
+                    };
+                    self.lean_in_tool = in_tool_frame;
+                }
+                let to = Vector3::from(dir).normalize() * force_n;
+                self.lean = self.lean_from.lerp(&to, smooth(t / secs));
+                t >= secs
             }
             Step::Release { secs } => {
                 if t == 0.0 {

@@ -35,6 +35,9 @@ pub struct Initial {
     /// Where the TCP starts (reached by inverse kinematics from `q`), base frame.
     #[serde(default)]
     pub start_pose: Option<StartPose>,
+    /// A part held in the hand at the start (the paper assumes a firm grasp).
+    #[serde(default)]
+    pub grasped: Option<Grasped>,
     /// Gripper opening g ∈ [0, 1].
     #[serde(default = "one")]
     pub gripper_g: f64,
@@ -42,6 +45,16 @@ pub struct Initial {
     /// 15°); 0 for no perturbation.
     #[serde(default)]
     pub start_rotation_deg: f64,
+}
+
+/// A part in the hand at the start: a free body of the scene, where it sits relative to the
+/// TCP (position m, roll-pitch-yaw degrees), and the finger opening around it, m.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Grasped {
+    pub body: String,
+    pub tcp_from_body: StartPose,
+    pub width_m: f64,
 }
 
 /// A pose in a task file: position in m, orientation as roll-pitch-yaw in degrees

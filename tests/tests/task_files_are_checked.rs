@@ -1,0 +1,161 @@
+//! Tasks are data: they load from any folder, and a bad task file gets an error that names the
+//! file and the line or field, without affecting the other tasks.
+
+use std::path::Path;
+
+use studio_server::tasks::{load_task, load_tasks};
+
+fn write_task(dir: &Path, name: &str, toml: &str) -> std::path::PathBuf {
+    let d = dir.join(name);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    std::fs::write(d.join("task.toml"), toml).expect("writable");
+    // Scenes refer to the robot by a relative path: give the folder one.
+    let scene = std::fs::read_to_string(studio_tests::scene("cell.xml")).expect("readable");
+    let robot = studio_tests::repo_root().join("assets/robot/panda.xml");
+    std::fs::write(
+        d.join("scene.xml"),
+        scene.replace("../robot/panda.xml", &robot.display().to_string()),
+    )
+    .expect("writable");
+    d
+}
+
+const GOOD: &str = r#"
+name = "reach"
+[initial]
+[[variants]]
+name = "only"
+scene = "scene.xml"
+success = [{ stage = "reached", joint = "joint1", min = -1.0 }]
+[demo]
+variant = "only"
+steps = [{ do = "move", by_m = [0.02, 0.0, 0.0], secs = 0.5 }]
+"#;
+
+#[test]
+fn the_shipped_tasks_load_and_a_new_folder_adds_a_task_without_code() {
+    let shipped: Vec<_> = load_tasks(&studio_tests::repo_root().join("assets/tasks"));
+    assert!(
+        shipped.iter().all(|t| t.is_ok()),
+        "{:?}",
+        shipped
+            .iter()
+            .filter_map(|t| t.as_ref().err())
+            .collect::<Vec<_>>()
+    );
+    let names: Vec<String> = shipped
+        .iter()
+        .flatten()
+        .map(|t| t.file.name.clone())
+        .collect();
+    assert_eq!(names, ["drawer", "insertion_puzzle"]);
+    let puzzle = shipped
+        .iter()
+        .flatten()
+        .find(|t| t.file.name == "insertion_puzzle")
+        .expect("there");
+    let variants: Vec<&str> = puzzle
+        .file
+        .variants
+        .iter()
+        .map(|v| v.name.as_str())
+        .collect();
+    assert_eq!(variants, ["orange", "green", "blue"]);
+    assert!(
+        puzzle.file.variants.iter().all(|v| v.success.len() == 2),
+        "insertion and completion stages"
+    );
+
+    let dir = tempfile::tempdir().expect("temp dir");
+    write_task(dir.path(), "reach", GOOD);
+    let loaded = load_tasks(dir.path());
+    assert_eq!(loaded.len(), 1);
+    assert_eq!(
+        loaded[0].as_ref().map(|t| t.file.name.as_str()).ok(),
+        Some("reach")
+    );
+}
+
+fn error_for(toml: &str) -> String {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let d = write_task(dir.path(), "bad", toml);
+    load_task(&d).expect_err("must be rejected").to_string()
+}
+
+#[test]
+fn an_unknown_key_is_named_with_its_line() {
+    let e = error_for(&GOOD.replace("[initial]", "[initial]\ncolour = \"red\""));
+    assert!(
+        e.contains("task.toml") && e.contains("colour") && e.contains("line"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_missing_scene_names_the_variant_and_the_file() {
+    let e = error_for(&GOOD.replace("scene = \"scene.xml\"", "scene = \"nowhere.xml\""));
+    assert!(
+        e.contains("variants[0].scene") && e.contains("nowhere.xml"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_variant_without_a_success_predicate_is_refused() {
+    let e = error_for(&GOOD.replace(
+        "success = [{ stage = \"reached\", joint = \"joint1\", min = -1.0 }]",
+        "success = []",
+    ));
+    assert!(
+        e.contains("variants[0].success") && e.contains("no success predicate"),
+        "{e}"
+    );
+    let e = error_for(&GOOD.replace(
+        "success = [{ stage = \"reached\", joint = \"joint1\", min = -1.0 }]",
+        "description = \"x\"",
+    ));
+    assert!(e.contains("success"), "{e}");
+}
+
+#[test]
+fn success_stages_must_name_what_the_scene_has() {
+    let e = error_for(&GOOD.replace("joint = \"joint1\"", "joint = \"hinge9\""));
+    assert!(
+        e.contains("variants[0].success[0]") && e.contains("hinge9"),
+        "{e}"
+    );
+    let e = error_for(&GOOD.replace("joint = \"joint1\", min = -1.0", "joint = \"joint1\""));
+    assert!(e.contains("min, max"), "{e}");
+}
+
+#[test]
+fn bad_profiles_demo_variants_and_steps_are_named() {
+    let e = error_for(&GOOD.replace("name = \"reach\"", "name = \"reach\"\nprofile = \"doors\""));
+    assert!(e.contains("profile") && e.contains("doors"), "{e}");
+    let e = error_for(&GOOD.replace("variant = \"only\"", "variant = \"other\""));
+    assert!(e.contains("demo.variant") && e.contains("other"), "{e}");
+    let e = error_for(&GOOD.replace("secs = 0.5", "secs = -1.0"));
+    assert!(e.contains("demo.steps[0]") && e.contains("secs"), "{e}");
+    let e = error_for(&GOOD.replace("do = \"move\"", "do = \"teleport\""));
+    assert!(e.contains("teleport"), "{e}");
+}
+
+#[test]
+fn one_bad_task_does_not_stop_the_others_from_loading() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    write_task(dir.path(), "a_good", GOOD);
+    write_task(
+        dir.path(),
+        "b_bad",
+        &GOOD.replace("[initial]", "[initial]\nbogus = 1"),
+    );
+    let loaded = load_tasks(dir.path());
+    assert_eq!(loaded.len(), 2);
+    assert!(loaded[0].is_ok());
+    assert!(
+        loaded[1]
+            .as_ref()
+            .err()
+            .is_some_and(|e| e.to_string().contains("b_bad"))
+    );
+}
