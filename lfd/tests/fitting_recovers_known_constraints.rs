@@ -4,21 +4,10 @@
 use lfd::fitting::{angular_displacement_rad, fit_line, fit_plane, fit_revolute};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-struct Noise(u64);
+struct Noise(lfd::synthetic::Noise);
 impl Noise {
-    fn gauss(&mut self) -> f64 {
-        let mut s = 0.0;
-        for _ in 0..12 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            s += ((self.0 >> 11) as f64) / ((1u64 << 53) as f64);
-        }
-        s - 6.0
-    }
     fn vec(&mut self, sigma: f64) -> Vector3<f64> {
-        Vector3::new(self.gauss(), self.gauss(), self.gauss()) * sigma
+        Vector3::new(self.0.gauss(), self.0.gauss(), self.0.gauss()) * sigma
     }
 }
 
@@ -35,7 +24,7 @@ const NOISE_M: f64 = 0.001;
 
 #[test]
 fn plane_normals_within_one_degree() {
-    let mut rng = Noise(11);
+    let mut rng = Noise(lfd::synthetic::Noise::new(11));
     for (i, n) in [
         Vector3::new(0.0, 0.0, 1.0),
         Vector3::new(0.3, -0.2, 0.9),
@@ -71,7 +60,7 @@ fn plane_normals_within_one_degree() {
 
 #[test]
 fn line_directions_within_one_degree_pointing_along_the_motion() {
-    let mut rng = Noise(12);
+    let mut rng = Noise(lfd::synthetic::Noise::new(12));
     for d in [
         Vector3::new(0.0, 0.0, -1.0),
         Vector3::new(-1.0, 0.1, 0.05),
@@ -96,7 +85,7 @@ fn line_directions_within_one_degree_pointing_along_the_motion() {
 
 #[test]
 fn revolute_axes_within_one_degree_and_two_millimetres() {
-    let mut rng = Noise(13);
+    let mut rng = Noise(lfd::synthetic::Noise::new(13));
     // A handle turning about a horizontal axis 10 cm from the grasp; a key turning about the
     // hand's own axis; a door-like axis off to the side.
     let cases = [

@@ -262,6 +262,24 @@ impl Demonstrator {
         state.base_from_ee.translation.vector
     }
 
+    /// Whether the hand gave way along the press direction by `free_m` since `run` began; if so
+    /// the nominal pose stops where the arm is (the person stops the motion).
+    fn gave_way(
+        &self,
+        state: &RobotState,
+        run: &Running,
+        free_m: f64,
+        nominal: &mut Isometry3<f64>,
+    ) -> bool {
+        let moved = (Self::tcp(state) - run.tcp_start).dot(&self.press_dir);
+        let free = self.press_dir.norm() > 0.0 && moved >= free_m;
+        if free {
+            *nominal =
+                Isometry3::from_parts(Translation3::from(Self::tcp(state)), nominal.rotation);
+        }
+        free
+    }
+
     /// Advances the program; returns false when it has ended.
     fn advance(
         &mut self,
@@ -342,12 +360,7 @@ impl Demonstrator {
             } => {
                 let angle = (speed_deg_s * t).min(max_deg).to_radians();
                 *nominal = turn(axis, &run.from, angle);
-                let gave_way = (Self::tcp(state) - run.tcp_start).dot(&self.press_dir);
-                if self.press_dir.norm() > 0.0 && gave_way >= free_m {
-                    *nominal = Isometry3::from_parts(
-                        Translation3::from(Self::tcp(state)),
-                        nominal.rotation,
-                    );
+                if self.gave_way(state, &run, free_m, nominal) {
                     true
                 } else if angle >= max_deg.to_radians() && t > max_deg / speed_deg_s + 1.0 {
                     self.problem = Some(format!("still blocked after turning {max_deg}°"));
@@ -365,12 +378,7 @@ impl Demonstrator {
                 let len = total.norm();
                 let travelled = (speed_m_s * t).min(len);
                 *nominal = Translation3::from(total * (travelled / len)) * run.from;
-                let gave_way = (Self::tcp(state) - run.tcp_start).dot(&self.press_dir);
-                if self.press_dir.norm() > 0.0 && gave_way >= free_m {
-                    *nominal = Isometry3::from_parts(
-                        Translation3::from(Self::tcp(state)),
-                        nominal.rotation,
-                    );
+                if self.gave_way(state, &run, free_m, nominal) {
                     true
                 } else if travelled >= len && t > len / speed_m_s + 1.0 {
                     self.problem = Some(format!("did not give way within {len} m"));
