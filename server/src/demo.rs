@@ -29,6 +29,25 @@ pub struct DemoSummary {
     pub stop: Option<String>,
 }
 
+/// The start pose of a task perturbed as its file declares: rotated by U(−r, r) about each of
+/// the base axes (about the TCP), r = `initial.start_rotation_deg`, drawn from `seed`.
+pub fn perturbed_start(task: &Task, seed: u64) -> Option<nalgebra::Isometry3<f64>> {
+    use rand::{Rng, SeedableRng};
+    let start = task.file.initial.start_pose?.isometry();
+    let r = task.file.initial.start_rotation_deg.to_radians();
+    if r == 0.0 {
+        return Some(start);
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut axis = || rng.random_range(-r..=r);
+    let (rx, ry, rz) = (axis(), axis(), axis());
+    let delta = nalgebra::UnitQuaternion::from_euler_angles(rx, ry, rz);
+    Some(nalgebra::Isometry3::from_parts(
+        start.translation,
+        delta * start.rotation,
+    ))
+}
+
 /// The cell a task variant starts in: its scene, profile and initial conditions (unperturbed).
 pub fn task_cell(task: &Task, variant: &Variant) -> anyhow::Result<SimCell> {
     let mut cfg = CellConfig::new(task.scene(variant));

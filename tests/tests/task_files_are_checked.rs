@@ -159,3 +159,42 @@ fn one_bad_task_does_not_stop_the_others_from_loading() {
             .is_some_and(|e| e.to_string().contains("b_bad"))
     );
 }
+
+#[test]
+fn start_poses_are_perturbed_within_the_declared_range_and_reproducibly() {
+    let t =
+        load_task(&studio_tests::repo_root().join("assets/tasks/insertion_puzzle")).expect("loads");
+    let nominal = t.file.initial.start_pose.expect("declared").isometry();
+    let limit = t.file.initial.start_rotation_deg.to_radians();
+    assert!(
+        (limit - 15f64.to_radians()).abs() < 1e-12,
+        "the paper's U(-15°, 15°)"
+    );
+    let mut largest = 0.0f64;
+    for seed in 0..200 {
+        let p = studio_server::demo::perturbed_start(&t, seed).expect("declared");
+        assert_eq!(
+            p.translation, nominal.translation,
+            "only the orientation is perturbed"
+        );
+        let (rx, ry, rz) = (p.rotation * nominal.rotation.inverse()).euler_angles();
+        for a in [rx, ry, rz] {
+            assert!(
+                a.abs() <= limit + 1e-9,
+                "seed {seed}: {:.2}°",
+                a.to_degrees()
+            );
+            largest = largest.max(a.abs());
+        }
+        assert_eq!(
+            Some(p),
+            studio_server::demo::perturbed_start(&t, seed),
+            "seeded"
+        );
+    }
+    assert!(
+        largest > 0.9 * limit,
+        "the range is used: {:.2}°",
+        largest.to_degrees()
+    );
+}
