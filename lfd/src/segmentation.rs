@@ -142,6 +142,10 @@ pub fn segment(demo: &Demonstration, params: &SegmentationParams) -> Segmentatio
     let mut last_f = 0.0;
     let mut last_g = 0.0;
     let mut rotations = Vec::with_capacity(n);
+    out.time_secs.reserve_exact(n);
+    out.positions_m.reserve_exact(n);
+    out.force_n.reserve_exact(n);
+    out.gripper_g.reserve_exact(n);
     for (i, w) in demo.waypoints.iter().enumerate() {
         let t = if w.time_secs.is_finite() && (i == 0 || w.time_secs >= last_t) {
             w.time_secs

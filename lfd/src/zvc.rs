@@ -64,34 +64,54 @@ pub fn twist(
     if n < 2 {
         return vec![[0.0; 6]; n];
     }
-    let mut raw = vec![[0.0; 6]; n];
-    for i in 1..n {
+    // The raw finite-difference twist, then a centred moving average over it.
+    let raw = |i: usize| -> [f64; 6] {
+        let i = i.max(1);
         let dt = (t[i] - t[i - 1]).max(1e-6);
-        let w = (r[i] * r[i - 1].inverse()).scaled_axis() * (rotation_length_m / dt);
-        raw[i] = [
+        // Rotation vector of the step: 2·vec(q) for the small angles between waypoints (exact
+        // to O(θ³), and no transcendental call per waypoint).
+        let q = (r[i] * r[i - 1].inverse()).into_inner();
+        let k = if q.w < 0.0 { -2.0 } else { 2.0 } * rotation_length_m / dt;
+        [
             (p[i][0] - p[i - 1][0]) / dt,
             (p[i][1] - p[i - 1][1]) / dt,
             (p[i][2] - p[i - 1][2]) / dt,
-            w.x,
-            w.y,
-            w.z,
-        ];
-    }
-    raw[0] = raw[1];
+            q.i * k,
+            q.j * k,
+            q.k * k,
+        ]
+    };
     let dt_mean = (t[n - 1] - t[0]) / (n - 1) as f64;
     let half = if dt_mean > 0.0 {
         (params.smoothing_secs / dt_mean).round() as usize
     } else {
         0
     };
-    let mut out = vec![[0.0; 6]; n];
-    for c in 0..6 {
-        let col: Vec<f64> = raw.iter().map(|x| x[c]).collect();
-        for (i, v) in moving_average(&col, half).into_iter().enumerate() {
-            out[i][c] = v;
-        }
-    }
-    out
+    // Running window sum over [a, b): each raw sample is computed when it enters and again
+    // when it leaves, so no intermediate array is needed.
+    let mut sum = [0.0; 6];
+    let (mut a, mut b) = (0usize, 0usize);
+    (0..n)
+        .map(|i| {
+            let (na, nb) = (i.saturating_sub(half), (i + half + 1).min(n));
+            while b < nb {
+                let x = raw(b);
+                for c in 0..6 {
+                    sum[c] += x[c];
+                }
+                b += 1;
+            }
+            while a < na {
+                let x = raw(a);
+                for c in 0..6 {
+                    sum[c] -= x[c];
+                }
+                a += 1;
+            }
+            let len = (b - a) as f64;
+            sum.map(|v| v / len)
+        })
+        .collect()
 }
 
 /// Speed `|v| + |ρω|` of a twist, m/s (for plots).
@@ -101,24 +121,6 @@ pub fn speed(twist: &[[f64; 6]]) -> Vec<f64> {
         .map(|x| {
             (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt()
                 + (x[3] * x[3] + x[4] * x[4] + x[5] * x[5]).sqrt()
-        })
-        .collect()
-}
-
-fn moving_average(x: &[f64], half: usize) -> Vec<f64> {
-    if half == 0 {
-        return x.to_vec();
-    }
-    let n = x.len();
-    let mut prefix = vec![0.0; n + 1];
-    for i in 0..n {
-        prefix[i + 1] = prefix[i] + x[i];
-    }
-    (0..n)
-        .map(|i| {
-            let a = i.saturating_sub(half);
-            let b = (i + half + 1).min(n);
-            (prefix[b] - prefix[a]) / (b - a) as f64
         })
         .collect()
 }
