@@ -6,6 +6,7 @@ pub mod error;
 pub mod fitting;
 pub mod initial_policy;
 pub mod policy_graph;
+pub mod prismatic_tracker;
 pub mod segmentation;
 pub mod synthetic;
 pub mod tvd;
