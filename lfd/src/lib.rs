@@ -7,6 +7,8 @@ pub mod fitting;
 pub mod initial_policy;
 pub mod policy_graph;
 pub mod prismatic_tracker;
+mod random;
+pub mod revolute_tracker;
 pub mod segmentation;
 pub mod synthetic;
 pub mod tvd;

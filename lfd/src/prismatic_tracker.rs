@@ -12,6 +12,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::random::gauss;
+
 /// Parameters of the prismatic tracker.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -65,13 +67,6 @@ pub fn direction(theta: f64, phi: f64) -> Vector3<f64> {
 pub fn spherical(u: &Vector3<f64>) -> (f64, f64) {
     let u = u.normalize();
     (u.z.clamp(-1.0, 1.0).acos(), u.y.atan2(u.x))
-}
-
-fn gauss(rng: &mut ChaCha8Rng) -> f64 {
-    // Box–Muller.
-    let u1: f64 = rng.random::<f64>().max(1e-300);
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
 impl PrismaticTracker {
