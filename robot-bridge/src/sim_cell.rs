@@ -421,6 +421,35 @@ impl SimCell {
         Ok(())
     }
 
+    /// Moves a mocap body (a fixture such as a board or a cabinet) to `base_from_body`, for
+    /// setting up an episode. Errors when the body is not a mocap body.
+    pub fn set_fixture_pose(&mut self, body: &str, base_from_body: &Isometry3<f64>) -> Result<()> {
+        let bad = |reason: String| Error::InvalidCommand {
+            field: "fixture",
+            reason,
+        };
+        if !crate::math::pose_is_finite(base_from_body) {
+            return Err(bad("pose must be finite".into()));
+        }
+        let m = self.data.model();
+        let id = m
+            .name_to_id(mujoco_rs::prelude::MjtObjBase::mjOBJ_BODY, body)
+            .ok_or_else(|| bad(format!("no body '{body}' in the scene")))?;
+        let mocap = m.body_mocapid()[id];
+        if mocap < 0 {
+            return Err(bad(format!(
+                "body '{body}' is not a mocap body (mocap=\"true\")"
+            )));
+        }
+        let t = base_from_body.translation.vector;
+        let q = base_from_body.rotation.quaternion();
+        self.data.mocap_pos_mut()[mocap as usize] = [t.x, t.y, t.z];
+        self.data.mocap_quat_mut()[mocap as usize] = [q.w, q.i, q.j, q.k];
+        self.data.forward();
+        self.sense();
+        Ok(())
+    }
+
     /// Ground truth for diagnosing scenes, never for policies: the active contacts as
     /// (geom, geom, normal force N), named where the geoms have names (else `body/#id`).
     pub fn ground_truth_contacts(&self) -> Vec<(String, String, f64)> {

@@ -48,6 +48,47 @@ pub fn perturbed_start(task: &Task, seed: u64) -> Option<nalgebra::Isometry3<f64
     ))
 }
 
+/// Moves the task's fixtures by the perturbation drawn from `seed` (see `FixtureOffset`).
+/// Returns the shift applied (a rigid transform in the base frame).
+pub fn perturb_fixtures(
+    task: &Task,
+    cell: &mut SimCell,
+    seed: u64,
+) -> anyhow::Result<nalgebra::Isometry3<f64>> {
+    use rand::{Rng, SeedableRng};
+    let Some(f) = &task.file.initial.fixture_offset else {
+        return Ok(nalgebra::Isometry3::identity());
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_f1c7);
+    let xy = f.xy_m;
+    let yaw = f.yaw_deg.to_radians();
+    let (dx, dy) = if xy > 0.0 {
+        (rng.random_range(-xy..=xy), rng.random_range(-xy..=xy))
+    } else {
+        (0.0, 0.0)
+    };
+    let dyaw = if yaw > 0.0 {
+        rng.random_range(-yaw..=yaw)
+    } else {
+        0.0
+    };
+    let pivot = cell
+        .ground_truth_body_pose(&f.bodies[0])
+        .ok_or_else(|| anyhow::anyhow!("no fixture body '{}'", f.bodies[0]))?
+        .translation
+        .vector;
+    let shift = nalgebra::Translation3::new(pivot.x + dx, pivot.y + dy, pivot.z)
+        * nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, dyaw)
+        * nalgebra::Translation3::from(-pivot);
+    for b in &f.bodies {
+        let pose = cell
+            .ground_truth_body_pose(b)
+            .ok_or_else(|| anyhow::anyhow!("no fixture body '{b}'"))?;
+        cell.set_fixture_pose(b, &(shift * pose))?;
+    }
+    Ok(shift)
+}
+
 /// The cell a task variant starts in: its scene, profile and initial conditions (unperturbed).
 pub fn task_cell(task: &Task, variant: &Variant) -> anyhow::Result<SimCell> {
     let mut cfg = CellConfig::new(task.scene(variant));

@@ -198,3 +198,55 @@ fn start_poses_are_perturbed_within_the_declared_range_and_reproducibly() {
         largest.to_degrees()
     );
 }
+
+#[test]
+fn fixtures_move_together_within_the_declared_range() {
+    let t = load_task(&studio_tests::repo_root().join("assets/tasks/drawer")).expect("loads");
+    let f = t
+        .file
+        .initial
+        .fixture_offset
+        .clone()
+        .expect("the drawer declares one");
+    let v = t.variant("silver").expect("variant");
+    let mut moved = 0.0f64;
+    for seed in 0..5 {
+        let mut cell = studio_server::demo::task_cell(&t, v).expect("cell");
+        let before: Vec<_> = f
+            .bodies
+            .iter()
+            .map(|b| cell.ground_truth_body_pose(b).expect("body"))
+            .collect();
+        let handle_before = cell.ground_truth_body_pose("handle").expect("child body");
+        let shift = studio_server::demo::perturb_fixtures(&t, &mut cell, seed).expect("applies");
+        for (b, p0) in f.bodies.iter().zip(&before) {
+            let p1 = cell.ground_truth_body_pose(b).expect("body");
+            let expect = shift * p0;
+            assert!(
+                (p1.translation.vector - expect.translation.vector).norm() < 1e-9,
+                "{b} moves with the shift"
+            );
+        }
+        // The drawer and its handle are children of the cabinet: they come along.
+        let handle = cell.ground_truth_body_pose("handle").expect("child body");
+        assert!(
+            (handle.translation.vector - (shift * handle_before).translation.vector).norm() < 1e-6
+        );
+        let (_, _, yaw) = shift.rotation.euler_angles();
+        assert!(yaw.abs() <= f.yaw_deg.to_radians() + 1e-12);
+        let d = cell
+            .ground_truth_body_pose(&f.bodies[0])
+            .expect("body")
+            .translation
+            .vector
+            - before[0].translation.vector;
+        assert!(d.x.abs() <= f.xy_m + 1e-12 && d.y.abs() <= f.xy_m + 1e-12 && d.z.abs() < 1e-12);
+        moved = moved.max(d.norm());
+    }
+    assert!(moved > 0.005, "the offsets are used");
+    let e = error_for(&GOOD.replace(
+        "[initial]",
+        "[initial]\nfixture_offset = { bodies = [\"nothing\"], xy_m = 0.01 }",
+    ));
+    assert!(e.contains("nothing"), "{e}");
+}

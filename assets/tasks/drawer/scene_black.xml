@@ -9,6 +9,9 @@
     <light pos="0.5 -0.8 2.0" dir="-0.2 0.5 -1" diffuse="0.8 0.8 0.8"/>
     <geom name="table" class="world" type="box" size="0.8 0.6 0.02" pos="0.3 0 -0.02"/>
     <!-- The catch: the bolt (at x 0.735–0.745 when closed) hooks behind it. -->
-    <geom name="catch" class="latch" type="box" size="0.004 0.015 0.01912" pos="0.726 0.17 0.30912"/>
+    <!-- On a mocap body of its own, moved with the cabinet when the task perturbs it. -->
+    <body name="catch_mount" pos="0.85 0 0" mocap="true">
+      <geom name="catch" class="latch" type="box" size="0.004 0.015 0.01912" pos="-0.124 0.17 0.30912"/>
+    </body>
   </worldbody>
 </mujoco>

@@ -82,7 +82,8 @@ def scene(name, gap1, gap2, d1, spacing):
   <worldbody>
     <light pos="0.5 -0.8 2.0" dir="-0.2 0.5 -1" diffuse="0.8 0.8 0.8"/>
     <geom name="table" class="world" type="box" size="0.8 0.6 0.02" pos="0.3 0 -0.02"/>
-    <body name="board" pos="{BOARD_XY[0]} {BOARD_XY[1]} {BOARD_TOP_Z}" euler="0 0 {yaw:.6f}">
+    <!-- A mocap body, so that a task can perturb where the board stands. -->
+    <body name="board" pos="{BOARD_XY[0]} {BOARD_XY[1]} {BOARD_TOP_Z}" euler="0 0 {yaw:.6f}" mocap="true">
 {chr(10).join(plate + walls + ledges)}
     </body>
     <!-- The part, grasped at the start (the task places it in the hand): a shaft with a lug

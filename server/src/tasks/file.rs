@@ -38,6 +38,9 @@ pub struct Initial {
     /// A part held in the hand at the start (the paper assumes a firm grasp).
     #[serde(default)]
     pub grasped: Option<Grasped>,
+    /// Where the fixtures may stand: a rigid shift of the listed mocap bodies together.
+    #[serde(default)]
+    pub fixture_offset: Option<FixtureOffset>,
     /// Gripper opening g ∈ [0, 1].
     #[serde(default = "one")]
     pub gripper_g: f64,
@@ -55,6 +58,19 @@ pub struct Grasped {
     pub body: String,
     pub tcp_from_body: StartPose,
     pub width_m: f64,
+}
+
+/// The perturbation of the fixtures' pose: the listed mocap bodies move together by
+/// U(−xy_m, xy_m) along x and y and turn by U(−yaw_deg, yaw_deg) about the vertical through
+/// the first one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FixtureOffset {
+    pub bodies: Vec<String>,
+    #[serde(default)]
+    pub xy_m: f64,
+    #[serde(default)]
+    pub yaw_deg: f64,
 }
 
 /// A pose in a task file: position in m, orientation as roll-pitch-yaw in degrees
@@ -222,6 +238,16 @@ pub fn load_task(dir: &Path) -> Result<Task, TaskError> {
         let scene = dir.join(&v.scene);
         let model = robot_bridge::scene::inspect(&scene)
             .map_err(|e| field(format!("variants[{i}].scene"), e.to_string()))?;
+        if let Some(f) = &file.initial.fixture_offset {
+            for b in &f.bodies {
+                if !model.has_body(b) {
+                    return Err(field(
+                        format!("variants[{i}].scene"),
+                        format!("has no fixture body '{b}'"),
+                    ));
+                }
+            }
+        }
         for (k, stage) in v.success.iter().enumerate() {
             stage
                 .check_against(&model)
