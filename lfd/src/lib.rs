@@ -6,11 +6,13 @@ pub mod error;
 pub mod fitting;
 pub mod initial_policy;
 pub mod policy_graph;
+pub mod primitive;
 pub mod prismatic_tracker;
 mod random;
 pub mod revolute_tracker;
 pub mod segmentation;
 pub mod synthetic;
+pub mod translation_primitive;
 pub mod tvd;
 pub mod zvc;
 

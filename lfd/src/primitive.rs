@@ -1,0 +1,75 @@
+//! The interface of EC primitives (paper Sec. IV-B, V-B): sans-IO state machines stepped by the
+//! executor at the supervisory rate. A primitive reads an [`Observation`] (what the robot
+//! senses, never simulator ground truth; time arrives inside it) and returns a [`Step`]: the
+//! compliant-controller setpoint to hold until the next step, and, when it ends, the event
+//! that ended it.
+
+use nalgebra::Isometry3;
+use serde::{Deserialize, Serialize};
+
+use crate::policy_graph::TransitionEvent;
+
+/// What a primitive sees at one step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Observation {
+    /// Robot time, s.
+    pub time_secs: f64,
+    /// End-effector pose, base frame.
+    pub base_from_ee: Isometry3<f64>,
+    /// External wrench on the end-effector `[f τ]`, EE frame, N and N·m.
+    pub wrench_ee: [f64; 6],
+    /// The same wrench in the base frame.
+    pub wrench_base: [f64; 6],
+    /// Gripper opening g ∈ [0, 1].
+    pub gripper_g: f64,
+}
+
+/// The controller gains a primitive asks for: diagonal stiffness and damping (EE frame), the
+/// twist limit `V_m` and the wrench limit `F_m` (paper Table I; six-vectors `[x y z rx ry rz]`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Compliance {
+    pub stiffness: [f64; 6],
+    pub damping: [f64; 6],
+    pub twist_limit: [f64; 6],
+    pub wrench_limit: [f64; 6],
+}
+
+impl Compliance {
+    /// Table I: `K_p`, `K_d`, `V_m`, `F_m` for every primitive but translation.
+    pub const TABLE_I: Compliance = Compliance {
+        stiffness: [1000.0, 1000.0, 1000.0, 200.0, 200.0, 200.0],
+        damping: [10.0, 10.0, 10.0, 5.0, 5.0, 5.0],
+        twist_limit: [0.03, 0.03, 0.03, 0.3, 0.3, 0.3],
+        wrench_limit: [5.0, 5.0, 5.0, 2.0, 2.0, 2.0],
+    };
+
+    /// Table I with `K_p,trans`: translational stiffness only, for the translation primitive.
+    pub const TABLE_I_TRANSLATION: Compliance = Compliance {
+        stiffness: [500.0, 500.0, 500.0, 0.0, 0.0, 0.0],
+        ..Compliance::TABLE_I
+    };
+}
+
+/// A setpoint for the compliant controller.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Setpoint {
+    /// Goal pose `T_BG`, base frame.
+    pub base_from_goal: Isometry3<f64>,
+    pub compliance: Compliance,
+    /// Gripper target g ∈ [0, 1], when the primitive commands the gripper.
+    pub gripper_g: Option<f64>,
+}
+
+/// The result of one step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Step {
+    pub setpoint: Setpoint,
+    /// Set when the primitive has ended, with the event that ended it.
+    pub event: Option<TransitionEvent>,
+}
+
+/// An EC primitive.
+pub trait Primitive {
+    /// One step at the supervisory rate.
+    fn step(&mut self, obs: &Observation) -> Step;
+}

@@ -1,0 +1,236 @@
+//! The translation primitive (paper Sec. V-B): follows a prismatic constraint with the
+//! prismatic tracker. Every sampling period it moves compliantly along a direction sampled
+//! from the tracker (goal `step_m` ahead, translational stiffness only), then updates the
+//! tracker with the motion observed. It ends with **making-contact** after `mce_attempts`
+//! samples without an update (the motion is blocked), and with **breaking-contact** when the
+//! hand moves more than `bce_m` across the tracked direction within a few samples (the
+//! constraint gave way; slow drift while the tracker converges stays under it).
+
+use nalgebra::{Isometry3, Translation3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::policy_graph::TransitionEvent;
+use crate::primitive::{Compliance, Observation, Primitive, Setpoint, Step};
+use crate::prismatic_tracker::{PrismaticConfig, PrismaticTracker};
+
+/// Parameters of the translation primitive (defaults: the paper's Table I).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TranslationConfig {
+    /// How far ahead of the hand the goal is placed along the sampled direction, m.
+    pub step_m: f64,
+    /// How long each sampled motion runs before the tracker is updated, s.
+    pub sample_period_secs: f64,
+    /// Samples without an update that end the primitive with making-contact (Table I: 30).
+    pub mce_attempts: usize,
+    /// Motion across the tracked direction (over recent samples) that ends it with
+    /// breaking-contact, m (Table I's BCE, 0.8 cm).
+    pub bce_m: f64,
+    pub tracker: PrismaticConfig,
+    pub compliance: Compliance,
+}
+
+impl Default for TranslationConfig {
+    fn default() -> Self {
+        TranslationConfig {
+            step_m: 0.01,
+            sample_period_secs: 0.2,
+            mce_attempts: 30,
+            bce_m: 0.008,
+            tracker: PrismaticConfig::default(),
+            compliance: Compliance::TABLE_I_TRANSLATION,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Running {
+    tracker: PrismaticTracker,
+    sample_started_secs: f64,
+    sample_from: Vector3<f64>,
+    goal: Isometry3<f64>,
+    /// Motion across the tracked direction, accumulated over recent samples with a decay of
+    /// 0.7 per sample, m.
+    across_m: f64,
+}
+
+/// The translation primitive's state.
+#[derive(Debug, Clone)]
+pub struct TranslationPrimitive {
+    config: TranslationConfig,
+    initial_direction: Vector3<f64>,
+    seed: u64,
+    running: Option<Running>,
+    ended: Option<TransitionEvent>,
+}
+
+impl TranslationPrimitive {
+    /// A translation primitive initialised from the fitted line direction.
+    pub fn new(config: TranslationConfig, initial_direction: Vector3<f64>, seed: u64) -> Self {
+        TranslationPrimitive {
+            config,
+            initial_direction,
+            seed,
+            running: None,
+            ended: None,
+        }
+    }
+
+    /// The tracker's current direction estimate, once running.
+    pub fn direction_estimate(&self) -> Option<Vector3<f64>> {
+        self.running.as_ref().map(|r| r.tracker.estimate())
+    }
+
+    fn goal_along(&self, obs: &Observation, u: &Vector3<f64>) -> Isometry3<f64> {
+        Translation3::from(u * self.config.step_m) * obs.base_from_ee
+    }
+}
+
+impl Primitive for TranslationPrimitive {
+    fn step(&mut self, obs: &Observation) -> Step {
+        let p = obs.base_from_ee.translation.vector;
+        if self.running.is_none() {
+            let mut tracker =
+                PrismaticTracker::new(self.config.tracker, &self.initial_direction, self.seed);
+            tracker.predict();
+            let u = tracker.sample();
+            let goal = self.goal_along(obs, &u);
+            self.running = Some(Running {
+                tracker,
+                sample_started_secs: obs.time_secs,
+                sample_from: p,
+                goal,
+                across_m: 0.0,
+            });
+        }
+        let period = self.config.sample_period_secs;
+        let (mce, bce) = (self.config.mce_attempts, self.config.bce_m);
+        let mut next_goal = None;
+        if let Some(r) = self.running.as_mut()
+            && self.ended.is_none()
+            && obs.time_secs - r.sample_started_secs >= period
+        {
+            let m = p - r.sample_from;
+            let u = r.tracker.estimate();
+            r.across_m = 0.7 * r.across_m + (m - u * m.dot(&u)).norm();
+            r.tracker.update(&m);
+            if r.across_m > bce {
+                self.ended = Some(TransitionEvent::BreakingContact);
+            } else if r.tracker.attempts_without_update >= mce {
+                self.ended = Some(TransitionEvent::MakingContact);
+            } else {
+                r.tracker.predict();
+                next_goal = Some(r.tracker.sample());
+                r.sample_started_secs = obs.time_secs;
+                r.sample_from = p;
+            }
+        }
+        if let Some(u) = next_goal {
+            let goal = self.goal_along(obs, &u);
+            if let Some(r) = self.running.as_mut() {
+                r.goal = goal;
+            }
+        }
+        let goal = match (self.ended, &self.running) {
+            // Ended: hold where the hand is.
+            (Some(_), _) | (None, None) => obs.base_from_ee,
+            (None, Some(r)) => r.goal,
+        };
+        Step {
+            setpoint: Setpoint {
+                base_from_goal: goal,
+                compliance: self.config.compliance,
+                gripper_g: None,
+            },
+            event: self.ended,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::UnitQuaternion;
+
+    /// A hand on a rail along `axis`, `length_m` long: each 10 ms it moves towards the goal's
+    /// projection on the rail at up to 3 cm/s (the compliant controller following the
+    /// constraint), and stops at the rail's ends.
+    fn rail(
+        axis: Vector3<f64>,
+        length_m: f64,
+        mut prim: TranslationPrimitive,
+    ) -> (Vec<Option<TransitionEvent>>, f64, TranslationPrimitive) {
+        let start =
+            Isometry3::from_parts(Translation3::new(0.5, 0.0, 0.3), UnitQuaternion::identity());
+        let mut s = 0.0f64;
+        let mut events = Vec::new();
+        for k in 0..20_000 {
+            let pose = Translation3::from(axis * s) * start;
+            let obs = Observation {
+                time_secs: k as f64 * 0.01,
+                base_from_ee: pose,
+                wrench_ee: [0.0; 6],
+                wrench_base: [0.0; 6],
+                gripper_g: 0.0,
+            };
+            let step = prim.step(&obs);
+            events.push(step.event);
+            if step.event.is_some() {
+                break;
+            }
+            let want = (step.setpoint.base_from_goal.translation.vector - pose.translation.vector)
+                .dot(&axis);
+            s = (s + want.clamp(-0.0003, 0.0003)).clamp(0.0, length_m);
+        }
+        (events, s, prim)
+    }
+
+    #[test]
+    fn follows_a_rail_twenty_degrees_off_its_fit_and_ends_with_making_contact_at_the_stop() {
+        let axis = Vector3::new(-1.0, 0.2, -0.1).normalize();
+        let perp = axis.cross(&Vector3::z()).normalize();
+        let guess = UnitQuaternion::from_scaled_axis(perp * 20f64.to_radians()) * axis;
+        let prim = TranslationPrimitive::new(TranslationConfig::default(), guess, 4);
+        let (events, s, prim) = rail(axis, 0.15, prim);
+        assert_eq!(
+            events.last().copied().flatten(),
+            Some(TransitionEvent::MakingContact)
+        );
+        assert!(s > 0.149, "travelled {s:.3} m of the 0.15 m rail");
+        let est = prim.direction_estimate().expect("ran");
+        let err = est.dot(&axis).clamp(-1.0, 1.0).acos().to_degrees();
+        assert!(err < 5.0, "direction still {err:.1}° off");
+    }
+
+    #[test]
+    fn a_motion_across_the_line_ends_with_breaking_contact() {
+        let mut prim = TranslationPrimitive::new(TranslationConfig::default(), Vector3::x(), 1);
+        let mut ended = None;
+        for k in 0..400 {
+            // The hand first slides along x, then the constraint gives way and it drops in z.
+            let t = k as f64 * 0.01;
+            let p = if t < 1.0 {
+                Vector3::new(0.01 * t, 0.0, 0.0)
+            } else {
+                Vector3::new(0.01, 0.0, -0.02 * (t - 1.0))
+            };
+            let obs = Observation {
+                time_secs: t,
+                base_from_ee: Isometry3::from_parts(
+                    Translation3::from(p),
+                    UnitQuaternion::identity(),
+                ),
+                wrench_ee: [0.0; 6],
+                wrench_base: [0.0; 6],
+                gripper_g: 0.0,
+            };
+            if let Some(e) = prim.step(&obs).event {
+                ended = Some((e, t));
+                break;
+            }
+        }
+        let (e, t) = ended.expect("ended");
+        assert_eq!(e, TransitionEvent::BreakingContact);
+        assert!(t > 1.3 && t < 2.0, "at {t}");
+    }
+}
