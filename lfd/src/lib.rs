@@ -10,6 +10,7 @@ pub mod primitive;
 pub mod prismatic_tracker;
 mod random;
 pub mod revolute_tracker;
+pub mod rotation_primitive;
 pub mod segmentation;
 pub mod synthetic;
 pub mod translation_primitive;
