@@ -1,6 +1,6 @@
 //! The rotation primitive (paper Sec. V-B): follows a revolute constraint with the revolute
 //! tracker. Every sampling period it samples an axis from the EKF belief and commands the pose
-//! turned `step_rad` beyond the estimated angle about it (`T = Rot(û, p, q) · T_init`, full
+//! turned a step further (at most a few steps beyond the estimated angle) about it (`T = Rot(û, p, q) · T_init`, full
 //! Table I stiffness), then updates the belief from the observed pose. It ends with
 //! **making-contact** after `mce_attempts` samples without an update, and with
 //! **breaking-contact** when the hand moves more than `bce_m` away from where the revolute
@@ -18,8 +18,10 @@ use crate::revolute_tracker::{RevoluteConfig, RevoluteTracker, turned};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RotationConfig {
-    /// How far beyond the estimated angle the goal is placed, rad.
+    /// How far the commanded angle advances per sample, rad.
     pub step_rad: f64,
+    /// How many steps the command may run ahead of the estimated angle.
+    pub max_lead_steps: f64,
     /// Turning direction: +1 or −1 about the fitted axis.
     pub direction: f64,
     /// How long each sampled motion runs before the belief is updated, s.
@@ -38,6 +40,7 @@ impl Default for RotationConfig {
     fn default() -> Self {
         RotationConfig {
             step_rad: 0.06,
+            max_lead_steps: 3.0,
             direction: 1.0,
             sample_period_secs: 0.2,
             mce_attempts: 30,
@@ -133,7 +136,11 @@ impl Primitive for RotationPrimitive {
                 self.ended = Some(TransitionEvent::MakingContact);
             } else {
                 let (su, sp) = if c.adapt { r.tracker.sample() } else { (u, p) };
-                r.q_cmd = q_now + c.direction * c.step_rad;
+                // Keep pushing: the command advances every sample, up to `max_lead_steps` ahead
+                // of the belief, so a blocked start still moves the hand enough to be learnt.
+                let lead = c.max_lead_steps * c.step_rad;
+                let ahead = (r.q_cmd + c.direction * c.step_rad - q_now) * c.direction;
+                r.q_cmd = q_now + c.direction * ahead.min(lead);
                 r.goal = turned(&r.base_from_init, &su, &sp, r.q_cmd);
             }
         }

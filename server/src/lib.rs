@@ -8,6 +8,7 @@ pub mod demo;
 pub mod experiments;
 pub mod paths;
 pub mod plot;
+pub mod primitive_source;
 pub mod record;
 pub mod recording;
 pub mod runner;

@@ -1,0 +1,94 @@
+//! The adapter between the teaching core and the robot: runs an `lfd` primitive as a
+//! `robot_bridge::SetpointSource`, converting the robot's state into an observation and the
+//! primitive's step into a compliant-controller setpoint. The one place where the two
+//! vocabularies meet (DESIGN.md).
+
+use lfd::policy_graph::TransitionEvent;
+use lfd::primitive::{Compliance, Observation, Primitive, Step};
+use robot_bridge::{Command, Flow, Gains, RobotState, Setpoint, SetpointSource};
+
+/// What the robot senses, as a primitive's observation.
+pub fn observation(state: &RobotState) -> Observation {
+    Observation {
+        time_secs: state.time_secs,
+        base_from_ee: state.base_from_ee,
+        wrench_ee: state.wrench_ee,
+        wrench_base: state.wrench_base,
+        gripper_g: state.gripper.g,
+    }
+}
+
+/// A primitive's compliance as controller gains.
+pub fn gains(c: &Compliance) -> Gains {
+    Gains {
+        stiffness: c.stiffness,
+        damping: c.damping,
+        twist_limit: c.twist_limit,
+        wrench_limit: c.wrench_limit,
+    }
+}
+
+/// Runs one primitive until it reports its ending event (then holds) or `max_secs` pass.
+#[derive(Debug)]
+pub struct PrimitiveSource<P> {
+    pub primitive: P,
+    /// The event that ended the primitive, once it has.
+    pub ended: Option<TransitionEvent>,
+    /// Why the run stopped early (the robot refused a command), if it did.
+    pub problem: Option<String>,
+    started_secs: Option<f64>,
+    max_secs: f64,
+    last_step: Option<Step>,
+}
+
+impl<P: Primitive> PrimitiveSource<P> {
+    pub fn new(primitive: P, max_secs: f64) -> Self {
+        PrimitiveSource {
+            primitive,
+            ended: None,
+            problem: None,
+            started_secs: None,
+            max_secs,
+            last_step: None,
+        }
+    }
+
+    /// The last step the primitive returned.
+    pub fn last_step(&self) -> Option<&Step> {
+        self.last_step.as_ref()
+    }
+}
+
+impl<P: Primitive> SetpointSource for PrimitiveSource<P> {
+    fn poll(
+        &mut self,
+        state: &RobotState,
+        send: &mut dyn FnMut(Command) -> robot_bridge::Result<()>,
+    ) -> Flow {
+        let t0 = *self.started_secs.get_or_insert(state.time_secs);
+        if self.ended.is_some() || state.time_secs - t0 > self.max_secs {
+            let _ = send(Command::Hold);
+            return Flow::Finished;
+        }
+        let step = self.primitive.step(&observation(state));
+        self.last_step = Some(step);
+        let sp = Setpoint {
+            base_from_goal: step.setpoint.base_from_goal,
+            gains: gains(&step.setpoint.compliance),
+        };
+        if let Err(e) = send(Command::Setpoint(sp)) {
+            self.problem = Some(e.to_string());
+            return Flow::Finished;
+        }
+        if let Some(g) = step.setpoint.gripper_g
+            && let Err(e) = send(Command::Gripper { g })
+        {
+            self.problem = Some(e.to_string());
+            return Flow::Finished;
+        }
+        if let Some(e) = step.event {
+            self.ended = Some(e);
+        }
+        Flow::Continue
+    }
+}
