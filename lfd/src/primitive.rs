@@ -68,6 +68,30 @@ pub struct Step {
     pub event: Option<TransitionEvent>,
 }
 
+impl Step {
+    /// The step of a primitive that heads for `goal` with `compliance` while running, and
+    /// holds the observed pose once it has ended (or before it has a goal).
+    pub fn toward(
+        obs: &Observation,
+        goal: Option<Isometry3<f64>>,
+        compliance: Compliance,
+        event: Option<TransitionEvent>,
+    ) -> Step {
+        let base_from_goal = match (event, goal) {
+            (None, Some(g)) => g,
+            _ => obs.base_from_ee,
+        };
+        Step {
+            setpoint: Setpoint {
+                base_from_goal,
+                compliance,
+                gripper_g: None,
+            },
+            event,
+        }
+    }
+}
+
 /// An EC primitive.
 pub trait Primitive {
     /// One step at the supervisory rate.

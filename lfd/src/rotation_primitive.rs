@@ -11,7 +11,7 @@ use nalgebra::{Isometry3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::policy_graph::TransitionEvent;
-use crate::primitive::{Compliance, Observation, Primitive, Setpoint, Step};
+use crate::primitive::{Compliance, Observation, Primitive, Step};
 use crate::revolute_tracker::{RevoluteConfig, RevoluteTracker, turned};
 
 /// Parameters of the rotation primitive (defaults: the paper's Table I).
@@ -144,18 +144,12 @@ impl Primitive for RotationPrimitive {
                 r.goal = turned(&r.base_from_init, &su, &sp, r.q_cmd);
             }
         }
-        let goal = match (self.ended, &self.running) {
-            (Some(_), _) | (None, None) => obs.base_from_ee,
-            (None, Some(r)) => r.goal,
-        };
-        Step {
-            setpoint: Setpoint {
-                base_from_goal: goal,
-                compliance: c.compliance,
-                gripper_g: None,
-            },
-            event: self.ended,
-        }
+        Step::toward(
+            obs,
+            self.running.as_ref().map(|r| r.goal),
+            c.compliance,
+            self.ended,
+        )
     }
 }
 

@@ -10,7 +10,7 @@ use nalgebra::{Isometry3, Translation3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::policy_graph::TransitionEvent;
-use crate::primitive::{Compliance, Observation, Primitive, Setpoint, Step};
+use crate::primitive::{Compliance, Observation, Primitive, Step};
 use crate::prismatic_tracker::{PrismaticConfig, PrismaticTracker};
 
 /// Parameters of the translation primitive (defaults: the paper's Table I).
@@ -131,19 +131,12 @@ impl Primitive for TranslationPrimitive {
                 r.goal = goal;
             }
         }
-        let goal = match (self.ended, &self.running) {
-            // Ended: hold where the hand is.
-            (Some(_), _) | (None, None) => obs.base_from_ee,
-            (None, Some(r)) => r.goal,
-        };
-        Step {
-            setpoint: Setpoint {
-                base_from_goal: goal,
-                compliance: self.config.compliance,
-                gripper_g: None,
-            },
-            event: self.ended,
-        }
+        Step::toward(
+            obs,
+            self.running.as_ref().map(|r| r.goal),
+            self.config.compliance,
+            self.ended,
+        )
     }
 }
 
