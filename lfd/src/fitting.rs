@@ -124,21 +124,28 @@ pub fn fit_revolute(poses: &[Isometry3<f64>]) -> Option<RevoluteFit> {
         return None;
     }
     let r0 = poses[0].rotation;
-    // Axis: rotation vectors of the relative rotations, sign-aligned and weighted by angle.
-    let mut sum = Vector3::zeros();
-    let mut reference: Option<Vector3<f64>> = None;
-    for pose in poses {
-        let w = (pose.rotation * r0.inverse()).scaled_axis();
-        if w.norm() < MIN_ROTATION_RAD {
-            continue;
-        }
-        let r = *reference.get_or_insert(w);
-        sum += if w.dot(&r) < 0.0 { -w } else { w };
+    // Axis: the principal direction of the rotation increments (Σ Δw Δwᵀ over steps of about
+    // `STRIDE` poses), signed like the net rotation. A tilt of the hand that happens apart
+    // from the turn (a part settling in a hole) adds energy off the axis but does not pull
+    // the axis towards itself, as averaging rotation vectors would.
+    const STRIDE: usize = 10;
+    let mut m = Matrix3::<f64>::zeros();
+    let mut k = 0;
+    while k + STRIDE < poses.len() {
+        let dw = (poses[k + STRIDE].rotation * poses[k].rotation.inverse()).scaled_axis();
+        m += dw * dw.transpose();
+        k += STRIDE;
     }
-    if sum.norm() < 1e-9 {
+    let net = (poses[poses.len() - 1].rotation * r0.inverse()).scaled_axis();
+    if net.norm() < MIN_ROTATION_RAD || m.norm() < 1e-12 {
         return None;
     }
-    let u = sum.normalize();
+    let eig = m.symmetric_eigen();
+    let imax = eig.eigenvalues.imax();
+    let mut u: Vector3<f64> = eig.eigenvectors.column(imax).into_owned();
+    if u.dot(&net) < 0.0 {
+        u = -u;
+    }
     // Point: every position obeys p_i = (I − Rrel_i) c + Rrel_i p_0 with Rrel_i = R_i R_0ᵀ.
     // Solve for c and the true start position p_0 together (6 unknowns, least squares over
     // all poses), so that no single noisy pose anchors the fit; a small pull of c along u

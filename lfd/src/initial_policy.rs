@@ -10,7 +10,7 @@ use crate::demonstration::Demonstration;
 use crate::fitting::{PhaseFit, fit_phase};
 use crate::policy_graph::{
     Edge, Node, PolicyGraph, PrimitiveKind, PrimitiveParams, SCHEMA_VERSION, SourceSegment,
-    TransitionEvent,
+    TrajectoryPoint, TransitionEvent,
 };
 use crate::segmentation::{BoundarySource, SegmentLabel, Segmentation};
 
@@ -30,6 +30,28 @@ pub fn fit_segments(demo: &Demonstration, seg: &Segmentation) -> Vec<PhaseFit> {
             fit_phase(&poses)
         })
         .collect()
+}
+
+/// Period at which policies keep a demonstrated trajectory, s.
+pub const TRAJECTORY_PERIOD_SECS: f64 = 0.01;
+
+/// The demonstration's waypoints `[start, end)` sampled every [`TRAJECTORY_PERIOD_SECS`] (and
+/// the last one), as a policy carries them.
+pub fn sample_trajectory(demo: &Demonstration, start: usize, end: usize) -> Vec<TrajectoryPoint> {
+    let end = end.min(demo.waypoints.len());
+    let mut out = Vec::new();
+    let mut next_t = f64::NEG_INFINITY;
+    for (k, w) in demo.waypoints.iter().enumerate().take(end).skip(start) {
+        if w.time_secs >= next_t || k + 1 == end {
+            let f = [w.wrench_base[0], w.wrench_base[1], w.wrench_base[2]];
+            out.push(
+                TrajectoryPoint::new(w.time_secs, &w.base_from_ee, w.gripper_g.clamp(0.0, 1.0))
+                    .with_force(f),
+            );
+            next_t = w.time_secs + TRAJECTORY_PERIOD_SECS - 1e-9;
+        }
+    }
+    out
 }
 
 /// The event at the boundary that ends segment `i` (what the next phase starts with).
@@ -86,6 +108,7 @@ pub fn initial_policy(
                 PrimitiveKind::FreeSpace,
                 PrimitiveParams::FreeSpace {
                     waypoints: [s.start, s.end],
+                    trajectory: sample_trajectory(demo, s.start, s.end),
                 },
             ),
             SegmentLabel::InContact => match (
@@ -100,6 +123,13 @@ pub fn initial_policy(
                         point_m: r.point_m,
                         angle_rad: r.angle_rad,
                         residual_m: r.residual_m,
+                        hand_start: demo.waypoints.get(s.start).map(|w| {
+                            TrajectoryPoint::new(
+                                w.time_secs,
+                                &w.base_from_ee,
+                                w.gripper_g.clamp(0.0, 1.0),
+                            )
+                        }),
                     },
                 ),
                 (_, _, Some(l)) => (
@@ -114,6 +144,7 @@ pub fn initial_policy(
                     PrimitiveKind::FreeSpace,
                     PrimitiveParams::FreeSpace {
                         waypoints: [s.start, s.end],
+                        trajectory: sample_trajectory(demo, s.start, s.end),
                     },
                 ),
             },
@@ -128,6 +159,7 @@ pub fn initial_policy(
                 end_secs: s.end_secs,
             }),
             expected_event: event_after(seg, i),
+            evidence: Vec::new(),
         });
     }
     let edges = nodes

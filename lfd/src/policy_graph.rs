@@ -16,7 +16,7 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// The JSON format version this code reads and writes.
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// The four EC primitive kinds (paper Sec. V-B).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
@@ -52,9 +52,18 @@ pub enum PrimitiveParams {
     FreeSpace {
         /// Waypoint range of the demonstration, `[start, end)`.
         waypoints: [usize; 2],
+        /// The demonstrated trajectory to transfer, with gripper states.
+        #[serde(default)]
+        trajectory: Vec<TrajectoryPoint>,
     },
-    /// A plane with this unit normal.
-    Plane { normal: [f64; 3], residual_m: f64 },
+    /// A plane with this unit normal (pointing from the surface towards the hand).
+    Plane {
+        normal: [f64; 3],
+        residual_m: f64,
+        /// The demonstrated motion on the plane, replayed from where contact is made.
+        #[serde(default)]
+        trajectory: Vec<TrajectoryPoint>,
+    },
     /// A prismatic constraint along this unit direction.
     Translation {
         direction: [f64; 3],
@@ -66,7 +75,79 @@ pub enum PrimitiveParams {
         point_m: [f64; 3],
         angle_rad: f64,
         residual_m: f64,
+        /// The demonstrated hand pose at the phase's start: the executor instantiates the axis
+        /// where it is relative to the hand then (object-centric, like the plane).
+        #[serde(default)]
+        hand_start: Option<TrajectoryPoint>,
     },
+}
+
+/// One sample of a demonstrated trajectory carried by a policy (base frame).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TrajectoryPoint {
+    /// Time since the start of the demonstration, s.
+    pub time_secs: f64,
+    /// TCP position, m.
+    pub position_m: [f64; 3],
+    /// TCP orientation as a unit quaternion `[x, y, z, w]`.
+    pub quaternion_xyzw: [f64; 4],
+    /// Gripper opening g ∈ [0, 1] as measured.
+    pub gripper_g: f64,
+    /// The contact force measured on the hand (environment on hand), base frame, N.
+    #[serde(default)]
+    pub force_n: [f64; 3],
+}
+
+impl TrajectoryPoint {
+    /// The pose `T_BE` of this sample.
+    pub fn pose(&self) -> nalgebra::Isometry3<f64> {
+        let [x, y, z, w] = self.quaternion_xyzw;
+        nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(self.position_m[0], self.position_m[1], self.position_m[2]),
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)),
+        )
+    }
+
+    /// A sample of `pose` at `time_secs`.
+    pub fn new(time_secs: f64, pose: &nalgebra::Isometry3<f64>, gripper_g: f64) -> Self {
+        let q = pose.rotation.coords;
+        let t = pose.translation.vector;
+        TrajectoryPoint {
+            time_secs,
+            position_m: [t.x, t.y, t.z],
+            quaternion_xyzw: [q.x, q.y, q.z, q.w],
+            gripper_g,
+            force_n: [0.0; 3],
+        }
+    }
+
+    /// The same sample with the measured contact force.
+    pub fn with_force(mut self, force_n: [f64; 3]) -> Self {
+        self.force_n = force_n;
+        self
+    }
+}
+
+/// The evidence of one exploratory action of augmentation (paper Sec. V-C-1): where the robot
+/// probed or tried the next motion, how far it was asked to move and how far it moved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Evidence {
+    /// `probe` (EC type) or `transition` (the event ending the node).
+    pub action: String,
+    /// Unit direction of the motion, base frame (for a turn: the axis).
+    pub direction: [f64; 3],
+    /// What was commanded, m (rad for a turn).
+    pub commanded: f64,
+    /// What the hand moved along it, m (rad for a turn).
+    pub moved: f64,
+    /// The force the environment pushed back with against the motion at its end, N.
+    #[serde(default)]
+    pub resisting_n: f64,
+    pub blocked: bool,
+    /// What was decided from it, in words.
+    pub decision: String,
 }
 
 /// Where in the demonstration a node came from.
@@ -90,6 +171,9 @@ pub struct Node {
     pub source_segment: Option<SourceSegment>,
     /// The event expected to end this primitive.
     pub expected_event: TransitionEvent,
+    /// What augmentation observed to decide this node's kind and event (empty before).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub evidence: Vec<Evidence>,
 }
 
 /// A transition: when `from` ends with `on`, continue with `to`.
@@ -135,7 +219,63 @@ fn gerr(path: impl Into<String>, reason: impl Into<String>) -> GraphError {
     }
 }
 
+fn check_trajectory(node: usize, t: &[TrajectoryPoint]) -> Result<(), GraphError> {
+    let mut last = f64::NEG_INFINITY;
+    for (k, p) in t.iter().enumerate() {
+        let path = format!("nodes[{node}].params.trajectory[{k}]");
+        let finite = p
+            .position_m
+            .iter()
+            .chain(&p.quaternion_xyzw)
+            .chain([&p.time_secs, &p.gripper_g])
+            .all(|x| x.is_finite());
+        if !finite {
+            return Err(gerr(path, "must be finite"));
+        }
+        if p.time_secs < last {
+            return Err(gerr(
+                format!("{path}.time_secs"),
+                format!("{} is before the previous sample's {last}", p.time_secs),
+            ));
+        }
+        last = p.time_secs;
+        let qn = p.quaternion_xyzw.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if (qn - 1.0).abs() > 1e-3 {
+            return Err(gerr(
+                format!("{path}.quaternion_xyzw"),
+                format!("must be a unit quaternion (norm {qn})"),
+            ));
+        }
+        if !(0.0..=1.0).contains(&p.gripper_g) {
+            return Err(gerr(
+                format!("{path}.gripper_g"),
+                format!("{} is outside [0, 1]", p.gripper_g),
+            ));
+        }
+    }
+    Ok(())
+}
+
 impl PolicyGraph {
+    /// The node with this id.
+    pub fn node(&self, id: &str) -> Option<&Node> {
+        self.nodes.iter().find(|n| n.id == id)
+    }
+
+    /// Where `from` goes on `on`.
+    pub fn next(&self, from: &str, on: TransitionEvent) -> Option<&Node> {
+        self.edges
+            .iter()
+            .find(|e| e.from == from && e.on == on)
+            .and_then(|e| self.node(&e.to))
+    }
+
+    /// The node `from` is expected to go to (on its expected event).
+    pub fn expected_next(&self, from: &str) -> Option<&Node> {
+        let n = self.node(from)?;
+        self.next(from, n.expected_event)
+    }
+
     /// Parses and validates JSON text.
     pub fn from_json(text: &str) -> Result<Self, GraphError> {
         let de = &mut serde_json::Deserializer::from_str(text);
@@ -210,7 +350,7 @@ impl PolicyGraph {
                 Ok(())
             };
             match &n.params {
-                PrimitiveParams::FreeSpace { waypoints } if waypoints[0] > waypoints[1] => {
+                PrimitiveParams::FreeSpace { waypoints, .. } if waypoints[0] > waypoints[1] => {
                     return Err(gerr(
                         format!("nodes[{i}].params.waypoints"),
                         "start after end",
@@ -234,6 +374,11 @@ impl PolicyGraph {
                     }
                 }
                 _ => {}
+            }
+            if let PrimitiveParams::FreeSpace { trajectory, .. }
+            | PrimitiveParams::Plane { trajectory, .. } = &n.params
+            {
+                check_trajectory(i, trajectory)?;
             }
         }
         if self.nodes.is_empty() {

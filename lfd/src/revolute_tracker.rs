@@ -147,11 +147,16 @@ impl RevoluteTracker {
 
     /// An axis `(direction, point)` drawn from the belief.
     pub fn sample(&mut self) -> (Vector3<f64>, Vector3<f64>) {
+        self.sample_scaled(1.0)
+    }
+
+    /// An axis drawn from the belief with its spread scaled by `scale` (0: the mean).
+    pub fn sample_scaled(&mut self, scale: f64) -> (Vector3<f64>, Vector3<f64>) {
         let Some(l) = self.p.cholesky().map(|c| c.l()) else {
             return (Self::axis_of(&self.x), Self::point_of(&self.x));
         };
         let z = State::from_fn(|_, _| gauss(&mut self.rng));
-        let s = self.x + l * z;
+        let s = self.x + l * z * scale.clamp(0.0, 1.0);
         (Self::axis_of(&s), Self::point_of(&s))
     }
 

@@ -3,8 +3,8 @@
 //! turned a step further (at most a few steps beyond the estimated angle) about it (`T = Rot(û, p, q) · T_init`, full
 //! Table I stiffness), then updates the belief from the observed pose. It ends with
 //! **making-contact** after `mce_attempts` samples without an update, and with
-//! **breaking-contact** when the hand moves more than `bce_m` away from where the revolute
-//! model puts it (the constraint gave way). With `adapt = false` the belief is never updated:
+//! **breaking-contact** when the hand moves more than `bce_m` along the axis from where it
+//! started (the constraint that held it there gave way: a part dropping through a gap). With `adapt = false` the belief is never updated:
 //! a fixed-axis replay of the fitted model, for comparison.
 
 use nalgebra::{Isometry3, Vector3};
@@ -32,6 +32,10 @@ pub struct RotationConfig {
     pub bce_m: f64,
     /// Update the belief from observations (false: a fixed-axis replay).
     pub adapt: bool,
+    /// Skipped updates after which the commanded axis is drawn from the whole belief; before,
+    /// the draw's spread is scaled down in proportion (right after an update, the mean). The
+    /// paper's exploration: skipping updates widens the search.
+    pub explore_after_attempts: f64,
     pub tracker: RevoluteConfig,
     pub compliance: Compliance,
 }
@@ -46,6 +50,7 @@ impl Default for RotationConfig {
             mce_attempts: 30,
             bce_m: 0.008,
             adapt: true,
+            explore_after_attempts: 3.0,
             tracker: RevoluteConfig::default(),
             compliance: Compliance::TABLE_I,
         }
@@ -83,6 +88,11 @@ impl RotationPrimitive {
             running: None,
             ended: None,
         }
+    }
+
+    /// The axis it was initialised with.
+    pub fn initial_axis(&self) -> Vector3<f64> {
+        self.axis.normalize()
     }
 
     /// The belief's (axis, point, angle), once running.
@@ -128,14 +138,23 @@ impl Primitive for RotationPrimitive {
             }
             let (u, p, q, _) = r.tracker.estimate();
             let q_now = if c.adapt { q } else { r.q_cmd };
-            let model = turned(&r.base_from_init, &u, &p, q_now);
-            let off = (model.translation.vector - obs.base_from_ee.translation.vector).norm();
-            if c.adapt && off > c.bce_m {
+            // Breaking-contact: the hand moved along the axis, a direction the revolute
+            // constraint held (the radial direction is where an imprecise model shows first,
+            // and the tracker's to learn).
+            let along =
+                (obs.base_from_ee.translation.vector - r.base_from_init.translation.vector).dot(&u);
+            if along.abs() > c.bce_m {
                 self.ended = Some(TransitionEvent::BreakingContact);
             } else if r.tracker.attempts_without_update >= c.mce_attempts {
                 self.ended = Some(TransitionEvent::MakingContact);
             } else {
-                let (su, sp) = if c.adapt { r.tracker.sample() } else { (u, p) };
+                let (su, sp) = if c.adapt {
+                    let scale = r.tracker.attempts_without_update as f64
+                        / c.explore_after_attempts.max(1e-9);
+                    r.tracker.sample_scaled(scale)
+                } else {
+                    (u, p)
+                };
                 // Keep pushing: the command advances every sample, up to `max_lead_steps` ahead
                 // of the belief, so a blocked start still moves the hand enough to be learnt.
                 let lead = c.max_lead_steps * c.step_rad;

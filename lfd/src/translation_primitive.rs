@@ -26,6 +26,9 @@ pub struct TranslationConfig {
     /// Motion across the tracked direction (over recent samples) that ends it with
     /// breaking-contact, m (Table I's BCE, 0.8 cm).
     pub bce_m: f64,
+    /// Motion across is not counted for this long after the start: the hand settles from the
+    /// previous primitive's forces (a sprung handle let go of springs back), s.
+    pub settle_secs: f64,
     pub tracker: PrismaticConfig,
     pub compliance: Compliance,
 }
@@ -37,6 +40,7 @@ impl Default for TranslationConfig {
             sample_period_secs: 0.2,
             mce_attempts: 30,
             bce_m: 0.008,
+            settle_secs: 1.5,
             tracker: PrismaticConfig::default(),
             compliance: Compliance::TABLE_I_TRANSLATION,
         }
@@ -49,6 +53,7 @@ struct Running {
     sample_started_secs: f64,
     sample_from: Vector3<f64>,
     goal: Isometry3<f64>,
+    started_secs: f64,
     /// Motion across the tracked direction, accumulated over recent samples with a decay of
     /// 0.7 per sample, m.
     across_m: f64,
@@ -100,6 +105,7 @@ impl Primitive for TranslationPrimitive {
                 sample_started_secs: obs.time_secs,
                 sample_from: p,
                 goal,
+                started_secs: obs.time_secs,
                 across_m: 0.0,
             });
         }
@@ -112,7 +118,23 @@ impl Primitive for TranslationPrimitive {
         {
             let m = p - r.sample_from;
             let u = r.tracker.estimate();
-            r.across_m = 0.7 * r.across_m + (m - u * m.dot(&u)).norm();
+            if obs.time_secs - r.started_secs > self.config.settle_secs {
+                // A constraint giving way lets the hand move where it was pushing (against the
+                // contact force); being pushed along by the environment (a sprung handle
+                // returning) is not a contact breaking.
+                let across = m - u * m.dot(&u);
+                let f = Vector3::new(obs.wrench_base[0], obs.wrench_base[1], obs.wrench_base[2]);
+                let f_across = f - u * f.dot(&u);
+                let counted = match f_across.try_normalize(1.0) {
+                    Some(fa) if f_across.norm() > 1.0 => {
+                        let along_push = -across.dot(&fa);
+                        let sideways = (across + fa * along_push).norm();
+                        along_push.max(0.0) + sideways
+                    }
+                    _ => across.norm(),
+                };
+                r.across_m = 0.7 * r.across_m + counted;
+            }
             r.tracker.update(&m);
             if r.across_m > bce {
                 self.ended = Some(TransitionEvent::BreakingContact);
@@ -197,7 +219,11 @@ mod tests {
 
     #[test]
     fn a_motion_across_the_line_ends_with_breaking_contact() {
-        let mut prim = TranslationPrimitive::new(TranslationConfig::default(), Vector3::x(), 1);
+        let config = TranslationConfig {
+            settle_secs: 0.0,
+            ..TranslationConfig::default()
+        };
+        let mut prim = TranslationPrimitive::new(config, Vector3::x(), 1);
         let mut ended = None;
         for k in 0..400 {
             // The hand first slides along x, then the constraint gives way and it drops in z.

@@ -3,7 +3,7 @@
 
 use lfd::policy_graph::{
     Edge, Node, PolicyGraph, PrimitiveKind, PrimitiveParams, SCHEMA_VERSION, SourceSegment,
-    TransitionEvent, policy_graph_schema,
+    TrajectoryPoint, TransitionEvent, policy_graph_schema,
 };
 
 fn sample() -> PolicyGraph {
@@ -17,6 +17,7 @@ fn sample() -> PolicyGraph {
             end_secs: 1.5,
         }),
         expected_event: ev,
+        evidence: Vec::new(),
     };
     PolicyGraph {
         schema_version: SCHEMA_VERSION,
@@ -30,6 +31,13 @@ fn sample() -> PolicyGraph {
                 PrimitiveKind::FreeSpace,
                 PrimitiveParams::FreeSpace {
                     waypoints: [0, 1500],
+                    trajectory: vec![TrajectoryPoint {
+                        time_secs: 0.0,
+                        position_m: [0.5, 0.0, 0.3],
+                        quaternion_xyzw: [1.0, 0.0, 0.0, 0.0],
+                        gripper_g: 1.0,
+                        force_n: [0.0; 3],
+                    }],
                 },
                 TransitionEvent::MakingContact,
             ),
@@ -39,6 +47,7 @@ fn sample() -> PolicyGraph {
                 PrimitiveParams::Plane {
                     normal: [0.0, 0.0, 1.0],
                     residual_m: 0.0004,
+                    trajectory: Vec::new(),
                 },
                 TransitionEvent::BreakingContact,
             ),
@@ -59,6 +68,7 @@ fn sample() -> PolicyGraph {
                     point_m: [0.5, 0.0, 0.1],
                     angle_rad: 1.57,
                     residual_m: 0.002,
+                    hand_start: None,
                 },
                 TransitionEvent::Done,
             ),

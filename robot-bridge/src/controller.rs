@@ -95,6 +95,34 @@ impl ControllerState {
     }
 }
 
+/// Bumpless gain switching: when a new setpoint brings other gains (a primitive hands over to
+/// the next), the desired pose is moved so that the spring force on every axis stays what it
+/// was, clamped to the new wrench limit — instead of the old offset suddenly pulling with the
+/// new stiffness (a translation primitive's 1 cm offset at 500 N/m is 5 N; at 1000 N/m it would
+/// be 10 N until Eq. 2 walks the desired pose back). Axes without stiffness keep their offset.
+pub fn rescale_for_gains(
+    state: &mut ControllerState,
+    base_from_ee: &Isometry3<f64>,
+    old: &Gains,
+    new: &Gains,
+) {
+    if old.stiffness == new.stiffness && old.wrench_limit == new.wrench_limit {
+        return;
+    }
+    let e = se3_log(&(base_from_ee.inverse() * state.base_from_desired));
+    let mut scaled = Vec6::zeros();
+    for i in 0..6 {
+        scaled[i] = if new.stiffness[i] > 0.0 {
+            let f = (old.stiffness[i] * e[i]).clamp(-new.wrench_limit[i], new.wrench_limit[i]);
+            f / new.stiffness[i]
+        } else {
+            e[i]
+        };
+    }
+    state.base_from_desired = base_from_ee * se3_exp(&scaled);
+    state.base_from_desired.rotation.renormalize();
+}
+
 /// Eqs. 1–3: one update of the desired pose towards `base_from_goal`.
 ///
 /// Returns the new desired pose. `wrench_ee` is `F_obs` in the frame of the desired pose.

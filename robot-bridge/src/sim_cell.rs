@@ -806,6 +806,13 @@ impl Robot for SimCell {
                 if self.mode != ControlMode::Track {
                     // Start interpolating from where the arm is, not from a stale desired pose.
                     self.controller = ControllerState::at(self.state.base_from_ee);
+                } else {
+                    crate::controller::rescale_for_gains(
+                        &mut self.controller,
+                        &self.state.base_from_ee,
+                        &self.gains,
+                        &sp.gains,
+                    );
                 }
                 self.goal = sp.base_from_goal;
                 self.gains = sp.gains;

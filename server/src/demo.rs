@@ -72,6 +72,24 @@ pub fn perturb_fixtures(
     } else {
         0.0
     };
+    shift_fixtures(task, cell, dx, dy, dyaw)
+}
+
+/// Moves the task's fixture bodies together by `dx`, `dy` (m, base frame) and `dyaw` (rad,
+/// about the first body). Returns the shift applied.
+pub fn shift_fixtures(
+    task: &Task,
+    cell: &mut SimCell,
+    dx: f64,
+    dy: f64,
+    dyaw: f64,
+) -> anyhow::Result<nalgebra::Isometry3<f64>> {
+    let Some(f) = &task.file.initial.fixture_offset else {
+        anyhow::bail!(
+            "task '{}' declares no fixture bodies (initial.fixture_offset)",
+            task.file.name
+        );
+    };
     let pivot = cell
         .ground_truth_body_pose(&f.bodies[0])
         .ok_or_else(|| anyhow::anyhow!("no fixture body '{}'", f.bodies[0]))?
@@ -89,8 +107,45 @@ pub fn perturb_fixtures(
     Ok(shift)
 }
 
+/// How many times an episode's start perturbation is drawn before giving up: a draw the arm
+/// cannot reach is drawn again (for every method alike, so the start distribution is the
+/// task's restricted to what the arm reaches).
+pub const START_DRAWS: u64 = 5;
+
+/// The cell of a task variant at the start pose perturbed by `seed` (redrawn, with seeds
+/// derived from it, while the arm cannot reach the draw). Returns the cell and the draw used.
+pub fn perturbed_task_cell(
+    task: &Task,
+    variant: &Variant,
+    seed: u64,
+) -> anyhow::Result<(SimCell, u64)> {
+    let mut last = None;
+    for draw in 0..START_DRAWS {
+        let s = seed.wrapping_add(draw.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        match task_cell_at(task, variant, perturbed_start(task, s)) {
+            Ok(cell) => return Ok((cell, draw)),
+            Err(e) => last = Some(e),
+        }
+    }
+    Err(last.unwrap_or_else(|| anyhow::anyhow!("no start pose drawn"))).map_err(|e| {
+        e.context(format!(
+            "seed {seed}: no reachable start in {START_DRAWS} draws"
+        ))
+    })
+}
+
 /// The cell a task variant starts in: its scene, profile and initial conditions (unperturbed).
 pub fn task_cell(task: &Task, variant: &Variant) -> anyhow::Result<SimCell> {
+    task_cell_at(task, variant, None)
+}
+
+/// The cell of a task variant with the hand placed at `start` (the task's start pose when
+/// `None`) before the part is put in it.
+pub fn task_cell_at(
+    task: &Task,
+    variant: &Variant,
+    start: Option<nalgebra::Isometry3<f64>>,
+) -> anyhow::Result<SimCell> {
     let mut cfg = CellConfig::new(task.scene(variant));
     cfg.profile = task.file.profile.clone();
     cfg.initial_gripper_g = task.file.initial.gripper_g;
@@ -98,8 +153,8 @@ pub fn task_cell(task: &Task, variant: &Variant) -> anyhow::Result<SimCell> {
         cfg.initial_q = q;
     }
     let mut cell = SimCell::new(cfg)?;
-    if let Some(p) = task.file.initial.start_pose {
-        cell.place_ee(&p.isometry())?;
+    if let Some(p) = start.or(task.file.initial.start_pose.map(|p| p.isometry())) {
+        cell.place_ee(&p)?;
     }
     if let Some(g) = &task.file.initial.grasped {
         cell.grasp_at_start(&g.body, &g.tcp_from_body.isometry(), g.width_m)?;

@@ -80,6 +80,77 @@ enum Cmd {
         #[command(subcommand)]
         what: PolicyCmd,
     },
+    /// Teach a task from one demonstration: segment it, let the robot augment the policy in
+    /// the cell, write the policy graph.
+    Teach {
+        #[arg(long)]
+        task: String,
+        /// Variant the demonstration is (or was) made on (default: the task's demo variant).
+        #[arg(long)]
+        variant: Option<String>,
+        /// A recorded demonstration (MCAP); without it, the task's scripted person demonstrates.
+        #[arg(long)]
+        demo: Option<PathBuf>,
+        /// Seed of the scripted person's tremor.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Where the policy graph goes (JSON).
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        tasks_dir: Option<PathBuf>,
+        /// Print the teaching report as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run a policy once on a task variant (start pose and fixtures perturbed by the seed).
+    Run {
+        #[arg(long)]
+        policy: PathBuf,
+        #[arg(long)]
+        task: String,
+        #[arg(long)]
+        variant: String,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long)]
+        json: bool,
+        #[arg(long)]
+        tasks_dir: Option<PathBuf>,
+        /// Keep the fixtures where the scene puts them.
+        #[arg(long)]
+        fixed_fixtures: bool,
+        /// Record the run to this MCAP file.
+        #[arg(long)]
+        record: Option<PathBuf>,
+    },
+    /// Evaluate a method over trials on task variants (paper Table II).
+    Eval {
+        #[arg(long)]
+        task: String,
+        /// Comma-separated variants (default: all).
+        #[arg(long, value_delimiter = ',')]
+        variants: Vec<String>,
+        #[arg(long, default_value_t = 20)]
+        trials: usize,
+        #[arg(long, value_enum, default_value_t = studio_server::eval::Method::Ec)]
+        method: studio_server::eval::Method,
+        /// The EC policy (default: teach one from the task's demonstration first).
+        #[arg(long)]
+        policy: Option<PathBuf>,
+        /// The demonstration the baselines replay (default: the task's scripted one, seed 0).
+        #[arg(long)]
+        demo: Option<PathBuf>,
+        /// Seed of the first trial.
+        #[arg(long, default_value_t = 0)]
+        first_seed: u64,
+        #[arg(long)]
+        json: bool,
+        #[arg(long)]
+        tasks_dir: Option<PathBuf>,
+        #[arg(long)]
+        fixed_fixtures: bool,
+    },
     /// Record a short free-space run of the cell to an MCAP file.
     Record {
         /// Output file.
@@ -139,6 +210,29 @@ enum ExperimentCmd {
         #[arg(long)]
         plot: Option<PathBuf>,
     },
+}
+
+fn load_task(tasks_dir: Option<PathBuf>, name: &str) -> anyhow::Result<studio_server::tasks::Task> {
+    let dir = tasks_dir.unwrap_or_else(paths::tasks_dir);
+    let all = studio_server::tasks::load_tasks(&dir);
+    let mut names = Vec::new();
+    for t in all.into_iter().flatten() {
+        if t.file.name == name {
+            return Ok(t);
+        }
+        names.push(t.file.name);
+    }
+    anyhow::bail!(
+        "--task: no task '{name}' in {} (tasks: {})",
+        dir.display(),
+        names.join(", ")
+    )
+}
+
+fn read_policy(path: &std::path::Path) -> anyhow::Result<lfd::policy_graph::PolicyGraph> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    lfd::policy_graph::PolicyGraph::from_json(&text).with_context(|| path.display().to_string())
 }
 
 fn main() -> anyhow::Result<()> {
@@ -349,6 +443,198 @@ fn main() -> anyhow::Result<()> {
                         c.wrench_limit_n, c.stiffness_n_per_m, c.steady_force_n, c.peak_force_n
                     );
                 }
+            }
+            Ok(())
+        }
+        Cmd::Teach {
+            task,
+            variant,
+            demo,
+            seed,
+            out,
+            tasks_dir,
+            json,
+        } => {
+            let t = load_task(tasks_dir, &task)?;
+            let variant = variant.unwrap_or_else(|| t.file.demo.variant.clone());
+            t.variant(&variant)?;
+            let work = out
+                .parent()
+                .map(|p| p.to_path_buf())
+                .unwrap_or_else(|| PathBuf::from("."));
+            let report = studio_server::teach::teach(&t, &variant, demo.as_deref(), seed, &work)?;
+            std::fs::write(&out, report.policy.to_json())
+                .with_context(|| format!("writing {}", out.display()))?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                println!(
+                    "{} segments → {} primitives: {}",
+                    report.segments,
+                    report.policy.nodes.len(),
+                    report
+                        .policy
+                        .nodes
+                        .iter()
+                        .map(|n| format!("{} {:?} (expects {:?})", n.id, n.kind, n.expected_event))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+                println!("augmentation: {:.1} s of probing", report.augmentation_secs);
+            }
+            eprintln!("wrote {}", out.display());
+            Ok(())
+        }
+        Cmd::Run {
+            policy,
+            task,
+            variant,
+            seed,
+            json,
+            tasks_dir,
+            fixed_fixtures,
+            record,
+        } => {
+            let t = load_task(tasks_dir, &task)?;
+            t.variant(&variant)?;
+            let g = read_policy(&policy)?;
+            studio_server::eval::check_policy_for_task(&g, &t)?;
+            let opts = studio_server::eval::TrialOptions {
+                perturb_fixtures: !fixed_fixtures,
+                record,
+                ..Default::default()
+            };
+            let method = if g.nodes.len() == 1 && g.nodes[0].id == "trajectory" {
+                studio_server::eval::Method::TrajectoryTransfer
+            } else {
+                studio_server::eval::Method::Ec
+            };
+            let o = studio_server::eval::run_trial(&t, &variant, &g, method, seed, opts)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&o)?);
+            } else {
+                println!(
+                    "{} on {} seed {}: {} ({:.1} s simulated, {:.1} s wall; max force {:.1} N)",
+                    policy.display(),
+                    variant,
+                    seed,
+                    if o.success { "success" } else { "failure" },
+                    o.sim_secs,
+                    o.wall_secs,
+                    o.force.max_force_n
+                );
+                if let Some(f) = &o.failure {
+                    println!("  {f}");
+                }
+                if let Some(r) = &o.correction {
+                    println!("  correction requested: {}", r.message);
+                }
+            }
+            Ok(())
+        }
+        Cmd::Eval {
+            task,
+            variants,
+            trials,
+            method,
+            policy,
+            demo,
+            first_seed,
+            json,
+            tasks_dir,
+            fixed_fixtures,
+        } => {
+            use studio_server::eval::{EvalPlan, Method, TrialOptions, baseline_policy, evaluate};
+            let t = load_task(tasks_dir, &task)?;
+            let variants = if variants.is_empty() {
+                t.file.variants.iter().map(|v| v.name.clone()).collect()
+            } else {
+                variants
+            };
+            let plan = EvalPlan {
+                variants,
+                trials,
+                method,
+                first_seed,
+                options: TrialOptions {
+                    perturb_fixtures: !fixed_fixtures,
+                    ..Default::default()
+                },
+            };
+            plan.check(&t)?;
+            let work = tempfile::tempdir().context("creating a work folder")?;
+            let graph = match (method, &policy) {
+                (Method::Ec, Some(p)) => read_policy(p)?,
+                (Method::Ec, None) => {
+                    eprintln!("teaching {} from its demonstration…", t.file.name);
+                    let v = t.file.demo.variant.clone();
+                    studio_server::teach::teach(&t, &v, demo.as_deref(), 0, work.path())?.policy
+                }
+                (_, _) => {
+                    let path = match &demo {
+                        Some(d) => d.clone(),
+                        None => {
+                            let out = work.path().join("demo.mcap");
+                            studio_server::demo::record_demo(&t, &t.file.demo.variant, 0, &out)?;
+                            out
+                        }
+                    };
+                    let d = studio_server::teach::load_demonstration(&path)?;
+                    baseline_policy(&d, &t.file.name)
+                }
+            };
+            studio_server::eval::check_policy_for_task(&graph, &t)?;
+            let total = (plan.trials * plan.variants.len()) as u64;
+            let bar = indicatif::ProgressBar::new(total);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{prefix} [{bar:30}] {pos}/{len} trials, {elapsed} (eta {eta}) {msg}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            bar.set_prefix(format!("{} {}", t.file.name, method.name()));
+            let mut ok = 0usize;
+            let report = evaluate(&t, &graph, &plan, |o| {
+                ok += usize::from(o.success);
+                bar.set_message(format!(
+                    "{ok} succeeded; last: {} seed {}",
+                    o.variant, o.seed
+                ));
+                bar.inc(1);
+            })?;
+            bar.finish_and_clear();
+            if json {
+                let mut v = serde_json::to_value(&report)?;
+                // Per-trial detail only on request of a single run (`studio run`): keep the
+                // report readable.
+                if let Some(rs) = v.get_mut("results").and_then(|r| r.as_array_mut()) {
+                    for r in rs {
+                        if let Some(o) = r.as_object_mut() {
+                            o.remove("outcomes");
+                        }
+                    }
+                }
+                println!("{}", serde_json::to_string_pretty(&v)?);
+            } else {
+                for r in &report.results {
+                    println!(
+                        "{:<12} {:<20} {:>2}/{:<2} stages {:?}  max force {:.1} N ({:.0} % of F_m)",
+                        r.variant,
+                        r.method.name(),
+                        r.successes,
+                        r.trials,
+                        r.stages,
+                        r.max_force_n,
+                        100.0 * r.max_force_ratio
+                    );
+                    for (f, n) in &r.failures {
+                        println!("    {n}× {f}");
+                    }
+                }
+                println!(
+                    "{:.1} trials/min, {:.1}× real time",
+                    report.trials_per_minute, report.real_time_factor
+                );
             }
             Ok(())
         }

@@ -1,7 +1,9 @@
 //! The trackers adapt in the simulated cell, through the compliant controller and the
 //! primitive adapter: the translation primitive follows a rail 20° off its fitted direction to
-//! the stop and ends with making-contact. (The rotation primitive's cell test on the lever of
-//! `fixtures.xml` is still to be written: see the issue notes.)
+//! the stop and ends with making-contact; the rotation primitive turns a lever (the paper's
+//! coffee-machine experiment on a simple revolute fixture: a flat grip the hand cannot tilt
+//! about) with its axis initialised 20° and 10 cm off, where the fixed-axis replay of the same
+//! model turns less and pushes past the wrench limit.
 
 use lfd::policy_graph::TransitionEvent;
 use lfd::translation_primitive::{TranslationConfig, TranslationPrimitive};
@@ -21,7 +23,12 @@ fn grasp(scene: &str, at: Vector3<f64>, yaw_deg: f64) -> SimCell {
     c.place_ee(&pose).expect("reachable");
     c.command(&Command::Gripper { g: 0.0 }).expect("valid");
     idle(&mut c, 600);
-    assert_eq!(c.state().stop, None, "grasping stopped the robot");
+    assert_eq!(
+        c.state().stop,
+        None,
+        "grasping stopped the robot: {:?}",
+        c.state().stop
+    );
     assert!(
         c.state().gripper.opening_m > 0.015,
         "the fingers closed on the bar"
@@ -76,4 +83,63 @@ fn the_translation_tracker_follows_a_rail_twenty_degrees_off_to_its_stop() {
         peak < 1.5 * 5.0,
         "contact force {peak:.1} N against F_m 5 N"
     );
+}
+
+/// Turns the lever with a rotation primitive whose axis is initialised 20° and 10 cm off;
+/// returns (angle reached, rad; the largest filtered force component over F_m; the event).
+fn turn_lever(adapt: bool) -> (f64, f64, Option<TransitionEvent>) {
+    use lfd::rotation_primitive::{RotationConfig, RotationPrimitive};
+    let hinge = Vector3::new(0.55, 0.08, 0.25);
+    let mut c = grasp("fixtures.xml", Vector3::new(0.55, 0.0, 0.25), 90.0);
+    // The wrong model: tilted 20° and 10 cm away from the true (vertical) axis.
+    let axis = UnitQuaternion::from_scaled_axis(Vector3::x() * 20f64.to_radians()) * Vector3::z();
+    let point = hinge + Vector3::new(0.1, 0.0, 0.0);
+    let config = RotationConfig {
+        adapt,
+        ..RotationConfig::default()
+    };
+    let prim = RotationPrimitive::new(config, axis, point, 3);
+    let mut src = PrimitiveSource::new(prim, 30.0);
+    let mut worst = 0.0f64;
+    let mut filtered = [0.0f64; 3];
+    for _ in 0..60 {
+        let samples = run(&mut c, Some(&mut src), 500);
+        for s in &samples {
+            for (i, f) in filtered.iter_mut().enumerate() {
+                *f += (s.state.wrench_ee[i] - *f) * (0.001 / 0.02);
+                worst = worst.max(f.abs() / 5.0);
+            }
+        }
+        let q = c.ground_truth_joint_position("lever_hinge").unwrap_or(0.0);
+        if samples.len() < 500 || q.abs() > 0.9 || c.state().stop.is_some() {
+            break;
+        }
+    }
+    let q = c.ground_truth_joint_position("lever_hinge").unwrap_or(0.0);
+    (q.abs(), worst, src.ended)
+}
+
+#[test]
+fn the_rotation_tracker_turns_a_lever_whose_axis_it_had_wrong_where_the_fixed_axis_replay_pushes_past_the_limit()
+ {
+    let (q_adapt, f_adapt, e_adapt) = turn_lever(true);
+    let (q_fixed, f_fixed, e_fixed) = turn_lever(false);
+    eprintln!(
+        "adaptive: turned {:.2} rad, force {:.0} % of F_m, {e_adapt:?}; fixed axis: {:.2} rad, {:.0} % of F_m, {e_fixed:?}",
+        q_adapt,
+        100.0 * f_adapt,
+        q_fixed,
+        100.0 * f_fixed
+    );
+    assert!(
+        q_adapt > 0.9,
+        "the adaptive primitive turned {q_adapt:.2} rad"
+    );
+    assert!(q_fixed < q_adapt, "the fixed axis turned {q_fixed:.2} rad");
+    assert!(
+        f_fixed > 1.2,
+        "the fixed-axis replay stayed at {:.0} % of F_m",
+        100.0 * f_fixed
+    );
+    assert!(f_adapt < f_fixed, "{f_adapt} vs {f_fixed}");
 }

@@ -18,7 +18,7 @@ VARIANTS = {
 }
 BOARD_XY = (0.45, 0.0)
 BOARD_TOP_Z = 0.12
-BOARD_YAW_DEG = 160.0    # the lug points along the hand y axis (the fingers close along the slide)
+BOARD_YAW_DEG = 170.0    # the lug points along the hand y axis (the fingers close along the slide)
 HOLE = (-0.0095, 0.021, 0.0095)    # opening: x from, x to, |y| (board frame, m)
 BORE = 0.022             # half width of the square bore
 DEPTH = 0.095            # top of the bottom plate below the board top

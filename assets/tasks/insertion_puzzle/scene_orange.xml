@@ -14,7 +14,7 @@
     <light pos="0.5 -0.8 2.0" dir="-0.2 0.5 -1" diffuse="0.8 0.8 0.8"/>
     <geom name="table" class="world" type="box" size="0.8 0.6 0.02" pos="0.3 0 -0.02"/>
     <!-- A mocap body, so that a task can perturb where the board stands. -->
-    <body name="board" pos="0.45 0.0 0.12" euler="0 0 2.792527" mocap="true">
+    <body name="board" pos="0.45 0.0 0.12" euler="0 0 2.967060" mocap="true">
       <geom name="board_top" class="board" type="box" size="0.03525 0.08000 0.00500" pos="-0.04475 0.00000 -0.00500" rgba="0.85 0.55 0.2 1"/>
       <geom class="board" type="box" size="0.02950 0.08000 0.00500" pos="0.05050 0.00000 -0.00500" rgba="0.85 0.55 0.2 1"/>
       <geom class="board" type="box" size="0.01525 0.03525 0.00500" pos="0.00575 0.04475 -0.00500" rgba="0.85 0.55 0.2 1"/>

@@ -272,6 +272,29 @@ impl Recorder {
         Ok(())
     }
 
+    /// Writes a log line from another part of the studio (the executor's events), at robot
+    /// time `time_secs`.
+    pub fn write_log(
+        &mut self,
+        time_secs: f64,
+        name: &str,
+        message: String,
+    ) -> Result<(), RecordingError> {
+        let t = ns(time_secs);
+        self.put(
+            self.channels.log,
+            t,
+            &schemas::Log {
+                timestamp: schemas::Time::from_ns(t),
+                level: 2,
+                message,
+                name: name.into(),
+                file: String::new(),
+                line: 0,
+            },
+        )
+    }
+
     fn flush_if_due(&mut self) -> Result<(), RecordingError> {
         let by_ticks = self
             .options

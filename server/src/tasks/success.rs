@@ -78,7 +78,13 @@ impl SuccessStage {
 
     /// Whether the stage holds in the cell's ground truth.
     pub fn holds(&self, cell: &robot_bridge::SimCell) -> bool {
-        let value = match (&self.joint, &self.body, self.axis) {
+        self.value(cell)
+            .is_some_and(|v| self.min.is_none_or(|m| v >= m) && self.max.is_none_or(|m| v <= m))
+    }
+
+    /// The ground-truth value the stage is judged on (for reports; never for policies).
+    pub fn value(&self, cell: &robot_bridge::SimCell) -> Option<f64> {
+        match (&self.joint, &self.body, self.axis) {
             (Some(j), _, _) => cell.ground_truth_joint_position(j),
             (None, Some(b), Some(axis)) => cell.ground_truth_body_pose(b).map(|p| {
                 let t = p.translation.vector;
@@ -89,7 +95,6 @@ impl SuccessStage {
                 }
             }),
             _ => None,
-        };
-        value.is_some_and(|v| self.min.is_none_or(|m| v >= m) && self.max.is_none_or(|m| v <= m))
+        }
     }
 }

@@ -1,0 +1,167 @@
+//! Failure detection (paper Sec. V-D): when a primitive ends with another event than its node
+//! expects, the executor stops in a safe hold and asks for a targeted correction naming the
+//! node, the expected and the observed event and the robot's state. Two of the paper's cases:
+//! a missed insertion (the board moved out of the spiral search's reach: no breaking-contact)
+//! and a lost grasp (the drawer moved away: the fingers close on nothing). Bad policies and
+//! evaluation plans are refused before anything runs.
+
+use lfd::executor::Observed;
+use lfd::policy_graph::{PolicyGraph, PrimitiveParams, TransitionEvent};
+use robot_bridge::ControlMode;
+use studio_server::eval::{EvalPlan, Method, TrialOptions, check_policy_for_task, run_trial};
+use studio_server::tasks::{Task, load_task};
+
+fn task(name: &str) -> Task {
+    load_task(&studio_tests::repo_root().join("assets/tasks").join(name)).expect("the task loads")
+}
+
+fn taught(t: &Task) -> PolicyGraph {
+    let dir = tempfile::tempdir().expect("temp dir");
+    studio_server::teach::teach(t, &t.file.demo.variant, None, 0, dir.path())
+        .expect("teaching runs")
+        .policy
+}
+
+#[test]
+fn a_missed_insertion_and_a_lost_grasp_each_ask_for_a_correction_from_a_safe_hold() {
+    // The puzzle board 6 cm away from where it was demonstrated: the plane primitive replays
+    // the slide and searches a 3 cm spiral without finding the hole.
+    let puzzle = task("insertion_puzzle");
+    let policy = taught(&puzzle);
+    let dir = tempfile::tempdir().expect("temp dir");
+    let recording = dir.path().join("missed.mcap");
+    let opts = TrialOptions {
+        fixture_shift: Some([0.06, 0.0, 0.0]),
+        record: Some(recording.clone()),
+        ..TrialOptions::default()
+    };
+    let o = run_trial(&puzzle, "orange", &policy, Method::Ec, 1, opts).expect("runs");
+    let r = o.correction.expect("a correction request");
+    assert_eq!(r.node, "p2", "{r:?}");
+    assert_eq!(r.expected, TransitionEvent::BreakingContact);
+    assert_ne!(
+        r.observed,
+        Observed::Event(TransitionEvent::BreakingContact)
+    );
+    assert!(r.message.contains("p2") && r.message.contains("BreakingContact"));
+    assert!(!o.stages[0].reached, "the part did not go in");
+    assert_eq!(o.final_mode, ControlMode::Hold);
+    // Where it stopped: still on the board, holding the part.
+    assert!(r.position_m[2] > 0.2, "{:?}", r.position_m);
+    assert!(r.gripper_g > 0.1);
+    // Nothing lost: the recording of the run carries the request in its log.
+    let bytes = std::fs::read(&recording).expect("recorded");
+    let mut logged = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).expect("mcap") {
+        let m = m.expect("message");
+        if m.channel.topic == "/log" {
+            logged.push(String::from_utf8_lossy(&m.data).to_string());
+        }
+    }
+    assert!(
+        logged
+            .iter()
+            .any(|l| l.contains("correction_requested") && l.contains("p2")),
+        "{} log lines, none with the request",
+        logged.len()
+    );
+
+    // The drawer 10 cm further away: the grasp of the handle closes on nothing.
+    let drawer = task("drawer");
+    let policy = taught(&drawer);
+    let opts = TrialOptions {
+        fixture_shift: Some([0.10, 0.0, 0.0]),
+        ..TrialOptions::default()
+    };
+    let o = run_trial(&drawer, "silver", &policy, Method::Ec, 1, opts).expect("runs");
+    let r = o
+        .correction
+        .unwrap_or_else(|| panic!("no correction request: {:?} {:?}", o.failure, o.nodes));
+    assert_eq!(r.node, "p1", "{r:?}");
+    assert_eq!(r.expected, TransitionEvent::GripperClose);
+    assert_eq!(r.observed, Observed::GraspLost);
+    assert!(
+        r.gripper_g < 0.05,
+        "the fingers closed: g = {}",
+        r.gripper_g
+    );
+    assert_eq!(o.final_mode, ControlMode::Hold);
+    assert!(!o.success);
+}
+
+#[test]
+fn every_evaluation_seed_starts_from_a_reachable_perturbed_pose() {
+    // Table II's 20 trials and more: a draw of the U(-15°, 15°) start perturbation the arm
+    // cannot reach (joint 7 near its limit: the puzzle's start leaves it room for 270° of
+    // turning) is drawn again, the same for every method; few are.
+    for name in ["insertion_puzzle", "drawer"] {
+        let t = task(name);
+        let v = t.variant(&t.file.demo.variant).expect("variant");
+        let mut redrawn = 0;
+        for seed in 0..40 {
+            match studio_server::demo::perturbed_task_cell(&t, v, seed) {
+                Ok((_, draw)) => redrawn += usize::from(draw > 0),
+                Err(e) => panic!("{name} seed {seed}: {e:#}"),
+            }
+        }
+        assert!(redrawn <= 4, "{name}: {redrawn} of 40 starts redrawn");
+    }
+}
+
+#[test]
+fn bad_policies_and_plans_are_refused_before_anything_runs() {
+    let puzzle = task("insertion_puzzle");
+    let drawer = task("drawer");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let demo = dir.path().join("d.mcap");
+    studio_server::demo::record_demo(&drawer, "silver", 0, &demo).expect("demo");
+    let d = studio_server::teach::load_demonstration(&demo).expect("reads");
+    let drawer_policy = studio_server::eval::baseline_policy(&d, "drawer");
+
+    // Taught on another task.
+    let e = check_policy_for_task(&drawer_policy, &puzzle).expect_err("wrong task");
+    assert!(e.to_string().contains("taught on 'drawer'"), "{e}");
+
+    // A free-space node without its trajectory.
+    let mut bad = drawer_policy.clone();
+    if let PrimitiveParams::FreeSpace { trajectory, .. } = &mut bad.nodes[0].params {
+        trajectory.clear();
+    }
+    let e = check_policy_for_task(&bad, &drawer).expect_err("no trajectory");
+    assert!(e.to_string().contains("nodes[0].params.trajectory"), "{e}");
+
+    // Parameters the graph format refuses (a non-unit quaternion in the trajectory).
+    let mut bad = drawer_policy.clone();
+    if let PrimitiveParams::FreeSpace { trajectory, .. } = &mut bad.nodes[0].params {
+        trajectory[3].quaternion_xyzw = [0.0, 0.0, 0.0, 2.0];
+    }
+    let e = check_policy_for_task(&bad, &drawer).expect_err("bad quaternion");
+    assert!(
+        e.to_string().contains("trajectory[3].quaternion_xyzw"),
+        "{e}"
+    );
+
+    // Unknown variant, zero trials.
+    let plan = |variants: &[&str], trials| EvalPlan {
+        variants: variants.iter().map(|v| v.to_string()).collect(),
+        trials,
+        method: Method::Ec,
+        first_seed: 0,
+        options: TrialOptions::default(),
+    };
+    let e = plan(&["silver", "purple"], 3)
+        .check(&drawer)
+        .expect_err("unknown variant");
+    assert!(e.to_string().contains("purple"), "{e}");
+    let e = plan(&["silver"], 0)
+        .check(&drawer)
+        .expect_err("zero trials");
+    assert!(e.to_string().contains("--trials"), "{e}");
+    assert!(plan(&["silver", "black"], 2).check(&drawer).is_ok());
+    // And evaluate refuses the same plan before running a trial.
+    let e = studio_server::eval::evaluate(&drawer, &drawer_policy, &plan(&["silver"], 0), |_| {
+        panic!("no trial may run")
+    })
+    .expect_err("refused");
+    assert!(e.to_string().contains("--trials"), "{e}");
+}

@@ -1,0 +1,159 @@
+//! The paper's central claim in simulation, reduced for CI (the full Table II, 20 trials per
+//! variant, is `studio eval`; its figures are in the notes): one scripted demonstration on the
+//! orange puzzle, segmented and augmented by the robot in the cell, becomes the paper's seven
+//! primitives with the right transitions, and the policy completes orange, green and blue from
+//! perturbed start poses, where trajectory transfer completes orange only; the drawer policy
+//! taught on the silver handle opens both drawers. Success is judged on ground truth after each
+//! run; the policy never reads it.
+
+use lfd::policy_graph::{PolicyGraph, PrimitiveKind, TransitionEvent};
+use studio_server::eval::{Method, TrialOptions, baseline_policy, run_trial};
+use studio_server::tasks::{Task, load_task};
+
+fn task(name: &str) -> Task {
+    load_task(&studio_tests::repo_root().join("assets/tasks").join(name)).expect("the task loads")
+}
+
+fn teach(t: &Task, seed: u64, dir: &std::path::Path) -> studio_server::teach::TeachReport {
+    studio_server::teach::teach(t, &t.file.demo.variant, None, seed, dir).expect("teaching runs")
+}
+
+const PUZZLE_KINDS: [PrimitiveKind; 7] = [
+    PrimitiveKind::FreeSpace,
+    PrimitiveKind::Plane,
+    PrimitiveKind::Translation,
+    PrimitiveKind::Rotation,
+    PrimitiveKind::Translation,
+    PrimitiveKind::Rotation,
+    PrimitiveKind::Translation,
+];
+
+const PUZZLE_EVENTS: [TransitionEvent; 7] = [
+    TransitionEvent::MakingContact,
+    TransitionEvent::BreakingContact,
+    TransitionEvent::MakingContact,
+    TransitionEvent::BreakingContact,
+    TransitionEvent::MakingContact,
+    TransitionEvent::BreakingContact,
+    TransitionEvent::Done,
+];
+
+fn check_evidence(policy: &PolicyGraph) {
+    for n in &policy.nodes {
+        if n.kind == PrimitiveKind::FreeSpace {
+            continue;
+        }
+        let probes = n.evidence.iter().filter(|e| e.action == "probe").count();
+        assert_eq!(probes, 2, "{}: probed both ways", n.id);
+        let all_blocked = n
+            .evidence
+            .iter()
+            .filter(|e| e.action == "probe")
+            .all(|e| e.blocked);
+        // The evidence decides the kind: blocked both ways keeps the line or hinge, free makes
+        // a plane.
+        assert_eq!(all_blocked, n.kind != PrimitiveKind::Plane, "{}", n.id);
+    }
+}
+
+#[test]
+fn the_puzzle_policy_is_seven_primitives_and_completes_every_puzzle() {
+    let t = task("insertion_puzzle");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let report = teach(&t, 0, dir.path());
+    assert_eq!(report.kinds, PUZZLE_KINDS, "{:?}", report.kinds);
+    assert_eq!(report.events, PUZZLE_EVENTS, "{:?}", report.events);
+    check_evidence(&report.policy);
+    assert_eq!(report.policy.parent_version, Some(report.initial.version));
+
+    let mut failures = Vec::new();
+    for variant in ["orange", "green", "blue"] {
+        for seed in [1, 2] {
+            let o = run_trial(
+                &t,
+                variant,
+                &report.policy,
+                Method::Ec,
+                seed,
+                TrialOptions::default(),
+            )
+            .expect("the trial runs");
+            eprintln!(
+                "ec {variant} seed {seed}: success {} ({:?}), force {:.1} N raw {:.1} N",
+                o.success, o.failure, o.force.max_force_n, o.force.raw_peak_n
+            );
+            if !o.success {
+                failures.push(format!("{variant} seed {seed}: {:?}", o.failure));
+            }
+            assert!(o.force.max_force_n > 1.0, "the force record saw contact");
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}
+
+#[test]
+fn trajectory_transfer_completes_orange_but_not_the_other_geometries() {
+    let t = task("insertion_puzzle");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let demo_path = dir.path().join("demo.mcap");
+    studio_server::demo::record_demo(&t, "orange", 0, &demo_path).expect("the demo runs");
+    let demo = studio_server::teach::load_demonstration(&demo_path).expect("reads back");
+    let policy = baseline_policy(&demo, "insertion_puzzle");
+    let completed = |variant: &str, seed: u64| {
+        let o = run_trial(
+            &t,
+            variant,
+            &policy,
+            Method::TrajectoryTransfer,
+            seed,
+            TrialOptions::default(),
+        )
+        .expect("the trial runs");
+        eprintln!("tt {variant} seed {seed}: {:?} {:?}", o.stages, o.failure);
+        (o.stages[0].reached, o.success)
+    };
+    assert_eq!(completed("orange", 1), (true, true));
+    // Green and blue: the part goes in, but the replayed turns miss the gaps.
+    assert_eq!(completed("green", 1), (true, false));
+    assert_eq!(completed("blue", 1), (true, false));
+}
+
+#[test]
+fn the_drawer_policy_is_free_space_translation_translation_and_opens_both_drawers() {
+    let t = task("drawer");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let report = teach(&t, 0, dir.path());
+    assert_eq!(
+        report.kinds,
+        [
+            PrimitiveKind::FreeSpace,
+            PrimitiveKind::Translation,
+            PrimitiveKind::Translation
+        ]
+    );
+    assert_eq!(
+        report.events,
+        [
+            TransitionEvent::GripperClose,
+            TransitionEvent::BreakingContact,
+            TransitionEvent::Done
+        ]
+    );
+    check_evidence(&report.policy);
+    // Until the Vision issue's aligner, the drawer stands where it was demonstrated.
+    let opts = TrialOptions {
+        perturb_fixtures: false,
+        ..TrialOptions::default()
+    };
+    for variant in ["silver", "black"] {
+        let o = run_trial(&t, variant, &report.policy, Method::Ec, 1, opts.clone())
+            .expect("the trial runs");
+        assert!(o.success, "{variant}: {:?}", o.failure);
+        assert!(
+            o.force.max_ratio <= 1.15,
+            "{variant}: force {:.1} N is {:.0} % of F_m",
+            o.force.max_force_n,
+            100.0 * o.force.max_ratio
+        );
+    }
+}
