@@ -36,9 +36,11 @@ pub struct ExecutorConfig {
     pub contact_n: f64,
     /// How far the funnel looks for contact before giving up (no-contact), m.
     pub funnel_max_m: f64,
-    /// Force kept along the next EC's direction while breaking-contact is expected, as a
-    /// fraction of the primitive's wrench limit (Table I: 0.4 × 5 N = 2 N).
+    /// Force kept along the next EC's direction while breaking-contact is expected: this
+    /// fraction of the primitive's wrench limit, but at least `hold_min_n` (Table I: 3 N; the
+    /// drawers profile's 25 N: 5 N).
     pub hold_fraction: f64,
+    pub hold_min_n: f64,
     /// The longest a node may run, s.
     pub node_timeout_secs: f64,
     /// The grasp is lost when the opening falls below this fraction of the grasped width.
@@ -57,6 +59,7 @@ impl Default for ExecutorConfig {
             contact_n: 3.0,
             funnel_max_m: 0.1,
             hold_fraction: 0.2,
+            hold_min_n: 3.0,
             node_timeout_secs: 60.0,
             lost_grasp_fraction: 0.5,
             seed: 0,
@@ -539,7 +542,8 @@ impl Executor {
         };
         if let (Some(d), None) = (a.hold, step.event) {
             let k = step.setpoint.compliance.stiffness[0].max(1.0);
-            let hold_n = c.hold_fraction * step.setpoint.compliance.wrench_limit[0];
+            let limit = step.setpoint.compliance.wrench_limit[0];
+            let hold_n = (c.hold_fraction * limit).max(c.hold_min_n).min(limit);
             let g = step.setpoint.base_from_goal.translation.vector;
             let g = g + d * ((p - g).dot(&d) + hold_n / k);
             step.setpoint.base_from_goal =
