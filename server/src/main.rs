@@ -209,6 +209,9 @@ enum ExperimentCmd {
         /// Write the ten force curves to this PNG.
         #[arg(long)]
         plot: Option<PathBuf>,
+        /// Approach speed, m/s (Fig. 8: 0.02; Table I's V_m: 0.03).
+        #[arg(long, default_value_t = experiments::contact_force::APPROACH_SPEED_M_S)]
+        speed: f64,
     },
 }
 
@@ -415,9 +418,21 @@ fn main() -> anyhow::Result<()> {
             Ok(())
         }
         Cmd::Experiment {
-            what: ExperimentCmd::ContactForce { json, plot: png },
+            what:
+                ExperimentCmd::ContactForce {
+                    json,
+                    plot: png,
+                    speed,
+                },
         } => {
-            let cases = experiments::contact_force::run_all(&Default::default())?;
+            if !(speed > 0.0 && speed <= 0.2) {
+                anyhow::bail!("--speed: {speed} m/s is outside (0, 0.2]");
+            }
+            let settings = experiments::contact_force::ContactForceSettings {
+                approach_speed_m_s: speed,
+                ..Default::default()
+            };
+            let cases = experiments::contact_force::run_all(&settings)?;
             if let Some(p) = &png {
                 plot::contact_force_png(&cases, p)?;
                 eprintln!("wrote {}", p.display());

@@ -1,4 +1,4 @@
-//! The paper's Fig. 8: the end-effector approaches a rigid surface at 2 cm/s under wrench limits
+//! The paper's Fig. 8: the end-effector approaches a rigid surface at 2 cm/s (or another speed) under wrench limits
 //! F_m,z ∈ {5, 10} N with translational stiffness 500–2500 N/m; the contact force settles at the
 //! limit whatever the stiffness.
 
@@ -41,6 +41,9 @@ pub struct ContactForceSettings {
     pub duration_secs: f64,
     /// How far below the start the goal lies, m (far enough to be blocked by the surface).
     pub goal_depth_m: f64,
+    /// Approach speed (the twist limit along the approach), m/s: Fig. 8's 2 cm/s by default;
+    /// Table I's V_m (3 cm/s) gives the controller's tolerance at the primitives' speed.
+    pub approach_speed_m_s: f64,
 }
 
 impl Default for ContactForceSettings {
@@ -48,6 +51,7 @@ impl Default for ContactForceSettings {
         ContactForceSettings {
             duration_secs: 4.0,
             goal_depth_m: 0.05,
+            approach_speed_m_s: APPROACH_SPEED_M_S,
         }
     }
 }
@@ -79,7 +83,7 @@ pub fn run_case(
     let start = cell.state().base_from_ee;
     let mut gains = Gains::TABLE_I;
     gains.stiffness[..3].fill(stiffness_n_per_m);
-    gains.twist_limit[2] = APPROACH_SPEED_M_S;
+    gains.twist_limit[2] = settings.approach_speed_m_s;
     gains.wrench_limit[2] = wrench_limit_n;
     gains.validate()?;
     // The EE z axis points down: the goal lies `goal_depth_m` below the start.
