@@ -23,7 +23,7 @@ use crate::demonstration::Demonstration;
 use crate::free_space_primitive::{FreeSpaceConfig, FreeSpacePrimitive, IdentityAligner};
 use crate::initial_policy::sample_trajectory;
 use crate::policy_graph::{
-    Edge, Evidence, GraphError, PolicyGraph, PrimitiveKind, PrimitiveParams, TrajectoryPoint,
+    Evidence, GraphError, PolicyGraph, PrimitiveKind, PrimitiveParams, TrajectoryPoint,
     TransitionEvent,
 };
 use crate::primitive::{Compliance, Observation, Primitive, Setpoint, Step};
@@ -124,8 +124,6 @@ pub struct Augmenter {
     config: AugmentConfig,
     graph: PolicyGraph,
     trajectory: Vec<TrajectoryPoint>,
-    /// Per node: sample range `[start, end)` in `trajectory`.
-    ranges: Vec<(usize, usize)>,
     plan: Vec<Action>,
     next: usize,
     at_sample: usize,
@@ -297,7 +295,6 @@ impl Augmenter {
             config,
             graph,
             trajectory,
-            ranges,
             plan,
             next: 0,
             at_sample: 0,
@@ -498,7 +495,6 @@ impl Augmenter {
     pub fn result(&self) -> Result<PolicyGraph, GraphError> {
         let findings = self.findings.clone();
         let trajectories = self.demo_trajectory_of_node.clone();
-        let _ = &self.ranges;
         self.graph.revise(|g| {
             for (i, node) in g.nodes.iter_mut().enumerate() {
                 let f = &findings[i];
@@ -546,15 +542,7 @@ impl Augmenter {
                     }
                 }
             }
-            g.edges = g
-                .nodes
-                .windows(2)
-                .map(|w| Edge {
-                    from: w[0].id.clone(),
-                    to: w[1].id.clone(),
-                    on: w[0].expected_event,
-                })
-                .collect();
+            g.edges = PolicyGraph::chain_edges(&g.nodes);
         })
     }
 }

@@ -9,7 +9,7 @@ use nalgebra::Isometry3;
 use crate::demonstration::Demonstration;
 use crate::fitting::{PhaseFit, fit_phase};
 use crate::policy_graph::{
-    Edge, Node, PolicyGraph, PrimitiveKind, PrimitiveParams, SCHEMA_VERSION, SourceSegment,
+    Node, PolicyGraph, PrimitiveKind, PrimitiveParams, SCHEMA_VERSION, SourceSegment,
     TrajectoryPoint, TransitionEvent,
 };
 use crate::segmentation::{BoundarySource, SegmentLabel, Segmentation};
@@ -162,14 +162,7 @@ pub fn initial_policy(
             evidence: Vec::new(),
         });
     }
-    let edges = nodes
-        .windows(2)
-        .map(|w| Edge {
-            from: w[0].id.clone(),
-            to: w[1].id.clone(),
-            on: w[0].expected_event,
-        })
-        .collect();
+    let edges = PolicyGraph::chain_edges(&nodes);
     Some(PolicyGraph {
         schema_version: SCHEMA_VERSION,
         version: 1,

@@ -270,6 +270,18 @@ impl PolicyGraph {
             .and_then(|e| self.node(&e.to))
     }
 
+    /// Edges chaining the nodes in order, each on its node's expected event.
+    pub fn chain_edges(nodes: &[Node]) -> Vec<Edge> {
+        nodes
+            .windows(2)
+            .map(|w| Edge {
+                from: w[0].id.clone(),
+                to: w[1].id.clone(),
+                on: w[0].expected_event,
+            })
+            .collect()
+    }
+
     /// The node `from` is expected to go to (on its expected event).
     pub fn expected_next(&self, from: &str) -> Option<&Node> {
         let n = self.node(from)?;

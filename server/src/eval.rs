@@ -169,13 +169,10 @@ pub fn run_trial(
         perturb_fixtures(task, &mut cell, seed)?;
     }
     let mut config = executor_config(cell.profile(), seed);
-    match method {
-        Method::Ec => {}
-        Method::TrajectoryTransfer => {}
-        Method::Replay => {
-            config.free_space.gated = false;
-            config.free_space.align = false;
-        }
+    if method == Method::Replay {
+        // The raw demonstration: its own timing, its own frame.
+        config.free_space.gated = false;
+        config.free_space.align = false;
     }
     config.node_timeout_secs = config.node_timeout_secs.min(opts.max_secs);
     let executor = Executor::new(policy.clone(), config);

@@ -5,14 +5,18 @@
 use lfd::augmentation::Augmenter;
 use lfd::executor::{ExecEvent, Executor, ExecutorConfig, Status};
 use lfd::primitive::{Compliance, Step};
-use robot_bridge::{Command, Flow, Profile, RobotState, Setpoint, SetpointSource};
+use robot_bridge::{Command, Flow, Profile, RobotState, SetpointSource};
 
-use crate::primitive_source::{gains, observation};
+use crate::primitive_source::{observation, send_step};
 
 /// Something stepped like a primitive until it is done.
 pub trait Stepper {
     fn step_obs(&mut self, obs: &lfd::primitive::Observation) -> Step;
     fn done(&self) -> bool;
+    /// The executor's events since the last call (none for other steppers).
+    fn drain(&mut self) -> Vec<ExecEvent> {
+        Vec::new()
+    }
 }
 
 impl Stepper for Executor {
@@ -21,6 +25,9 @@ impl Stepper for Executor {
     }
     fn done(&self) -> bool {
         *self.status() != Status::Running
+    }
+    fn drain(&mut self) -> Vec<ExecEvent> {
+        self.drain_events()
     }
 }
 
@@ -94,22 +101,7 @@ impl<S: Stepper> StepperSource<S> {
     }
 }
 
-/// Drains the executor's events, when the stepper is one.
-pub trait DrainEvents {
-    fn drain(&mut self) -> Vec<ExecEvent> {
-        Vec::new()
-    }
-}
-
-impl DrainEvents for Executor {
-    fn drain(&mut self) -> Vec<ExecEvent> {
-        self.drain_events()
-    }
-}
-
-impl DrainEvents for Augmenter {}
-
-impl<S: Stepper + DrainEvents + std::fmt::Debug> SetpointSource for StepperSource<S> {
+impl<S: Stepper + std::fmt::Debug> SetpointSource for StepperSource<S> {
     fn poll(
         &mut self,
         state: &RobotState,
@@ -157,23 +149,10 @@ impl<S: Stepper + DrainEvents + std::fmt::Debug> SetpointSource for StepperSourc
         }
         let w = step.setpoint.compliance.wrench_limit;
         self.limit_n = [w[0], w[1], w[2]];
-        let sp = Setpoint {
-            base_from_goal: step.setpoint.base_from_goal,
-            gains: gains(&step.setpoint.compliance),
-        };
-        if let Err(e) = send(Command::Setpoint(sp)) {
-            self.problem = Some(format!("the robot refused a setpoint: {e}"));
+        if let Err(e) = send_step(&step, &mut self.gripper, send) {
+            self.problem = Some(e);
             let _ = send(Command::Hold);
             return Flow::Finished;
-        }
-        if let Some(g) = step.setpoint.gripper_g
-            && self.gripper != Some(g)
-        {
-            self.gripper = Some(g);
-            if let Err(e) = send(Command::Gripper { g }) {
-                self.problem = Some(format!("the gripper refused g = {g}: {e}"));
-                return Flow::Finished;
-            }
         }
         if self.stepper.done() {
             let _ = send(Command::Hold);

@@ -28,6 +28,27 @@ pub fn gains(c: &Compliance) -> Gains {
     }
 }
 
+/// Sends a step to the robot: its setpoint, and the gripper target when it names one that
+/// differs from `last_gripper` (updated). The error says which command was refused.
+pub fn send_step(
+    step: &Step,
+    last_gripper: &mut Option<f64>,
+    send: &mut dyn FnMut(Command) -> robot_bridge::Result<()>,
+) -> Result<(), String> {
+    let sp = Setpoint {
+        base_from_goal: step.setpoint.base_from_goal,
+        gains: gains(&step.setpoint.compliance),
+    };
+    send(Command::Setpoint(sp)).map_err(|e| format!("the robot refused a setpoint: {e}"))?;
+    if let Some(g) = step.setpoint.gripper_g
+        && *last_gripper != Some(g)
+    {
+        *last_gripper = Some(g);
+        send(Command::Gripper { g }).map_err(|e| format!("the gripper refused g = {g}: {e}"))?;
+    }
+    Ok(())
+}
+
 /// Runs one primitive until it reports its ending event (then holds) or `max_secs` pass.
 #[derive(Debug)]
 pub struct PrimitiveSource<P> {
@@ -39,6 +60,7 @@ pub struct PrimitiveSource<P> {
     started_secs: Option<f64>,
     max_secs: f64,
     last_step: Option<Step>,
+    gripper: Option<f64>,
 }
 
 impl<P: Primitive> PrimitiveSource<P> {
@@ -50,6 +72,7 @@ impl<P: Primitive> PrimitiveSource<P> {
             started_secs: None,
             max_secs,
             last_step: None,
+            gripper: None,
         }
     }
 
@@ -72,18 +95,8 @@ impl<P: Primitive> SetpointSource for PrimitiveSource<P> {
         }
         let step = self.primitive.step(&observation(state));
         self.last_step = Some(step);
-        let sp = Setpoint {
-            base_from_goal: step.setpoint.base_from_goal,
-            gains: gains(&step.setpoint.compliance),
-        };
-        if let Err(e) = send(Command::Setpoint(sp)) {
-            self.problem = Some(e.to_string());
-            return Flow::Finished;
-        }
-        if let Some(g) = step.setpoint.gripper_g
-            && let Err(e) = send(Command::Gripper { g })
-        {
-            self.problem = Some(e.to_string());
+        if let Err(e) = send_step(&step, &mut self.gripper, send) {
+            self.problem = Some(e);
             return Flow::Finished;
         }
         if let Some(e) = step.event {
