@@ -52,7 +52,7 @@ impl Default for RevoluteConfig {
             process_point_m: 0.002,
             process_angle_rad: 0.002,
             process_rate_rad_s: 0.05,
-            measurement_rotation_rad: 0.01,
+            measurement_rotation_rad: 0.03,
             measurement_position_m: 0.002,
             update_min_motion_m: 0.01,
             update_min_angle_rad: 2f64.to_radians(),

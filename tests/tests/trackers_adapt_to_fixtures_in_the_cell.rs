@@ -2,8 +2,8 @@
 //! primitive adapter: the translation primitive follows a rail 20° off its fitted direction to
 //! the stop and ends with making-contact; the rotation primitive turns a lever (the paper's
 //! coffee-machine experiment on a simple revolute fixture: a flat grip the hand cannot tilt
-//! about) with its axis initialised 20° and 10 cm off, where the fixed-axis replay of the same
-//! model turns less and pushes past the wrench limit.
+//! about) with its axis initialised 20° and 10 cm off within the wrench limit, where the
+//! fixed-axis replay of the same model turns less and pushes past it.
 
 use lfd::policy_graph::TransitionEvent;
 use lfd::translation_primitive::{TranslationConfig, TranslationPrimitive};
@@ -141,5 +141,11 @@ fn the_rotation_tracker_turns_a_lever_whose_axis_it_had_wrong_where_the_fixed_ax
         "the fixed-axis replay stayed at {:.0} % of F_m",
         100.0 * f_fixed
     );
-    assert!(f_adapt < f_fixed, "{f_adapt} vs {f_fixed}");
+    // The adaptive turn stays within the wrench limit plus the controller's tolerance (Fig. 8:
+    // 12.7 % at 2 cm/s); the fixed axis fights the hinge.
+    assert!(
+        f_adapt <= 1.15,
+        "the adaptive turn pushed to {:.0} % of F_m",
+        100.0 * f_adapt
+    );
 }
