@@ -285,9 +285,11 @@ pub struct VariantReport {
     pub stages: BTreeMap<String, usize>,
     /// Failure reasons and how often.
     pub failures: BTreeMap<String, usize>,
-    /// The largest measured contact force and its ratio to the limit in effect.
+    /// The largest measured contact force (20 ms low-pass, per EE axis) and its ratio to the
+    /// limit in effect; the largest unfiltered component (impacts).
     pub max_force_n: f64,
     pub max_force_ratio: f64,
+    pub max_raw_force_n: f64,
     pub outcomes: Vec<TrialOutcome>,
 }
 
@@ -338,6 +340,7 @@ pub fn summarise(outcomes: &[TrialOutcome]) -> Vec<VariantReport> {
                 failures,
                 max_force_n: mine.iter().map(|o| o.force.max_force_n).fold(0.0, f64::max),
                 max_force_ratio: mine.iter().map(|o| o.force.max_ratio).fold(0.0, f64::max),
+                max_raw_force_n: mine.iter().map(|o| o.force.raw_peak_n).fold(0.0, f64::max),
                 outcomes: mine.into_iter().cloned().collect(),
             }
         })

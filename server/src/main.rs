@@ -633,14 +633,15 @@ fn main() -> anyhow::Result<()> {
             } else {
                 for r in &report.results {
                     println!(
-                        "{:<12} {:<20} {:>2}/{:<2} stages {:?}  max force {:.1} N ({:.0} % of F_m)",
+                        "{:<12} {:<20} {:>2}/{:<2} stages {:?}  max force {:.1} N ({:.0} % of F_m), raw peak {:.1} N",
                         r.variant,
                         r.method.name(),
                         r.successes,
                         r.trials,
                         r.stages,
                         r.max_force_n,
-                        100.0 * r.max_force_ratio
+                        100.0 * r.max_force_ratio,
+                        r.max_raw_force_n
                     );
                     for (f, n) in &r.failures {
                         println!("    {n}× {f}");
