@@ -103,6 +103,29 @@ fn round_trips_through_json_unchanged() {
     assert_eq!(back.to_json(), text, "serialisation is stable");
 }
 
+#[test]
+fn demonstrated_trajectories_round_trip_to_the_last_bit() {
+    // A policy saved and loaded must run exactly like the one taught in memory: contact
+    // simulations amplify a one-ulp difference in a waypoint into another outcome.
+    let mut g = sample();
+    let mut x = 0.123_456_789_f64;
+    let mut traj = Vec::new();
+    for k in 0..2000 {
+        x = (x * 3.987_654_321 + 0.1).fract();
+        let q = nalgebra::UnitQuaternion::from_euler_angles(x, 1.0 - x, x * x);
+        let pose = nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(x, x / 3.0, (x * 7.0).sin()),
+            q,
+        );
+        traj.push(TrajectoryPoint::new(k as f64 * 0.01, &pose, x).with_force([x, -x, x / 7.0]));
+    }
+    if let PrimitiveParams::FreeSpace { trajectory, .. } = &mut g.nodes[0].params {
+        *trajectory = traj;
+    }
+    let back = PolicyGraph::from_json(&g.to_json()).expect("loads");
+    assert!(back == g, "a float changed on the way through JSON");
+}
+
 fn reject(mutate: impl FnOnce(&mut serde_json::Value)) -> String {
     let mut v: serde_json::Value = serde_json::from_str(&sample().to_json()).expect("json");
     mutate(&mut v);

@@ -285,6 +285,8 @@ pub struct VariantReport {
     pub stages: BTreeMap<String, usize>,
     /// Failure reasons and how often.
     pub failures: BTreeMap<String, usize>,
+    /// The seeds that failed, with their reasons (to rerun one with `studio run`).
+    pub failed_seeds: Vec<(u64, String)>,
     /// The largest measured contact force (20 ms low-pass, per EE axis) and its ratio to the
     /// limit in effect; the largest unfiltered component (impacts).
     pub max_force_n: f64,
@@ -338,6 +340,10 @@ pub fn summarise(outcomes: &[TrialOutcome]) -> Vec<VariantReport> {
                 successes: mine.iter().filter(|o| o.success).count(),
                 stages,
                 failures,
+                failed_seeds: mine
+                    .iter()
+                    .filter_map(|o| o.failure.clone().map(|f| (o.seed, f)))
+                    .collect(),
                 max_force_n: mine.iter().map(|o| o.force.max_force_n).fold(0.0, f64::max),
                 max_force_ratio: mine.iter().map(|o| o.force.max_ratio).fold(0.0, f64::max),
                 max_raw_force_n: mine.iter().map(|o| o.force.raw_peak_n).fold(0.0, f64::max),
