@@ -237,10 +237,18 @@ pub fn run_trial(
     }
     let failure = if success {
         None
-    } else if let Some(r) = &correction {
+    } else if let (Some(r), Method::Ec) = (&correction, method) {
         Some(format!(
             "{} expected {:?}, observed {}",
             r.node, r.expected, r.observed
+        ))
+    } else if let Some(r) = &correction {
+        // A baseline has no EC logic to correct: say what its replay did.
+        Some(format!(
+            "the {} replay ended with {} at {:.1} s",
+            method.name(),
+            r.observed,
+            r.time_secs
         ))
     } else if let Some(p) = &source.problem {
         Some(p.clone())
