@@ -8,6 +8,10 @@
 //!   direction of the next EC (the goal's component along it stays `hold_n / K` ahead of the
 //!   hand), so that the constraint giving way is felt at once.
 //!
+//! Both move the goal along their direction at up to `approach_speed_m_s`: what they run into
+//! (the surface, the floor the part drops onto) is met at a speed at which the compliant
+//! controller keeps the wrench limit (Fig. 8's 2 cm/s, not Table I's 3 cm/s twist limit).
+//!
 //! Failure detection: when a primitive ends with another event than the node expects (and no
 //! transition exists for it), when a node times out, or when the grasp is lost (the fingers
 //! close on nothing), the executor stops in a safe hold and raises a [`CorrectionRequest`]
@@ -24,6 +28,9 @@ use crate::primitive::{Compliance, Observation, Primitive, Setpoint, Step};
 use crate::rotation_primitive::{RotationConfig, RotationPrimitive};
 use crate::translation_primitive::{TranslationConfig, TranslationPrimitive};
 
+/// How far the translation primitive's goal travels per sample at its speed, m.
+pub const SAMPLE_TRAVEL_M: f64 = 0.006;
+
 /// Parameters of execution.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -36,6 +43,8 @@ pub struct ExecutorConfig {
     pub contact_n: f64,
     /// How far the funnel looks for contact before giving up (no-contact), m.
     pub funnel_max_m: f64,
+    /// The fastest the funnel's and the held force's goal moves along their direction, m/s.
+    pub approach_speed_m_s: f64,
     /// Force kept along the next EC's direction while breaking-contact is expected: this
     /// fraction of the primitive's wrench limit, but at least `hold_min_n` (Table I: 3 N; the
     /// drawers profile's 25 N: 5 N).
@@ -58,6 +67,7 @@ impl Default for ExecutorConfig {
             rotation: RotationConfig::default(),
             contact_n: 3.0,
             funnel_max_m: 0.1,
+            approach_speed_m_s: 0.02,
             hold_fraction: 0.2,
             hold_min_n: 3.0,
             node_timeout_secs: 60.0,
@@ -84,6 +94,19 @@ impl ExecutorConfig {
         let k = translation_stiffness[0].max(1.0);
         c.translation.step_m = compliance.wrench_limit[0] / k;
         c
+    }
+
+    /// The speed at which expected contacts are approached (funnel, held force, translation),
+    /// with the translation's sampling period keeping 6 mm of travel per sample (twice the
+    /// tracker's update threshold). Table I's twist limit, 3 cm/s, lands the puzzle's part on
+    /// its ledges with up to 1.55 F_m (`studio eval --approach-speed 0.03`); the default 2 cm/s
+    /// keeps F_m.
+    pub fn with_approach_speed(mut self, speed_m_s: f64) -> Self {
+        let speed = speed_m_s.max(1e-3);
+        self.approach_speed_m_s = speed;
+        self.translation.speed_m_s = speed;
+        self.translation.sample_period_secs = SAMPLE_TRAVEL_M / speed;
+        self
     }
 }
 
@@ -195,6 +218,9 @@ enum After {
     Funnel {
         dir: Vector3<f64>,
         from: Vector3<f64>,
+        /// The goal's distance along `dir` from `from`, m.
+        goal_m: f64,
+        last_secs: f64,
     },
 }
 
@@ -205,6 +231,8 @@ struct Active {
     after: Option<After>,
     /// Force kept along this direction while breaking-contact is expected.
     hold: Option<Vector3<f64>>,
+    /// The held goal's coordinate along `hold` and when it was set.
+    hold_goal: Option<(f64, f64)>,
 }
 
 /// Runs a policy graph.
@@ -335,6 +363,7 @@ impl Executor {
             primitive,
             after: None,
             hold,
+            hold_goal: None,
         });
     }
 
@@ -485,7 +514,12 @@ impl Executor {
                         s.event = None;
                     } else if expected == TransitionEvent::MakingContact {
                         let dir = next_dir.unwrap_or(-Vector3::z());
-                        a.after = Some(After::Funnel { dir, from: p });
+                        a.after = Some(After::Funnel {
+                            dir,
+                            from: p,
+                            goal_m: 0.0,
+                            last_secs: obs.time_secs,
+                        });
                         self.events.push(ExecEvent::FunnelStarted {
                             node: node_id.clone(),
                             direction: [dir.x, dir.y, dir.z],
@@ -525,16 +559,31 @@ impl Executor {
                 }
                 s
             }
-            Some(After::Funnel { dir, from }) => {
+            Some(After::Funnel {
+                dir,
+                from,
+                goal_m,
+                last_secs,
+            }) => {
                 let f = Vector3::new(obs.wrench_base[0], obs.wrench_base[1], obs.wrench_base[2]);
+                let along = (p - from).dot(&dir);
                 let event = if -f.dot(&dir) > c.contact_n {
                     Some(TransitionEvent::MakingContact)
-                } else if (p - from).dot(&dir) > c.funnel_max_m {
+                } else if along > c.funnel_max_m {
                     Some(TransitionEvent::NoContact)
                 } else {
                     None
                 };
-                let goal = Translation3::from(dir * 0.01) * obs.base_from_ee;
+                // The goal runs ahead at the approach speed, at most 1 cm ahead of the hand.
+                let dt = (obs.time_secs - last_secs).clamp(0.0, 0.1);
+                let goal_m = (goal_m + c.approach_speed_m_s * dt).min(along + 0.01);
+                a.after = Some(After::Funnel {
+                    dir,
+                    from,
+                    goal_m,
+                    last_secs: obs.time_secs,
+                });
+                let goal = Translation3::from(dir * (goal_m - along)) * obs.base_from_ee;
                 let mut s = Step::toward(obs, Some(goal), c.free_space.compliance, None);
                 s.event = event;
                 s
@@ -544,8 +593,19 @@ impl Executor {
             let k = step.setpoint.compliance.stiffness[0].max(1.0);
             let limit = step.setpoint.compliance.wrench_limit[0];
             let hold_n = (c.hold_fraction * limit).max(c.hold_min_n).min(limit);
+            // The goal's coordinate along d: hold_n / K ahead of the hand, advancing at most at
+            // the approach speed (when the constraint gives way, the hand follows at that speed).
+            let want = p.dot(&d) + hold_n / k;
+            let along = match a.hold_goal {
+                Some((prev, at)) => {
+                    let dt = (obs.time_secs - at).clamp(0.0, 0.1);
+                    want.min(prev + c.approach_speed_m_s * dt)
+                }
+                None => want.min(p.dot(&d)),
+            };
+            a.hold_goal = Some((along, obs.time_secs));
             let g = step.setpoint.base_from_goal.translation.vector;
-            let g = g + d * ((p - g).dot(&d) + hold_n / k);
+            let g = g + d * (along - g.dot(&d));
             step.setpoint.base_from_goal =
                 Isometry3::from_parts(Translation3::from(g), step.setpoint.base_from_goal.rotation);
         }
@@ -570,5 +630,222 @@ impl Executor {
     /// The setpoint that holds the hand where it is (for stops).
     pub fn hold(&self, obs: &Observation) -> Setpoint {
         self.hold_step(obs).setpoint
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::policy_graph::{Edge, SCHEMA_VERSION, TrajectoryPoint};
+    use nalgebra::UnitQuaternion;
+
+    fn node(id: &str, kind: PrimitiveKind, params: PrimitiveParams, e: TransitionEvent) -> Node {
+        Node {
+            id: id.into(),
+            kind,
+            params,
+            source_segment: None,
+            expected_event: e,
+            evidence: Vec::new(),
+        }
+    }
+
+    fn graph(nodes: Vec<Node>) -> PolicyGraph {
+        let edges = nodes
+            .windows(2)
+            .map(|w| Edge {
+                from: w[0].id.clone(),
+                to: w[1].id.clone(),
+                on: w[0].expected_event,
+            })
+            .collect();
+        PolicyGraph {
+            schema_version: SCHEMA_VERSION,
+            version: 1,
+            parent_version: None,
+            task: None,
+            start: nodes[0].id.clone(),
+            nodes,
+            edges,
+        }
+    }
+
+    /// A point hand under the compliant controller, reduced to its twist limit: each 10 ms step
+    /// it moves towards the goal by at most `V_m Δt` per axis, and a floor at `floor_z` stops
+    /// it, pushing back with the spring force of the goal below it (up to F_m).
+    struct Hand {
+        p: Vector3<f64>,
+        t: f64,
+        floor_z: f64,
+        force_z: f64,
+        path: Vec<(f64, Vector3<f64>)>,
+    }
+
+    impl Hand {
+        fn obs(&self) -> Observation {
+            Observation {
+                time_secs: self.t,
+                base_from_ee: Isometry3::from_parts(
+                    Translation3::from(self.p),
+                    UnitQuaternion::identity(),
+                ),
+                wrench_ee: [0.0, 0.0, -self.force_z, 0.0, 0.0, 0.0],
+                wrench_base: [0.0, 0.0, self.force_z, 0.0, 0.0, 0.0],
+                gripper_g: 1.0,
+            }
+        }
+
+        fn follow(&mut self, s: &Setpoint) {
+            let c = s.compliance;
+            let goal = s.base_from_goal.translation.vector;
+            for i in 0..3 {
+                let vmax = c.twist_limit[i] * 0.01;
+                self.p[i] += (goal[i] - self.p[i]).clamp(-vmax, vmax);
+            }
+            self.force_z = 0.0;
+            if self.p.z < self.floor_z {
+                self.force_z = (c.stiffness[2] * (self.floor_z - goal.z)).min(c.wrench_limit[2]);
+                self.p.z = self.floor_z;
+            }
+            self.t += 0.01;
+            self.path.push((self.t, self.p));
+        }
+
+        /// Fastest motion along `-z` over any 0.1 s of the path between `from` and `to`, m/s.
+        fn max_descent(&self, from: f64, to: f64) -> f64 {
+            let pts: Vec<_> = self
+                .path
+                .iter()
+                .filter(|(t, _)| *t >= from && *t <= to)
+                .collect();
+            pts.windows(11)
+                .map(|w| (w[0].1.z - w[10].1.z) / (w[10].0 - w[0].0))
+                .fold(0.0, f64::max)
+        }
+    }
+
+    fn run(exec: &mut Executor, hand: &mut Hand, secs: f64) -> Vec<ExecEvent> {
+        let mut events = Vec::new();
+        while hand.t < secs && *exec.status() == Status::Running {
+            let step = exec.step(&hand.obs());
+            events.extend(exec.drain_events());
+            hand.follow(&step.setpoint);
+        }
+        events
+    }
+
+    fn started(events: &[ExecEvent], id: &str) -> Option<f64> {
+        events.iter().find_map(|e| match e {
+            ExecEvent::NodeStarted {
+                node, time_secs, ..
+            } if node == id => Some(*time_secs),
+            _ => None,
+        })
+    }
+
+    #[test]
+    fn the_funnel_approaches_the_next_plane_at_the_approach_speed_and_makes_contact() {
+        let start = Vector3::new(0.5, 0.0, 0.3);
+        let point = |t: f64, z: f64| TrajectoryPoint {
+            time_secs: t,
+            position_m: [start.x, start.y, z],
+            quaternion_xyzw: [0.0, 0.0, 0.0, 1.0],
+            gripper_g: 1.0,
+            force_n: [0.0; 3],
+        };
+        let g = graph(vec![
+            node(
+                "p1",
+                PrimitiveKind::FreeSpace,
+                PrimitiveParams::FreeSpace {
+                    waypoints: [0, 2],
+                    trajectory: vec![point(0.0, 0.3), point(1.0, 0.29)],
+                },
+                TransitionEvent::MakingContact,
+            ),
+            node(
+                "p2",
+                PrimitiveKind::Plane,
+                PrimitiveParams::Plane {
+                    normal: [0.0, 0.0, 1.0],
+                    residual_m: 0.0,
+                    trajectory: Vec::new(),
+                },
+                TransitionEvent::BreakingContact,
+            ),
+        ]);
+        let mut exec = Executor::new(g, ExecutorConfig::default());
+        let mut hand = Hand {
+            p: start,
+            t: 0.0,
+            floor_z: 0.22,
+            force_z: 0.0,
+            path: Vec::new(),
+        };
+        let events = run(&mut exec, &mut hand, 20.0);
+        let funnel = events
+            .iter()
+            .find_map(|e| match e {
+                ExecEvent::FunnelStarted { time_secs, .. } => Some(*time_secs),
+                _ => None,
+            })
+            .expect("the funnel started");
+        let contact = started(&events, "p2").expect("contact was made: the plane started");
+        let v = hand.max_descent(funnel, contact);
+        assert!(v > 0.015, "the funnel moved down at {v:.4} m/s");
+        assert!(
+            v <= ExecutorConfig::default().approach_speed_m_s + 1e-9,
+            "the funnel moved at {v:.4} m/s, faster than the approach speed"
+        );
+    }
+
+    #[test]
+    fn the_held_force_follows_a_constraint_that_gives_way_at_the_approach_speed() {
+        // A translation along x, breaking contact into a translation down: while the break is
+        // pending, a force is held along -z; the floor gives way at once (the hand is free), so
+        // the hand descends, but no faster than the approach speed (Table I's twist limit,
+        // which the point hand obeys, would let it go at 3 cm/s).
+        let g = graph(vec![
+            node(
+                "p1",
+                PrimitiveKind::Translation,
+                PrimitiveParams::Translation {
+                    direction: [1.0, 0.0, 0.0],
+                    residual_m: 0.0,
+                },
+                TransitionEvent::BreakingContact,
+            ),
+            node(
+                "p2",
+                PrimitiveKind::Translation,
+                PrimitiveParams::Translation {
+                    direction: [0.0, 0.0, -1.0],
+                    residual_m: 0.0,
+                },
+                TransitionEvent::Done,
+            ),
+        ]);
+        let config = ExecutorConfig::default();
+        let mut exec = Executor::new(g, config);
+        let mut hand = Hand {
+            p: Vector3::new(0.5, 0.0, 0.3),
+            t: 0.0,
+            floor_z: f64::NEG_INFINITY,
+            force_z: 0.0,
+            path: Vec::new(),
+        };
+        let events = run(&mut exec, &mut hand, 6.0);
+        let broke = started(&events, "p2").unwrap_or(hand.t);
+        let v = hand.max_descent(0.0, broke);
+        assert!(v > 0.01, "the held force moved the hand down at {v:.4} m/s");
+        assert!(
+            v <= config.approach_speed_m_s + 1e-9,
+            "the hand fell at {v:.4} m/s under the held force"
+        );
+        let v_next = hand.max_descent(broke, hand.t);
+        assert!(
+            v_next <= config.translation.speed_m_s + 1e-9,
+            "the next translation moved at {v_next:.4} m/s"
+        );
     }
 }

@@ -5,6 +5,11 @@
 //! samples without an update (the motion is blocked), and with **breaking-contact** when the
 //! hand moves more than `bce_m` across the tracked direction within a few samples (the
 //! constraint gave way; slow drift while the tracker converges stays under it).
+//!
+//! The goal moves towards its target at most `speed_m_s`: a translation usually ends by running
+//! into a stop (a ledge, the drawer's end), and at Table I's twist limit (3 cm/s) the compliant
+//! controller lands on it with up to 1.9 × F_m, where at 2 cm/s (the speed of the paper's
+//! Fig. 8) it keeps the wrench limit (`studio experiment contact-force --speed`).
 
 use nalgebra::{Isometry3, Translation3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -19,7 +24,10 @@ use crate::prismatic_tracker::{PrismaticConfig, PrismaticTracker};
 pub struct TranslationConfig {
     /// How far ahead of the hand the goal is placed along the sampled direction, m.
     pub step_m: f64,
-    /// How long each sampled motion runs before the tracker is updated, s.
+    /// How fast the goal moves towards the sampled step, m/s.
+    pub speed_m_s: f64,
+    /// How long each sampled motion runs before the tracker is updated, s (at `speed_m_s`,
+    /// 6 mm: twice the tracker's 3 mm update threshold).
     pub sample_period_secs: f64,
     /// Samples without an update that end the primitive with making-contact (Table I: 30).
     pub mce_attempts: usize,
@@ -37,7 +45,8 @@ impl Default for TranslationConfig {
     fn default() -> Self {
         TranslationConfig {
             step_m: 0.01,
-            sample_period_secs: 0.2,
+            speed_m_s: 0.02,
+            sample_period_secs: 0.3,
             mce_attempts: 30,
             bce_m: 0.008,
             settle_secs: 1.5,
@@ -52,7 +61,11 @@ struct Running {
     tracker: PrismaticTracker,
     sample_started_secs: f64,
     sample_from: Vector3<f64>,
+    /// Where the sampled motion aims: `step_m` ahead of the hand at the sample's start.
+    target: Isometry3<f64>,
+    /// The goal commanded, moving towards `target` at up to `speed_m_s`.
     goal: Isometry3<f64>,
+    last_secs: f64,
     started_secs: f64,
     /// Motion across the tracked direction, accumulated over recent samples with a decay of
     /// 0.7 per sample, m.
@@ -99,12 +112,14 @@ impl Primitive for TranslationPrimitive {
                 PrismaticTracker::new(self.config.tracker, &self.initial_direction, self.seed);
             tracker.predict();
             let u = tracker.sample();
-            let goal = self.goal_along(obs, &u);
+            let target = self.goal_along(obs, &u);
             self.running = Some(Running {
                 tracker,
                 sample_started_secs: obs.time_secs,
                 sample_from: p,
-                goal,
+                target,
+                goal: Isometry3::from_parts(obs.base_from_ee.translation, target.rotation),
+                last_secs: obs.time_secs,
                 started_secs: obs.time_secs,
                 across_m: 0.0,
             });
@@ -148,10 +163,26 @@ impl Primitive for TranslationPrimitive {
             }
         }
         if let Some(u) = next_goal {
-            let goal = self.goal_along(obs, &u);
+            let target = self.goal_along(obs, &u);
             if let Some(r) = self.running.as_mut() {
-                r.goal = goal;
+                r.target = target;
             }
+        }
+        let speed = self.config.speed_m_s;
+        if let Some(r) = self.running.as_mut() {
+            let dt = (obs.time_secs - r.last_secs).clamp(0.0, 0.1);
+            r.last_secs = obs.time_secs;
+            let to = r.target.translation.vector - r.goal.translation.vector;
+            let max = speed * dt;
+            let moved = if to.norm() > max {
+                to * (max / to.norm())
+            } else {
+                to
+            };
+            r.goal = Isometry3::from_parts(
+                Translation3::from(r.goal.translation.vector + moved),
+                r.target.rotation,
+            );
         }
         Step::toward(
             obs,

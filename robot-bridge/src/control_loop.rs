@@ -44,6 +44,10 @@ pub trait SetpointSource {
     /// Called every `supervisory_period_ticks` ticks with the latest state. Commands go out
     /// through `send`, which rejects invalid ones.
     fn poll(&mut self, state: &RobotState, send: &mut dyn FnMut(Command) -> Result<()>) -> Flow;
+
+    /// Called after every tick (1 kHz) with the state it produced, for what must be read at
+    /// the control rate (the force record). Must not block or allocate.
+    fn observe(&mut self, _state: &RobotState) {}
 }
 
 /// How the loop runs.
@@ -166,6 +170,9 @@ pub fn run<R: Robot + ?Sized, S: SetpointSource + ?Sized>(
             }
         }
         robot.tick();
+        if let Some(src) = source.as_deref_mut() {
+            src.observe(robot.state());
+        }
         let compute_ns = t0.elapsed().as_nanos() as u64;
         let overrun = cfg.pacing == Pacing::RealTime && Instant::now() > deadline;
         if let Some(ring) = io.telemetry {

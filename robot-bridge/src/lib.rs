@@ -7,6 +7,7 @@ pub mod control_loop;
 pub mod controller;
 pub mod error;
 pub mod events;
+pub mod force_monitor;
 pub mod math;
 pub mod params;
 pub mod robot;
@@ -21,6 +22,7 @@ pub use control_loop::{
 };
 pub use error::{Error, Result};
 pub use events::{CellEvent, CellEventKind};
+pub use force_monitor::{CONTROLLER_TOLERANCE, FORCE_FILTER_SECS, ForceMonitor, ForceRecord};
 pub use params::{Gains, Profile};
 pub use robot::{Command, ControlMode, GripperReading, GripperState, Robot, RobotState, Setpoint};
 pub use sim_cell::{CellConfig, SimCell, SimFault};

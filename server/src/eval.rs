@@ -14,7 +14,7 @@ use lfd::policy_graph::{
 use serde::Serialize;
 
 use crate::demo::perturb_fixtures;
-use crate::execution::{ForceRecord, StepperSource, executor_config};
+use crate::execution::{CONTROLLER_TOLERANCE, ForceRecord, StepperSource, executor_config};
 use crate::runner::run_headless;
 use crate::tasks::Task;
 use robot_bridge::Robot;
@@ -121,6 +121,9 @@ pub struct TrialOutcome {
     pub sim_secs: f64,
     pub wall_secs: f64,
     pub force: ForceRecord,
+    /// The node that was running when the largest force ratio was measured (and whether in
+    /// its funnel).
+    pub force_node: Option<String>,
     /// The robot's control mode when the trial ended (a safe hold, or stopped).
     pub final_mode: robot_bridge::ControlMode,
     /// Which draw of the start perturbation was used (0 unless earlier ones were out of reach).
@@ -138,6 +141,8 @@ pub struct TrialOptions {
     /// Move the fixtures by this `[dx, dy, dyaw]` (m, m, rad) instead of the seeded
     /// perturbation (an out-of-distribution trial).
     pub fixture_shift: Option<[f64; 3]>,
+    /// Approach expected contacts at this speed instead of the default 2 cm/s, m/s.
+    pub approach_speed_m_s: Option<f64>,
 }
 
 impl Default for TrialOptions {
@@ -147,6 +152,7 @@ impl Default for TrialOptions {
             max_secs: MAX_TRIAL_SECS,
             record: None,
             fixture_shift: None,
+            approach_speed_m_s: None,
         }
     }
 }
@@ -169,6 +175,9 @@ pub fn run_trial(
         perturb_fixtures(task, &mut cell, seed)?;
     }
     let mut config = executor_config(cell.profile(), seed);
+    if let Some(v) = opts.approach_speed_m_s {
+        config = config.with_approach_speed(v);
+    }
     if method == Method::Replay {
         // The raw demonstration: its own timing, its own frame.
         config.free_space.gated = false;
@@ -223,8 +232,19 @@ pub fn run_trial(
         Status::NeedsCorrection(r) => Some(r.clone()),
         _ => None,
     };
+    let force = source.force.record();
+    let mut force_node = None;
     let mut nodes: Vec<(String, Option<TransitionEvent>)> = Vec::new();
-    for (_, e) in &source.executor_events {
+    for (t, e) in &source.executor_events {
+        if *t <= force.at_secs {
+            match e {
+                ExecEvent::NodeStarted { node, .. } => force_node = Some(node.clone()),
+                ExecEvent::FunnelStarted { node, .. } => {
+                    force_node = Some(format!("{node} funnel"))
+                }
+                _ => {}
+            }
+        }
         match e {
             ExecEvent::NodeStarted { node, .. } => nodes.push((node.clone(), None)),
             ExecEvent::NodeEnded { node, event, .. } => {
@@ -276,7 +296,8 @@ pub fn run_trial(
             .collect(),
         sim_secs: cell.state().time_secs - t0,
         wall_secs: wall.elapsed().as_secs_f64(),
-        force: source.force,
+        force,
+        force_node,
         final_mode: cell.state().mode,
         start_draw,
     })
@@ -300,7 +321,20 @@ pub struct VariantReport {
     pub max_force_n: f64,
     pub max_force_ratio: f64,
     pub max_raw_force_n: f64,
+    /// Where the largest force ratio was measured.
+    pub max_force_at: Option<ForceAt>,
+    /// The seeds whose filtered force went past the wrench limit plus the controller's
+    /// tolerance ([`CONTROLLER_TOLERANCE`]), with the ratio.
+    pub over_force_limit: Vec<(u64, f64)>,
     pub outcomes: Vec<TrialOutcome>,
+}
+
+/// Where a force was measured: the trial's seed, the node running, the robot time.
+#[derive(Debug, Clone, Serialize)]
+pub struct ForceAt {
+    pub seed: u64,
+    pub node: Option<String>,
+    pub at_secs: f64,
 }
 
 /// A whole evaluation.
@@ -355,6 +389,19 @@ pub fn summarise(outcomes: &[TrialOutcome]) -> Vec<VariantReport> {
                 max_force_n: mine.iter().map(|o| o.force.max_force_n).fold(0.0, f64::max),
                 max_force_ratio: mine.iter().map(|o| o.force.max_ratio).fold(0.0, f64::max),
                 max_raw_force_n: mine.iter().map(|o| o.force.raw_peak_n).fold(0.0, f64::max),
+                over_force_limit: mine
+                    .iter()
+                    .filter(|o| o.force.max_ratio > 1.0 + CONTROLLER_TOLERANCE)
+                    .map(|o| (o.seed, o.force.max_ratio))
+                    .collect(),
+                max_force_at: mine
+                    .iter()
+                    .max_by(|a, b| a.force.max_ratio.total_cmp(&b.force.max_ratio))
+                    .map(|o| ForceAt {
+                        seed: o.seed,
+                        node: o.force_node.clone(),
+                        at_secs: o.force.at_secs,
+                    }),
                 outcomes: mine.into_iter().cloned().collect(),
             }
         })

@@ -5,7 +5,7 @@
 use lfd::augmentation::Augmenter;
 use lfd::executor::{ExecEvent, Executor, ExecutorConfig, Status};
 use lfd::primitive::{Compliance, Step};
-use robot_bridge::{Command, Flow, Profile, RobotState, SetpointSource};
+use robot_bridge::{Command, Flow, ForceMonitor, Profile, RobotState, SetpointSource};
 
 use crate::primitive_source::{observation, send_step};
 
@@ -40,27 +40,7 @@ impl Stepper for Augmenter {
     }
 }
 
-/// The contact force record of a run. Table I's wrench limit `F_m` is element-wise (per axis
-/// of the end-effector frame), so the force is judged per axis: the largest `|f_i|` and the
-/// largest `|f_i| / F_m,i` under the limit in effect at the time. The force is the F/T reading
-/// through a first-order low-pass of `FORCE_FILTER_SECS` (what a robot's external-wrench
-/// estimate reports; impacts last a few milliseconds), and the raw peak is kept beside it.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
-pub struct ForceRecord {
-    /// Largest unfiltered force component, N (impacts included).
-    pub raw_peak_n: f64,
-    /// Largest contact force along one end-effector axis, N.
-    pub max_force_n: f64,
-    /// The wrench limit `F_m` on that axis when the largest ratio was measured, N.
-    pub limit_n: f64,
-    /// Largest ratio of a measured force component to its limit.
-    pub max_ratio: f64,
-    /// When the largest ratio was measured, s (robot time).
-    pub at_secs: f64,
-}
-
-/// Time constant of the low-pass the force record reads the F/T sensor through, s.
-pub const FORCE_FILTER_SECS: f64 = 0.02;
+pub use robot_bridge::{CONTROLLER_TOLERANCE, FORCE_FILTER_SECS, ForceRecord};
 
 #[derive(Debug)]
 
@@ -68,35 +48,29 @@ pub const FORCE_FILTER_SECS: f64 = 0.02;
 /// `max_secs` pass; then holds.
 pub struct StepperSource<S> {
     pub stepper: S,
-    pub force: ForceRecord,
+    /// The contact force, read every control tick.
+    pub force: ForceMonitor,
     /// Why it stopped early, if it did (a robot stop, a refused command, out of time).
     pub problem: Option<String>,
     pub executor_events: Vec<(f64, ExecEvent)>,
     started_secs: Option<f64>,
     max_secs: f64,
     gripper: Option<f64>,
-    /// The force part of the wrench limit of the last setpoint, N (EE frame axes).
-    limit_n: [f64; 3],
     /// Ignore forces for this long after start (the settling of the grasp), s.
     settle_secs: f64,
-    filtered: [f64; 3],
-    last_secs: Option<f64>,
 }
 
 impl<S: Stepper> StepperSource<S> {
     pub fn new(stepper: S, max_secs: f64) -> Self {
         StepperSource {
             stepper,
-            force: ForceRecord::default(),
+            force: ForceMonitor::counting_from(f64::INFINITY),
             problem: None,
             executor_events: Vec::new(),
             started_secs: None,
             max_secs,
             gripper: None,
-            limit_n: [0.0; 3],
             settle_secs: 0.05,
-            filtered: [0.0; 3],
-            last_secs: None,
         }
     }
 }
@@ -107,7 +81,14 @@ impl<S: Stepper + std::fmt::Debug> SetpointSource for StepperSource<S> {
         state: &RobotState,
         send: &mut dyn FnMut(Command) -> robot_bridge::Result<()>,
     ) -> Flow {
-        let t0 = *self.started_secs.get_or_insert(state.time_secs);
+        let t0 = match self.started_secs {
+            Some(t) => t,
+            None => {
+                self.started_secs = Some(state.time_secs);
+                self.force = ForceMonitor::counting_from(state.time_secs + self.settle_secs);
+                state.time_secs
+            }
+        };
         if let Some(stop) = state.stop {
             self.problem = Some(format!("the robot stopped: {stop}"));
             return Flow::Finished;
@@ -124,31 +105,12 @@ impl<S: Stepper + std::fmt::Debug> SetpointSource for StepperSource<S> {
             let _ = send(Command::Hold);
             return Flow::Finished;
         }
-        let dt = self.last_secs.map_or(0.0, |t| state.time_secs - t);
-        self.last_secs = Some(state.time_secs);
-        let a = (dt / FORCE_FILTER_SECS).min(1.0);
-        for i in 0..3 {
-            self.filtered[i] += a * (state.wrench_ee[i] - self.filtered[i]);
-        }
-        if state.time_secs - t0 > self.settle_secs && self.limit_n.iter().all(|l| *l > 0.0) {
-            for i in 0..3 {
-                self.force.raw_peak_n = self.force.raw_peak_n.max(state.wrench_ee[i].abs());
-                let f = self.filtered[i].abs();
-                let ratio = f / self.limit_n[i];
-                if ratio > self.force.max_ratio {
-                    self.force.max_ratio = ratio;
-                    self.force.limit_n = self.limit_n[i];
-                    self.force.at_secs = state.time_secs;
-                }
-                self.force.max_force_n = self.force.max_force_n.max(f);
-            }
-        }
         let step = self.stepper.step_obs(&observation(state));
         for e in self.stepper.drain() {
             self.executor_events.push((state.time_secs, e));
         }
         let w = step.setpoint.compliance.wrench_limit;
-        self.limit_n = [w[0], w[1], w[2]];
+        self.force.set_limit([w[0], w[1], w[2]]);
         if let Err(e) = send_step(&step, &mut self.gripper, send) {
             self.problem = Some(e);
             let _ = send(Command::Hold);
@@ -159,6 +121,10 @@ impl<S: Stepper + std::fmt::Debug> SetpointSource for StepperSource<S> {
             return Flow::Finished;
         }
         Flow::Continue
+    }
+
+    fn observe(&mut self, state: &RobotState) {
+        self.force.observe(state);
     }
 }
 

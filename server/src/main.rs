@@ -123,6 +123,10 @@ enum Cmd {
         /// Record the run to this MCAP file.
         #[arg(long)]
         record: Option<PathBuf>,
+        /// Approach expected contacts at this speed, m/s (default 0.02; Table I's twist limit
+        /// is 0.03).
+        #[arg(long)]
+        approach_speed: Option<f64>,
     },
     /// Evaluate a method over trials on task variants (paper Table II).
     Eval {
@@ -150,6 +154,10 @@ enum Cmd {
         tasks_dir: Option<PathBuf>,
         #[arg(long)]
         fixed_fixtures: bool,
+        /// Approach expected contacts at this speed, m/s (default 0.02; Table I's twist limit
+        /// is 0.03).
+        #[arg(long)]
+        approach_speed: Option<f64>,
     },
     /// Record a short free-space run of the cell to an MCAP file.
     Record {
@@ -447,6 +455,7 @@ fn main() -> anyhow::Result<()> {
                             "contact_time_secs": c.contact_time_secs,
                             "steady_force_n": c.steady_force_n,
                             "peak_force_n": c.peak_force_n,
+                            "filtered_peak_force_n": c.filtered_peak_force_n,
                         })
                     })
                     .collect();
@@ -454,8 +463,14 @@ fn main() -> anyhow::Result<()> {
             } else {
                 for c in &cases {
                     println!(
-                        "F_m {:>4.1} N  K {:>6.0} N/m  steady {:>6.2} N  peak {:>6.2} N",
-                        c.wrench_limit_n, c.stiffness_n_per_m, c.steady_force_n, c.peak_force_n
+                        "F_m {:>4.1} N  K {:>6.0} N/m  steady {:>6.2} N  peak {:>6.2} N  \
+                         filtered peak {:>6.2} N ({:>3.0} % of F_m)",
+                        c.wrench_limit_n,
+                        c.stiffness_n_per_m,
+                        c.steady_force_n,
+                        c.peak_force_n,
+                        c.filtered_peak_force_n,
+                        100.0 * c.filtered_peak_force_n / c.wrench_limit_n
                     );
                 }
             }
@@ -509,7 +524,9 @@ fn main() -> anyhow::Result<()> {
             tasks_dir,
             fixed_fixtures,
             record,
+            approach_speed,
         } => {
+            check_approach_speed(approach_speed)?;
             let t = load_task(tasks_dir, &task)?;
             t.variant(&variant)?;
             let g = read_policy(&policy)?;
@@ -517,6 +534,7 @@ fn main() -> anyhow::Result<()> {
             let opts = studio_server::eval::TrialOptions {
                 perturb_fixtures: !fixed_fixtures,
                 record,
+                approach_speed_m_s: approach_speed,
                 ..Default::default()
             };
             let method = if g.nodes.len() == 1 && g.nodes[0].id == "trajectory" {
@@ -529,14 +547,17 @@ fn main() -> anyhow::Result<()> {
                 println!("{}", serde_json::to_string_pretty(&o)?);
             } else {
                 println!(
-                    "{} on {} seed {}: {} ({:.1} s simulated, {:.1} s wall; max force {:.1} N)",
+                    "{} on {} seed {}: {} ({:.1} s simulated, {:.1} s wall; max force {:.1} N, \
+                     {:.0} % of F_m, in {})",
                     policy.display(),
                     variant,
                     seed,
                     if o.success { "success" } else { "failure" },
                     o.sim_secs,
                     o.wall_secs,
-                    o.force.max_force_n
+                    o.force.max_force_n,
+                    100.0 * o.force.max_ratio,
+                    o.force_node.as_deref().unwrap_or("no node")
                 );
                 if let Some(f) = &o.failure {
                     println!("  {f}");
@@ -558,7 +579,9 @@ fn main() -> anyhow::Result<()> {
             json,
             tasks_dir,
             fixed_fixtures,
+            approach_speed,
         } => {
+            check_approach_speed(approach_speed)?;
             use studio_server::eval::{EvalPlan, Method, TrialOptions, baseline_policy, evaluate};
             let t = load_task(tasks_dir, &task)?;
             let variants = if variants.is_empty() {
@@ -573,6 +596,7 @@ fn main() -> anyhow::Result<()> {
                 first_seed,
                 options: TrialOptions {
                     perturb_fixtures: !fixed_fixtures,
+                    approach_speed_m_s: approach_speed,
                     ..Default::default()
                 },
             };
@@ -646,6 +670,20 @@ fn main() -> anyhow::Result<()> {
                     for (f, n) in &r.failures {
                         println!("    {n}× {f}");
                     }
+                    if let Some(at) = &r.max_force_at {
+                        println!(
+                            "    largest force: seed {} in {} at {:.2} s",
+                            at.seed,
+                            at.node.as_deref().unwrap_or("no node"),
+                            at.at_secs
+                        );
+                    }
+                    for (seed, ratio) in &r.over_force_limit {
+                        println!(
+                            "    seed {seed}: force {:.0} % of F_m, past the controller's tolerance",
+                            100.0 * ratio
+                        );
+                    }
                 }
                 println!(
                     "{:.1} trials/min, {:.1}× real time",
@@ -659,5 +697,15 @@ fn main() -> anyhow::Result<()> {
             eprintln!("wrote {} ({n} ticks)", out.display());
             Ok(())
         }
+    }
+}
+
+/// `--approach-speed` must be a speed the controller can follow.
+fn check_approach_speed(speed: Option<f64>) -> anyhow::Result<()> {
+    match speed {
+        Some(v) if !(v > 0.0 && v <= 0.1) => {
+            anyhow::bail!("--approach-speed: {v} m/s is outside (0, 0.1]")
+        }
+        _ => Ok(()),
     }
 }

@@ -1,7 +1,9 @@
 //! Paper Fig. 8: approaching a rigid surface at 2 cm/s, the contact force settles within ±15 %
-//! of the wrench limit F_m,z ∈ {5, 10} N for every stiffness 500–2500 N/m, peaking at most
-//! 30 % over. Also draws the ten curves to target/figures/fig8_contact_force.png.
+//! of the wrench limit F_m,z ∈ {5, 10} N for every stiffness 500–2500 N/m, its unfiltered peak
+//! at most 30 % over and its filtered peak (the force record's measure) within the controller's
+//! tolerance. Also draws the ten curves to target/figures/fig8_contact_force.png.
 
+use studio_server::execution::CONTROLLER_TOLERANCE;
 use studio_server::experiments::contact_force::{self, ContactForceSettings};
 
 #[test]
@@ -30,6 +32,14 @@ fn contact_force_settles_at_the_limit_for_every_stiffness() {
             failures.push(format!(
                 "F_m {limit} K {}: peak {:.2} N",
                 c.stiffness_n_per_m, c.peak_force_n
+            ));
+        }
+        if c.filtered_peak_force_n > (1.0 + CONTROLLER_TOLERANCE) * limit
+            || c.filtered_peak_force_n < 0.85 * limit
+        {
+            failures.push(format!(
+                "F_m {limit} K {}: filtered peak {:.2} N",
+                c.stiffness_n_per_m, c.filtered_peak_force_n
             ));
         }
     }

@@ -3,11 +3,14 @@
 //! orange puzzle, segmented and augmented by the robot in the cell, becomes the paper's seven
 //! primitives with the right transitions, and the policy completes orange, green and blue from
 //! perturbed start poses, where trajectory transfer completes orange only; the drawer policy
-//! taught on the silver handle opens both drawers. Success is judged on ground truth after each
-//! run; the policy never reads it.
+//! taught on the silver handle opens both drawers. Every EC trial keeps the wrench limit: its
+//! contact force (20 ms low-pass, read every control tick) stays within F_m plus the
+//! controller's tolerance. Success is judged on ground truth after each run; the policy never
+//! reads it.
 
 use lfd::policy_graph::{PolicyGraph, PrimitiveKind, TransitionEvent};
-use studio_server::eval::{Method, TrialOptions, baseline_policy, run_trial};
+use studio_server::eval::{Method, TrialOptions, TrialOutcome, baseline_policy, run_trial};
+use studio_server::execution::CONTROLLER_TOLERANCE;
 use studio_server::tasks::{Task, load_task};
 
 fn task(name: &str) -> Task {
@@ -37,6 +40,24 @@ const PUZZLE_EVENTS: [TransitionEvent; 7] = [
     TransitionEvent::BreakingContact,
     TransitionEvent::Done,
 ];
+
+/// The trial's largest filtered force is within the wrench limit plus the tolerance.
+fn within_the_wrench_limit(o: &TrialOutcome) -> Result<(), String> {
+    if o.force.max_ratio <= 1.0 + CONTROLLER_TOLERANCE {
+        Ok(())
+    } else {
+        Err(format!(
+            "{} seed {}: force {:.2} N is {:.0} % of F_m {:.0} N, in {:?} at {:.2} s",
+            o.variant,
+            o.seed,
+            o.force.max_force_n,
+            100.0 * o.force.max_ratio,
+            o.force.limit_n,
+            o.force_node,
+            o.force.at_secs
+        ))
+    }
+}
 
 fn check_evidence(policy: &PolicyGraph) {
     for n in &policy.nodes {
@@ -79,16 +100,43 @@ fn the_puzzle_policy_is_seven_primitives_and_completes_every_puzzle() {
             )
             .expect("the trial runs");
             eprintln!(
-                "ec {variant} seed {seed}: success {} ({:?}), force {:.1} N raw {:.1} N",
-                o.success, o.failure, o.force.max_force_n, o.force.raw_peak_n
+                "ec {variant} seed {seed}: success {} ({:?}), force {:.2} N ({:.1} % of F_m) in {:?}, raw {:.1} N",
+                o.success,
+                o.failure,
+                o.force.max_force_n,
+                100.0 * o.force.max_ratio,
+                o.force_node,
+                o.force.raw_peak_n
             );
             if !o.success {
                 failures.push(format!("{variant} seed {seed}: {:?}", o.failure));
+            }
+            if let Err(e) = within_the_wrench_limit(&o) {
+                failures.push(e);
             }
             assert!(o.force.max_force_n > 1.0, "the force record saw contact");
         }
     }
     assert!(failures.is_empty(), "{failures:?}");
+
+    // The bound holds because expected contacts are approached at 2 cm/s: at Table I's twist
+    // limit (3 cm/s) the part lands on the ledges past the limit.
+    let fast = TrialOptions {
+        approach_speed_m_s: Some(0.03),
+        ..TrialOptions::default()
+    };
+    let o = run_trial(&t, "orange", &report.policy, Method::Ec, 1, fast).expect("the trial runs");
+    eprintln!(
+        "ec orange seed 1 at 3 cm/s: success {}, force {:.0} % of F_m in {:?}",
+        o.success,
+        100.0 * o.force.max_ratio,
+        o.force_node
+    );
+    assert!(
+        within_the_wrench_limit(&o).is_err(),
+        "at 3 cm/s the force stayed at {:.0} % of F_m",
+        100.0 * o.force.max_ratio
+    );
 }
 
 #[test]
@@ -149,11 +197,6 @@ fn the_drawer_policy_is_free_space_translation_translation_and_opens_both_drawer
         let o = run_trial(&t, variant, &report.policy, Method::Ec, 1, opts.clone())
             .expect("the trial runs");
         assert!(o.success, "{variant}: {:?}", o.failure);
-        assert!(
-            o.force.max_ratio <= 1.15,
-            "{variant}: force {:.1} N is {:.0} % of F_m",
-            o.force.max_force_n,
-            100.0 * o.force.max_ratio
-        );
+        within_the_wrench_limit(&o).unwrap();
     }
 }

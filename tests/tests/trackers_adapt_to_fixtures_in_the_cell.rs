@@ -8,7 +8,7 @@
 use lfd::policy_graph::TransitionEvent;
 use lfd::translation_primitive::{TranslationConfig, TranslationPrimitive};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use robot_bridge::{Command, Robot, SimCell};
+use robot_bridge::{CONTROLLER_TOLERANCE, Command, ForceMonitor, ForceRecord, Robot, SimCell};
 use studio_server::primitive_source::PrimitiveSource;
 use studio_tests::{cell, idle, run};
 
@@ -36,29 +36,29 @@ fn grasp(scene: &str, at: Vector3<f64>, yaw_deg: f64) -> SimCell {
     c
 }
 
-/// Runs `source` until it finishes or `done` holds; returns the largest contact force seen, N.
+/// Runs `source` until it finishes; returns the force record (F_m 5 N on every axis).
 fn drive<P: lfd::primitive::Primitive>(
     c: &mut SimCell,
     source: &mut PrimitiveSource<P>,
     max_secs: f64,
-    done: impl Fn(&SimCell) -> bool,
-) -> f64 {
-    let mut peak = 0.0f64;
+) -> ForceRecord {
+    let mut monitor = ForceMonitor::counting_from(c.state().time_secs + 0.05);
+    monitor.set_limit([5.0; 3]);
     for _ in 0..(max_secs * 2.0) as usize {
         let samples = run(c, Some(&mut *source), 500);
         for s in &samples {
-            let f = s.state.wrench_base;
-            peak = peak.max((f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt());
+            monitor.observe(&s.state);
         }
-        if samples.len() < 500 || done(c) {
+        if samples.len() < 500 {
             break;
         }
     }
-    peak
+    monitor.record()
 }
 
-#[test]
-fn the_translation_tracker_follows_a_rail_twenty_degrees_off_to_its_stop() {
+/// Slides the rail from its start with the translation primitive at `speed_m_s`, the fitted
+/// direction 20° off; returns the distance slid, the direction error, the event, the force.
+fn slide(speed_m_s: f64) -> (f64, f64, Option<TransitionEvent>, ForceRecord) {
     let rail = Vector3::new(
         (200f64).to_radians().cos(),
         (200f64).to_radians().sin(),
@@ -66,22 +66,37 @@ fn the_translation_tracker_follows_a_rail_twenty_degrees_off_to_its_stop() {
     );
     let guess = UnitQuaternion::from_scaled_axis(Vector3::z() * 20f64.to_radians()) * rail;
     let mut c = grasp("fixtures.xml", Vector3::new(0.5, -0.2, 0.25), 110.0);
-    let prim = TranslationPrimitive::new(TranslationConfig::default(), guess, 5);
-    let mut src = PrimitiveSource::new(prim, 40.0);
-    let peak = drive(&mut c, &mut src, 40.0, |_| false);
+    let config = TranslationConfig {
+        speed_m_s,
+        ..TranslationConfig::default()
+    };
+    let prim = TranslationPrimitive::new(config, guess, 5);
+    let mut src = PrimitiveSource::new(prim, 60.0);
+    let force = drive(&mut c, &mut src, 60.0);
     let travelled = c.ground_truth_joint_position("slider_slide").unwrap_or(0.0);
     let est = src.primitive.direction_estimate().expect("ran");
     let err = est.dot(&rail).clamp(-1.0, 1.0).acos().to_degrees();
+    (travelled, err, src.ended, force)
+}
+
+#[test]
+fn the_translation_tracker_follows_a_rail_twenty_degrees_off_to_its_stop() {
+    let (travelled, err, ended, force) = slide(TranslationConfig::default().speed_m_s);
     eprintln!(
-        "translation: {travelled:.3} m of 0.15, direction {err:.1}° off, ended {:?}, peak {peak:.1} N",
-        src.ended
+        "translation: {travelled:.3} m of 0.15, direction {err:.1}° off, ended {ended:?}, \
+         force {:.2} N ({:.0} % of F_m), raw {:.1} N",
+        force.max_force_n,
+        100.0 * force.max_ratio,
+        force.raw_peak_n
     );
-    assert_eq!(src.ended, Some(TransitionEvent::MakingContact));
+    assert_eq!(ended, Some(TransitionEvent::MakingContact));
     assert!(travelled > 0.14, "slid {travelled:.3} m of the 0.15 m rail");
     assert!(err < 8.0, "direction still {err:.1}° off");
+    // It runs into the stop at the approach speed: the wrench limit holds there.
     assert!(
-        peak < 1.5 * 5.0,
-        "contact force {peak:.1} N against F_m 5 N"
+        force.max_ratio <= 1.0 + CONTROLLER_TOLERANCE,
+        "contact force {:.2} N against F_m 5 N",
+        force.max_force_n
     );
 }
 

@@ -4,8 +4,8 @@
 
 use nalgebra::Translation3;
 use robot_bridge::{
-    CellConfig, Command, Flow, Gains, LoopConfig, LoopIo, Robot, RobotState, Setpoint,
-    SetpointSource, SimCell, TelemetryRing, control_loop,
+    CellConfig, Command, Flow, ForceMonitor, Gains, LoopConfig, LoopIo, Robot, RobotState,
+    Setpoint, SetpointSource, SimCell, TelemetryRing, control_loop,
 };
 use serde::Serialize;
 
@@ -27,8 +27,11 @@ pub struct ContactForceCase {
     pub contact_time_secs: Option<f64>,
     /// Mean contact force over the last second, N.
     pub steady_force_n: f64,
-    /// Largest contact force, N.
+    /// Largest contact force, N (unfiltered, at 1 kHz).
     pub peak_force_n: f64,
+    /// Largest contact force through the force record's 20 ms low-pass, N: the same measure
+    /// as `studio eval`'s maximum force, so this is the controller's tolerance at this speed.
+    pub filtered_peak_force_n: f64,
     /// Contact force (surface normal, N) sampled every `sample_period_secs`.
     pub force_n: Vec<f64>,
     pub sample_period_secs: f64,
@@ -109,7 +112,14 @@ pub fn run_case(
     let mut force = Vec::with_capacity((ticks / sample_every) as usize + 1);
     let mut peak = 0.0f64;
     let mut contact_time = None;
+    let mut monitor = ForceMonitor::counting_from(0.0);
+    monitor.set_limit([
+        gains.wrench_limit[0],
+        gains.wrench_limit[1],
+        gains.wrench_limit[2],
+    ]);
     while let Some(sample) = ring.pop() {
+        monitor.observe(&sample.state);
         // Contact force on the surface normal: the environment pushes the EE up (+z base).
         let f = sample.state.wrench_base[2];
         peak = peak.max(f);
@@ -129,6 +139,7 @@ pub fn run_case(
         contact_time_secs: contact_time,
         steady_force_n: steady,
         peak_force_n: peak,
+        filtered_peak_force_n: monitor.record().max_force_n,
         force_n: force,
         sample_period_secs: sample_every as f64 * 1e-3,
     })
