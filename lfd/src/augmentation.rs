@@ -132,6 +132,7 @@ pub struct Augmenter {
     gripper: Option<f64>,
     done: bool,
     demo_trajectory_of_node: Vec<Vec<TrajectoryPoint>>,
+    problem: Option<String>,
 }
 
 impl std::fmt::Debug for Augmenter {
@@ -303,12 +304,18 @@ impl Augmenter {
             gripper: None,
             done: false,
             demo_trajectory_of_node,
+            problem: None,
         }
     }
 
     /// Whether every exploratory action has run.
     pub fn is_done(&self) -> bool {
         self.done
+    }
+
+    /// Why augmentation stopped before its plan was done, if it did.
+    pub fn problem(&self) -> Option<&str> {
+        self.problem.as_deref()
     }
 
     /// How many of the planned actions have run, of how many.
@@ -423,6 +430,22 @@ impl Augmenter {
                         self.gripper = Some(g);
                     }
                     s.setpoint.gripper_g = self.gripper;
+                    if let Some(at) = fs.blocked_at_secs {
+                        // The demonstration cannot be replayed from here: stop (in a hold)
+                        // and say where, instead of probing from the wrong place.
+                        let upto = match action {
+                            Action::ReplayTo(k) => format!(" up to sample {k}"),
+                            _ => String::new(),
+                        };
+                        self.problem = Some(format!(
+                            "the replay of the demonstration{upto} was blocked {at:.1} s into it \
+                             (from sample {}): the hand cannot follow it here — was it demonstrated on another \
+                             variant or fixture pose?",
+                            self.at_sample
+                        ));
+                        self.done = true;
+                        continue;
+                    }
                     if s.event.is_some() {
                         if let Action::ReplayTo(k) = action {
                             self.at_sample = k;

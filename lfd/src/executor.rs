@@ -13,8 +13,9 @@
 //! controller keeps the wrench limit (Fig. 8's 2 cm/s, not Table I's 3 cm/s twist limit).
 //!
 //! Failure detection: when a primitive ends with another event than the node expects (and no
-//! transition exists for it), when a node times out, or when the grasp is lost (the fingers
-//! close on nothing), the executor stops in a safe hold and raises a [`CorrectionRequest`]
+//! transition exists for it; a free-space replay that is blocked ends with making-contact),
+//! when a node times out, or when the grasp is lost (the fingers close on nothing), the
+//! executor stops in a safe hold and raises a [`CorrectionRequest`]
 //! naming the node, the expected and the observed event and the robot's state. Sans-IO like the
 //! primitives: observations in, setpoints and events out.
 
@@ -491,6 +492,16 @@ impl Executor {
                 let mut s = a.primitive.step(obs);
                 if let Some(g) = s.setpoint.gripper_g {
                     self.gripper_cmd = Some(g);
+                }
+                if let (Running::FreeSpace(fs), Some(TransitionEvent::MakingContact)) =
+                    (&a.primitive, s.event)
+                    && fs.blocked_at_secs.is_some()
+                    && expected != TransitionEvent::MakingContact
+                {
+                    // Blocked where the demonstration moved freely, and no contact was
+                    // expected here (a contact that was expected is the funnel's, found early).
+                    self.request(index, Observed::Event(TransitionEvent::MakingContact), obs);
+                    return self.hold_step(obs);
                 }
                 if let (Running::FreeSpace(fs), Some(TransitionEvent::Done)) =
                     (&a.primitive, s.event)

@@ -58,6 +58,10 @@ pub struct FreeSpaceConfig {
     /// force by force / stiffness (augmentation's replay of in-contact phases; the controller's
     /// wrench limit still bounds it).
     pub replay_force: bool,
+    /// A gated replay whose demonstration clock has not advanced for this long is blocked:
+    /// it ends with making-contact (something stops the hand where the demonstration moved
+    /// freely), s. The arrival at the end has its own limit (`arrive_secs`).
+    pub stall_secs: f64,
     pub compliance: Compliance,
 }
 
@@ -74,6 +78,7 @@ impl Default for FreeSpaceConfig {
             gripper_settle_secs: 0.3,
             gripper_action_g: 0.08,
             replay_force: false,
+            stall_secs: 10.0,
             compliance: Compliance::TABLE_I,
         }
     }
@@ -149,6 +154,10 @@ pub struct FreeSpacePrimitive {
     ended: Option<TransitionEvent>,
     /// Why the primitive could not run (alignment failed), if so.
     pub problem: Option<String>,
+    /// The demonstration time (s from its start) where the replay was blocked, if it was.
+    pub blocked_at_secs: Option<f64>,
+    /// When the demonstration clock last advanced, robot time.
+    progressed_secs: Option<f64>,
 }
 
 impl std::fmt::Debug for FreeSpacePrimitive {
@@ -187,6 +196,8 @@ impl FreeSpacePrimitive {
             gripper: None,
             ended: None,
             problem: None,
+            blocked_at_secs: None,
+            progressed_secs: None,
         }
     }
 
@@ -268,7 +279,20 @@ impl Primitive for FreeSpacePrimitive {
                     self.phase = Phase::Transferred;
                 }
             }
+            if next_clock > self.clock {
+                self.progressed_secs = Some(obs.time_secs);
+            }
             self.clock = next_clock;
+        }
+        let since = *self.progressed_secs.get_or_insert(obs.time_secs);
+        if c.gated
+            && c.stall_secs > 0.0
+            && matches!(self.phase, Phase::ToReference | Phase::Transferred)
+            && obs.time_secs - since > c.stall_secs
+        {
+            self.blocked_at_secs = Some(self.clock);
+            self.ended = Some(TransitionEvent::MakingContact);
+            return Step::toward(obs, None, c.compliance, self.ended);
         }
         let k = self.index_at(self.clock);
         while let Some(&(at, g)) = self.actions.get(self.next_action) {
@@ -401,5 +425,47 @@ mod tests {
         assert!((p - nalgebra::Vector3::new(0.6, 0.0, 0.35)).norm() < 0.004);
         assert!(worst_off_path < 0.011, "cut the corner by {worst_off_path}");
         assert!((g - 0.3).abs() < 1e-9, "the gripper closed to {g}");
+    }
+
+    #[test]
+    fn a_replay_blocked_by_a_wall_ends_with_making_contact_where_it_stopped() {
+        // Along x 20 cm in 2 s; a wall at x = 0.5 stops the hand half way.
+        let traj: Vec<_> = (0..=200)
+            .map(|k| point(k as f64 * 0.01, 0.4 + 0.001 * k as f64, 0.3, 1.0))
+            .collect();
+        let config = FreeSpaceConfig {
+            align: false,
+            ..FreeSpaceConfig::default()
+        };
+        let mut prim = FreeSpacePrimitive::new(config, traj, Box::new(IdentityAligner));
+        let mut p = nalgebra::Vector3::new(0.4, 0.0, 0.3);
+        let mut end = None;
+        for k in 0..6000 {
+            let t = k as f64 * 0.01;
+            let obs = Observation {
+                time_secs: t,
+                base_from_ee: Isometry3::from_parts(p.into(), UnitQuaternion::identity()),
+                wrench_ee: [0.0; 6],
+                wrench_base: [0.0; 6],
+                gripper_g: 1.0,
+            };
+            let step = prim.step(&obs);
+            if let Some(e) = step.event {
+                end = Some((e, t));
+                break;
+            }
+            let d = step.setpoint.base_from_goal.translation.vector - p;
+            p += d * (0.0003 / d.norm().max(0.0003));
+            p.x = p.x.min(0.5);
+        }
+        let (e, t) = end.expect("ended");
+        assert_eq!(e, TransitionEvent::MakingContact);
+        // Reached the wall after ~3.3 s, then 10 s without progress.
+        assert!(t > 13.0 && t < 15.0, "ended at {t}");
+        let at = prim.blocked_at_secs.expect("says where");
+        assert!(
+            (at - 1.1).abs() < 0.05,
+            "blocked at {at} s of the demonstration"
+        );
     }
 }

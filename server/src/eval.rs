@@ -265,10 +265,9 @@ pub fn run_trial(
     } else if let Some(r) = &correction {
         // A baseline has no EC logic to correct: say what its replay did.
         Some(format!(
-            "the {} replay ended with {} at {:.1} s",
+            "the {} replay ended with {}",
             method.name(),
-            r.observed,
-            r.time_secs
+            r.observed
         ))
     } else if let Some(p) = &source.problem {
         Some(p.clone())

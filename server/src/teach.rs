@@ -93,6 +93,9 @@ pub fn teach(
     if let Some(p) = &source.problem {
         anyhow::bail!("augmentation stopped: {p}");
     }
+    if let Some(p) = source.stepper.problem() {
+        anyhow::bail!("augmentation stopped: {p}");
+    }
     let policy = source.stepper.result()?;
     Ok(TeachReport {
         task: task.file.name.clone(),

@@ -2,7 +2,8 @@
 //! expects, the executor stops in a safe hold and asks for a targeted correction naming the
 //! node, the expected and the observed event and the robot's state. Two of the paper's cases:
 //! a missed insertion (the board moved out of the spiral search's reach: no breaking-contact)
-//! and a lost grasp (the drawer moved away: the fingers close on nothing). Bad policies and
+//! and a lost grasp (the drawer moved away: the fingers close on nothing); and a blocked
+//! approach (the drawer moved nearer: an unexpected contact in free space). Bad policies and
 //! evaluation plans are refused before anything runs.
 
 use lfd::executor::Observed;
@@ -87,6 +88,45 @@ fn a_missed_insertion_and_a_lost_grasp_each_ask_for_a_correction_from_a_safe_hol
     );
     assert_eq!(o.final_mode, ControlMode::Hold);
     assert!(!o.success);
+
+    // The drawer 5 cm nearer: the cabinet stands in the approach to the handle and the replay
+    // is blocked where the demonstration moved freely — an unexpected contact, reported when
+    // the replay has made no progress for 10 s, not at the node's 60 s timeout.
+    let opts = TrialOptions {
+        fixture_shift: Some([-0.05, 0.0, 0.0]),
+        ..TrialOptions::default()
+    };
+    let o = run_trial(&drawer, "silver", &policy, Method::Ec, 1, opts).expect("runs");
+    let r = o
+        .correction
+        .unwrap_or_else(|| panic!("no correction request: {:?} {:?}", o.failure, o.nodes));
+    assert_eq!(r.node, "p1", "{r:?}");
+    assert_eq!(r.expected, TransitionEvent::GripperClose);
+    assert_eq!(r.observed, Observed::Event(TransitionEvent::MakingContact));
+    assert!(r.time_secs < 30.0, "asked only at {:.1} s", r.time_secs);
+    assert_eq!(o.final_mode, ControlMode::Hold);
+    assert!(!o.success);
+}
+
+#[test]
+fn teaching_from_a_demonstration_the_cell_cannot_follow_stops_and_says_where() {
+    // The orange demonstration augmented in the green puzzle: its first turn runs into a ledge
+    // where orange has a gap. Augmentation stops there (in a hold) with the reason, at once
+    // rather than at its 300 s limit.
+    let puzzle = task("insertion_puzzle");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let demo = dir.path().join("orange.mcap");
+    studio_server::demo::record_demo(&puzzle, "orange", 0, &demo).expect("the demo runs");
+    let started = std::time::Instant::now();
+    let err = studio_server::teach::teach(&puzzle, "green", Some(&demo), 0, dir.path())
+        .expect_err("the replay is blocked");
+    let text = format!("{err:#}");
+    eprintln!("{text} ({:.1} s)", started.elapsed().as_secs_f64());
+    assert!(
+        text.contains("augmentation stopped") && text.contains("was blocked"),
+        "{text}"
+    );
+    assert!(text.contains("sample"), "says where: {text}");
 }
 
 #[test]
