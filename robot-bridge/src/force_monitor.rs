@@ -16,12 +16,15 @@ use crate::robot::RobotState;
 /// Time constant of the low-pass the force record reads the F/T sensor through, s.
 pub const FORCE_FILTER_SECS: f64 = 0.02;
 
-/// The controller's tolerance on the filtered force, as a fraction of `F_m`: a run keeps the
-/// wrench limit when its largest filtered component stays within `(1 + CONTROLLER_TOLERANCE)
-/// F_m`. Fig. 8 at 2 cm/s (`studio experiment contact-force`) settles every stiffness at the
-/// limit and overshoots it by 0.4 % at most; 5 % (0.25 N at 5 N) leaves room for an F/T
-/// reading's noise and for the stick-slip of a part pushed along a ledge.
-pub const CONTROLLER_TOLERANCE: f64 = 0.05;
+/// The controller's tolerance, as a fraction of `F_m`: a run keeps the wrench limit when its
+/// largest filtered force component stays within `(1 + CONTROLLER_TOLERANCE) F_m`. It is the
+/// Cell issue's specification of the controller (Fig. 8: the contact force peaks at most 30 %
+/// over the limit), applied to the force record. What comes near it in the cell: a part pushed
+/// against friction at 4–5 N that slips free and hits a floor (the spring's stored energy, up
+/// to 1.17 F_m for < 0.1 s, until Eq. 3's retreat at `V_m tanh(ΔF)` brings it back). Landing
+/// after a drop at Table I's 3 cm/s exceeds it (1.38–1.55 F_m); at 2 cm/s contact is made at
+/// the limit.
+pub const CONTROLLER_TOLERANCE: f64 = 0.3;
 
 /// The largest forces of a run.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
