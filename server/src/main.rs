@@ -18,6 +18,34 @@ struct Cli {
     command: Cmd,
 }
 
+/// How trials run (`studio run`, `studio eval`).
+#[derive(clap::Args, Debug)]
+struct TrialArgs {
+    /// Keep the fixtures where the scene puts them.
+    #[arg(long)]
+    fixed_fixtures: bool,
+    /// Approach expected contacts at this speed, m/s (default 0.02; Table I's twist limit is
+    /// 0.03).
+    #[arg(long)]
+    approach_speed: Option<f64>,
+}
+
+impl TrialArgs {
+    /// The trial options these ask for, checked.
+    fn options(&self) -> anyhow::Result<studio_server::eval::TrialOptions> {
+        if let Some(v) = self.approach_speed
+            && !(v > 0.0 && v <= 0.1)
+        {
+            anyhow::bail!("--approach-speed: {v} m/s is outside (0, 0.1]");
+        }
+        Ok(studio_server::eval::TrialOptions {
+            perturb_fixtures: !self.fixed_fixtures,
+            approach_speed_m_s: self.approach_speed,
+            ..Default::default()
+        })
+    }
+}
+
 #[derive(Subcommand, Debug)]
 enum Cmd {
     /// Run the studio server with the simulated cell.
@@ -117,16 +145,11 @@ enum Cmd {
         json: bool,
         #[arg(long)]
         tasks_dir: Option<PathBuf>,
-        /// Keep the fixtures where the scene puts them.
-        #[arg(long)]
-        fixed_fixtures: bool,
+        #[command(flatten)]
+        trial: TrialArgs,
         /// Record the run to this MCAP file.
         #[arg(long)]
         record: Option<PathBuf>,
-        /// Approach expected contacts at this speed, m/s (default 0.02; Table I's twist limit
-        /// is 0.03).
-        #[arg(long)]
-        approach_speed: Option<f64>,
     },
     /// Evaluate a method over trials on task variants (paper Table II).
     Eval {
@@ -152,12 +175,8 @@ enum Cmd {
         json: bool,
         #[arg(long)]
         tasks_dir: Option<PathBuf>,
-        #[arg(long)]
-        fixed_fixtures: bool,
-        /// Approach expected contacts at this speed, m/s (default 0.02; Table I's twist limit
-        /// is 0.03).
-        #[arg(long)]
-        approach_speed: Option<f64>,
+        #[command(flatten)]
+        trial: TrialArgs,
     },
     /// Record a short free-space run of the cell to an MCAP file.
     Record {
@@ -522,21 +541,17 @@ fn main() -> anyhow::Result<()> {
             seed,
             json,
             tasks_dir,
-            fixed_fixtures,
+            trial,
             record,
-            approach_speed,
         } => {
-            check_approach_speed(approach_speed)?;
+            let opts = studio_server::eval::TrialOptions {
+                record,
+                ..trial.options()?
+            };
             let t = load_task(tasks_dir, &task)?;
             t.variant(&variant)?;
             let g = read_policy(&policy)?;
             studio_server::eval::check_policy_for_task(&g, &t)?;
-            let opts = studio_server::eval::TrialOptions {
-                perturb_fixtures: !fixed_fixtures,
-                record,
-                approach_speed_m_s: approach_speed,
-                ..Default::default()
-            };
             let method = if g.nodes.len() == 1 && g.nodes[0].id == "trajectory" {
                 studio_server::eval::Method::TrajectoryTransfer
             } else {
@@ -578,11 +593,10 @@ fn main() -> anyhow::Result<()> {
             first_seed,
             json,
             tasks_dir,
-            fixed_fixtures,
-            approach_speed,
+            trial,
         } => {
-            check_approach_speed(approach_speed)?;
-            use studio_server::eval::{EvalPlan, Method, TrialOptions, baseline_policy, evaluate};
+            let options = trial.options()?;
+            use studio_server::eval::{EvalPlan, Method, baseline_policy, evaluate};
             let t = load_task(tasks_dir, &task)?;
             let variants = if variants.is_empty() {
                 t.file.variants.iter().map(|v| v.name.clone()).collect()
@@ -594,11 +608,7 @@ fn main() -> anyhow::Result<()> {
                 trials,
                 method,
                 first_seed,
-                options: TrialOptions {
-                    perturb_fixtures: !fixed_fixtures,
-                    approach_speed_m_s: approach_speed,
-                    ..Default::default()
-                },
+                options,
             };
             plan.check(&t)?;
             let work = tempfile::tempdir().context("creating a work folder")?;
@@ -697,15 +707,5 @@ fn main() -> anyhow::Result<()> {
             eprintln!("wrote {} ({n} ticks)", out.display());
             Ok(())
         }
-    }
-}
-
-/// `--approach-speed` must be a speed the controller can follow.
-fn check_approach_speed(speed: Option<f64>) -> anyhow::Result<()> {
-    match speed {
-        Some(v) if !(v > 0.0 && v <= 0.1) => {
-            anyhow::bail!("--approach-speed: {v} m/s is outside (0, 0.1]")
-        }
-        _ => Ok(()),
     }
 }
