@@ -177,6 +177,10 @@ enum Cmd {
         tasks_dir: Option<PathBuf>,
         #[command(flatten)]
         trial: TrialArgs,
+        /// Write every trial's outcome to this file as it ends (JSON Lines: stages, events,
+        /// nodes, force, correction request).
+        #[arg(long)]
+        outcomes: Option<PathBuf>,
     },
     /// Record a short free-space run of the cell to an MCAP file.
     Record {
@@ -594,6 +598,7 @@ fn main() -> anyhow::Result<()> {
             json,
             tasks_dir,
             trial,
+            outcomes,
         } => {
             let options = trial.options()?;
             use studio_server::eval::{EvalPlan, Method, baseline_policy, evaluate};
@@ -611,6 +616,13 @@ fn main() -> anyhow::Result<()> {
                 options,
             };
             plan.check(&t)?;
+            let mut outcomes_file = match &outcomes {
+                Some(p) => Some(std::io::BufWriter::new(
+                    std::fs::File::create(p)
+                        .with_context(|| format!("--outcomes {}", p.display()))?,
+                )),
+                None => None,
+            };
             let work = tempfile::tempdir().context("creating a work folder")?;
             let graph = match (method, &policy) {
                 (Method::Ec, Some(p)) => read_policy(p)?,
@@ -642,15 +654,49 @@ fn main() -> anyhow::Result<()> {
                 .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
             );
             bar.set_prefix(format!("{} {}", t.file.name, method.name()));
+            // Without a terminal (a log, CI) the bar draws nothing: a line per trial instead.
+            let lines = !std::io::IsTerminal::is_terminal(&std::io::stderr());
             let mut ok = 0usize;
+            let mut done = 0usize;
+            let mut write_error = None;
             let report = evaluate(&t, &graph, &plan, |o| {
                 ok += usize::from(o.success);
+                done += 1;
+                if let Some(f) = outcomes_file.as_mut() {
+                    use std::io::Write;
+                    let written = serde_json::to_string(o)
+                        .map_err(anyhow::Error::from)
+                        .and_then(|line| Ok(writeln!(f, "{line}").and_then(|_| f.flush())?));
+                    if let Err(e) = written {
+                        write_error.get_or_insert(e);
+                    }
+                }
+                if lines {
+                    eprintln!(
+                        "{} {} {done}/{total}: {} seed {} {} (force {:.0} % of F_m)",
+                        t.file.name,
+                        method.name(),
+                        o.variant,
+                        o.seed,
+                        o.failure.as_deref().unwrap_or("succeeded"),
+                        100.0 * o.force.max_ratio
+                    );
+                }
                 bar.set_message(format!(
                     "{ok} succeeded; last: {} seed {}",
                     o.variant, o.seed
                 ));
                 bar.inc(1);
             })?;
+            if let Some(e) = write_error {
+                return Err(e.context(format!(
+                    "writing --outcomes {}",
+                    outcomes
+                        .as_ref()
+                        .map(|p| p.display().to_string())
+                        .unwrap_or_default()
+                )));
+            }
             bar.finish_and_clear();
             if json {
                 let mut v = serde_json::to_value(&report)?;

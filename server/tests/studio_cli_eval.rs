@@ -1,0 +1,106 @@
+//! `studio eval` from the command line, as automation runs it (no terminal): a line per trial on
+//! stderr, every outcome in the `--outcomes` file as it ends, the report as JSON on stdout; bad
+//! flags refused before anything runs or is written.
+
+use std::process::Command;
+
+fn studio() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_studio"));
+    c.current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .env("RUST_BACKTRACE", "0");
+    c
+}
+
+#[test]
+fn eval_reports_each_trial_and_writes_every_outcome() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let outcomes = dir.path().join("outcomes.jsonl");
+    let out = studio()
+        .args([
+            "eval",
+            "--task",
+            "drawer",
+            "--variants",
+            "silver,black",
+            "--trials",
+            "1",
+            "--fixed-fixtures",
+            "--json",
+            "--outcomes",
+        ])
+        .arg(&outcomes)
+        .output()
+        .expect("studio runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("drawer ec 1/2: silver seed 0"), "{stderr}");
+    assert!(stderr.contains("drawer ec 2/2: black seed 0"), "{stderr}");
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON report");
+    let results = report["results"].as_array().expect("results");
+    assert_eq!(results.len(), 2);
+    for r in results {
+        assert_eq!(r["trials"], 1, "{r}");
+        assert!(
+            r["max_force_ratio"].as_f64().is_some_and(|x| x > 0.5),
+            "{r}"
+        );
+        assert!(r["max_force_at"]["node"].is_string(), "{r}");
+    }
+    let text = std::fs::read_to_string(&outcomes).expect("outcomes written");
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON line"))
+        .collect();
+    assert_eq!(lines.len(), 2);
+    assert_eq!(lines[0]["variant"], "silver");
+    assert_eq!(lines[1]["variant"], "black");
+    for (o, r) in lines.iter().zip(results) {
+        assert_eq!(o["success"].as_bool(), Some(r["successes"] == 1), "{o}");
+        assert!(o["events"].as_array().is_some_and(|e| !e.is_empty()));
+    }
+}
+
+#[test]
+fn bad_trial_flags_are_refused_before_anything_runs() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let outcomes = dir.path().join("never.jsonl");
+    for (args, says) in [
+        (
+            vec!["eval", "--task", "drawer", "--approach-speed", "0.5"],
+            "--approach-speed: 0.5 m/s",
+        ),
+        (
+            vec!["eval", "--task", "drawer", "--trials", "0"],
+            "--trials: must be at least 1",
+        ),
+        (
+            vec!["eval", "--task", "drawer", "--variants", "wooden"],
+            "wooden",
+        ),
+        (
+            vec![
+                "eval",
+                "--task",
+                "drawer",
+                "--outcomes",
+                "/nonexistent/dir/o.jsonl",
+            ],
+            "--outcomes /nonexistent/dir/o.jsonl",
+        ),
+    ] {
+        let mut cmd = studio();
+        cmd.args(&args);
+        if !args.contains(&"--outcomes") {
+            cmd.arg("--outcomes").arg(&outcomes);
+        }
+        let out = cmd.output().expect("studio runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} was accepted");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+        assert!(
+            !stderr.contains("teaching"),
+            "{args:?} taught first: {stderr}"
+        );
+    }
+    assert!(!outcomes.exists(), "a refused eval wrote its outcomes file");
+}
