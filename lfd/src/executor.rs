@@ -612,7 +612,8 @@ impl Executor {
                     let dt = (obs.time_secs - at).clamp(0.0, 0.1);
                     want.min(prev + c.approach_speed_m_s * dt)
                 }
-                None => want.min(p.dot(&d)),
+                // It starts at the hand and builds the force up at the approach speed.
+                None => p.dot(&d),
             };
             a.hold_goal = Some((along, obs.time_secs));
             let g = step.setpoint.base_from_goal.translation.vector;

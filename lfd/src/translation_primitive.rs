@@ -7,9 +7,9 @@
 //! constraint gave way; slow drift while the tracker converges stays under it).
 //!
 //! The goal moves towards its target at most `speed_m_s`: a translation usually ends by running
-//! into a stop (a ledge, the drawer's end), and at Table I's twist limit (3 cm/s) the compliant
-//! controller lands on it with up to 1.9 × F_m, where at 2 cm/s (the speed of the paper's
-//! Fig. 8) it keeps the wrench limit (`studio experiment contact-force --speed`).
+//! into a stop (a ledge, the drawer's end). At Table I's twist limit (3 cm/s) the puzzle's part
+//! lands on its ledges with up to 1.55 F_m (`studio eval --approach-speed 0.03`); at 2 cm/s,
+//! the speed of the paper's Fig. 8, it makes contact at the limit.
 
 use nalgebra::{Isometry3, Translation3, Vector3};
 use serde::{Deserialize, Serialize};
