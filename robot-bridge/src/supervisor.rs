@@ -111,6 +111,12 @@ impl std::fmt::Display for StopReason {
 pub struct SupervisorConfig {
     /// Hard wrench limit, EE frame, N and N·m; above the controller's `F_m`.
     pub hard_wrench_limit: [f64; 6],
+    /// Time constant of the low-pass the hard wrench limit reads the F/T sensor through, s
+    /// (0: every raw sample). A collision reflex acts on an estimate, not on one sample: when
+    /// the part meets a ledge at 2 cm/s, rigid contact stops the arm within one 1 ms step and
+    /// the sensor reads that impulse as up to 46 N for that one tick. Through 5 ms it counts as
+    /// a fifth; a sustained 75 N still stops the robot within 15 ms.
+    pub wrench_filter_secs: f64,
     /// Workspace box of the TCP, base frame, m: `[min, max]` per axis.
     pub workspace_min_m: [f64; 3],
     /// Upper corner of the workspace box, m.
@@ -133,6 +139,7 @@ impl Default for SupervisorConfig {
     fn default() -> Self {
         SupervisorConfig {
             hard_wrench_limit: [40.0, 40.0, 40.0, 10.0, 10.0, 10.0],
+            wrench_filter_secs: 0.005,
             workspace_min_m: [-0.9, -0.9, -0.02],
             workspace_max_m: [0.9, 0.9, 1.2],
             joint_lower_rad: [
@@ -165,6 +172,14 @@ impl SupervisorConfig {
                     "must be finite and > 0",
                 );
             }
+        }
+        if !(self.wrench_filter_secs.is_finite() && (0.0..=0.1).contains(&self.wrench_filter_secs))
+        {
+            return bad(
+                "wrench_filter_secs".into(),
+                self.wrench_filter_secs,
+                "must be within [0, 0.1] s",
+            );
         }
         for i in 0..3 {
             let (lo, hi) = (self.workspace_min_m[i], self.workspace_max_m[i]);
@@ -225,6 +240,8 @@ pub struct SupervisorState {
     pub tolerated_workspace_excess_m: Option<f64>,
     /// Per joint, intrusion into the limit margin tolerated since recovery, rad.
     pub tolerated_joint_excess_rad: [Option<f64>; ARM_DOF],
+    /// The wrench through `wrench_filter_secs`, and the time of its last sample.
+    pub filtered_wrench: Option<([f64; 6], f64)>,
 }
 
 /// Slack on the tolerated excess after recovery (noise while moving back), m or rad.
@@ -293,8 +310,19 @@ pub fn check(
             joint_speed_rad_s: max_speed,
         });
     }
-    for axis in 0..6 {
-        let value = input.wrench_ee[axis];
+    let filtered = match state.filtered_wrench {
+        Some((mut f, at)) if cfg.wrench_filter_secs > 0.0 => {
+            let dt = (input.time_secs - at).max(0.0);
+            let a = (dt / cfg.wrench_filter_secs).min(1.0);
+            for (fi, wi) in f.iter_mut().zip(input.wrench_ee) {
+                *fi += a * (wi - *fi);
+            }
+            f
+        }
+        _ => *input.wrench_ee,
+    };
+    state.filtered_wrench = Some((filtered, input.time_secs));
+    for (axis, value) in filtered.into_iter().enumerate() {
         if value.abs() > cfg.hard_wrench_limit[axis] {
             return Some(StopReason::WrenchOverLimit {
                 axis,
@@ -352,4 +380,55 @@ pub fn check(
         }
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Feeds `wrench_z(k)` for `ticks` 1 ms ticks of a robot at rest mid-workspace; returns
+    /// the tick of the first stop, if any.
+    fn stops_at(ticks: usize, wrench_z: impl Fn(usize) -> f64) -> Option<(usize, StopReason)> {
+        let cfg = SupervisorConfig::default();
+        let mut state = SupervisorState::default();
+        let q = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
+        let dq = [0.0; ARM_DOF];
+        let p = [0.5, 0.0, 0.3];
+        for k in 0..ticks {
+            let w = [0.0, 0.0, wrench_z(k), 0.0, 0.0, 0.0];
+            let input = SupervisorInput {
+                time_secs: k as f64 * 0.001,
+                q: &q,
+                dq: &dq,
+                tcp_position_m: &p,
+                wrench_ee: &w,
+                driven: false,
+                last_setpoint_secs: 0.0,
+            };
+            if let Some(r) = check(&cfg, &mut state, &input) {
+                return Some((k, r));
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn a_one_tick_contact_impulse_does_not_stop_the_robot() {
+        // The 46 N single-tick reading of a part meeting a ledge at 2 cm/s, on 3 N of contact.
+        assert_eq!(stops_at(100, |k| if k == 50 { 46.0 } else { 3.0 }), None);
+    }
+
+    #[test]
+    fn a_sustained_force_over_the_hard_limit_stops_it_within_fifteen_milliseconds() {
+        let (k, r) = stops_at(100, |k| if k >= 50 { 75.0 } else { 3.0 }).expect("stopped");
+        assert!(
+            k > 50 && k <= 65,
+            "stopped {} ms after the force began",
+            k - 50
+        );
+        assert!(
+            matches!(r, StopReason::WrenchOverLimit { axis: 2, value, limit } if value > limit),
+            "{r:?}"
+        );
+    }
 }
