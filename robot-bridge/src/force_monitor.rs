@@ -49,6 +49,8 @@ pub struct ForceMonitor {
     last_secs: Option<f64>,
     limit_n: [f64; 3],
     from_secs: f64,
+    /// The largest |filtered| per axis since the last [`ForceMonitor::take_window_peak`].
+    window_peak: [f64; 3],
 }
 
 impl ForceMonitor {
@@ -76,6 +78,7 @@ impl ForceMonitor {
         let a = (dt / FORCE_FILTER_SECS).clamp(0.0, 1.0);
         for i in 0..3 {
             self.filtered[i] += a * (state.wrench_ee[i] - self.filtered[i]);
+            self.window_peak[i] = self.window_peak[i].max(self.filtered[i].abs());
         }
         if state.time_secs < self.from_secs || self.limit_n.iter().any(|l| *l <= 0.0) {
             return;
@@ -92,6 +95,17 @@ impl ForceMonitor {
                 r.at_secs = state.time_secs;
             }
         }
+    }
+
+    /// The wrench limit in effect, N per end-effector axis.
+    pub fn limit(&self) -> [f64; 3] {
+        self.limit_n
+    }
+
+    /// The largest filtered force magnitude per axis since the last call, N (a trace sampled
+    /// slower than the ticks keeps the peaks between its samples).
+    pub fn take_window_peak(&mut self) -> [f64; 3] {
+        std::mem::take(&mut self.window_peak)
     }
 
     /// The filtered force now, N per end-effector axis.

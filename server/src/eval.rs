@@ -14,7 +14,9 @@ use lfd::policy_graph::{
 use serde::Serialize;
 
 use crate::demo::perturb_fixtures;
-use crate::execution::{CONTROLLER_TOLERANCE, ForceRecord, StepperSource, executor_config};
+use crate::execution::{
+    CONTROLLER_TOLERANCE, ForceRecord, ForceSample, StepperSource, executor_config,
+};
 use crate::runner::run_headless;
 use crate::tasks::Task;
 use robot_bridge::Robot;
@@ -124,6 +126,10 @@ pub struct TrialOutcome {
     /// The node that was running when the largest force ratio was measured (and whether in
     /// its funnel).
     pub force_node: Option<String>,
+    /// The filtered force at every poll, when `TrialOptions::trace` asked for it (not in the
+    /// JSON: 100 samples a second).
+    #[serde(skip)]
+    pub trace: Vec<ForceSample>,
     /// The robot's control mode when the trial ended (a safe hold, or stopped).
     pub final_mode: robot_bridge::ControlMode,
     /// Which draw of the start perturbation was used (0 unless earlier ones were out of reach).
@@ -143,6 +149,8 @@ pub struct TrialOptions {
     pub fixture_shift: Option<[f64; 3]>,
     /// Approach expected contacts at this speed instead of the default 2 cm/s, m/s.
     pub approach_speed_m_s: Option<f64>,
+    /// Keep the filtered force of every poll in the outcome (for a plot).
+    pub trace: bool,
 }
 
 impl Default for TrialOptions {
@@ -153,6 +161,7 @@ impl Default for TrialOptions {
             record: None,
             fixture_shift: None,
             approach_speed_m_s: None,
+            trace: false,
         }
     }
 }
@@ -186,6 +195,9 @@ pub fn run_trial(
     config.node_timeout_secs = config.node_timeout_secs.min(opts.max_secs);
     let executor = Executor::new(policy.clone(), config);
     let mut source = StepperSource::new(executor, opts.max_secs);
+    if opts.trace {
+        source = source.with_trace();
+    }
     let t0 = cell.state().time_secs;
     let mut recorder = match &opts.record {
         Some(path) => {
@@ -297,6 +309,7 @@ pub fn run_trial(
         wall_secs: wall.elapsed().as_secs_f64(),
         force,
         force_node,
+        trace: source.trace.take().unwrap_or_default(),
         final_mode: cell.state().mode,
         start_draw,
     })

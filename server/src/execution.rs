@@ -58,6 +58,18 @@ pub struct StepperSource<S> {
     gripper: Option<f64>,
     /// Ignore forces for this long after start (the settling of the grasp), s.
     settle_secs: f64,
+    /// The filtered force at every poll, when asked for ([`StepperSource::with_trace`]).
+    pub trace: Option<Vec<ForceSample>>,
+}
+
+/// The filtered contact force at one poll, and the wrench limit it was under.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ForceSample {
+    pub time_secs: f64,
+    /// Per end-effector axis, the largest magnitude since the previous sample, N (20 ms
+    /// low-pass).
+    pub force_n: [f64; 3],
+    pub limit_n: [f64; 3],
 }
 
 impl<S: Stepper> StepperSource<S> {
@@ -71,7 +83,15 @@ impl<S: Stepper> StepperSource<S> {
             max_secs,
             gripper: None,
             settle_secs: 0.05,
+            trace: None,
         }
+    }
+
+    /// Keeps the filtered force of every poll (100 Hz), room made for `max_secs` up front so
+    /// that the loop does not reallocate.
+    pub fn with_trace(mut self) -> Self {
+        self.trace = Some(Vec::with_capacity((self.max_secs * 100.0) as usize + 16));
+        self
     }
 }
 
@@ -108,6 +128,13 @@ impl<S: Stepper + std::fmt::Debug> SetpointSource for StepperSource<S> {
         let step = self.stepper.step_obs(&observation(state));
         for e in self.stepper.drain() {
             self.executor_events.push((state.time_secs, e));
+        }
+        if let Some(trace) = self.trace.as_mut() {
+            trace.push(ForceSample {
+                time_secs: state.time_secs,
+                force_n: self.force.take_window_peak(),
+                limit_n: self.force.limit(),
+            });
         }
         let w = step.setpoint.compliance.wrench_limit;
         self.force.set_limit([w[0], w[1], w[2]]);

@@ -150,6 +150,10 @@ enum Cmd {
         /// Record the run to this MCAP file.
         #[arg(long)]
         record: Option<PathBuf>,
+        /// Draw the run's contact force against time, with the nodes and the wrench limit, to
+        /// this PNG.
+        #[arg(long)]
+        plot: Option<PathBuf>,
     },
     /// Evaluate a method over trials on task variants (paper Table II).
     Eval {
@@ -547,9 +551,11 @@ fn main() -> anyhow::Result<()> {
             tasks_dir,
             trial,
             record,
+            plot: png,
         } => {
             let opts = studio_server::eval::TrialOptions {
                 record,
+                trace: png.is_some(),
                 ..trial.options()?
             };
             let t = load_task(tasks_dir, &task)?;
@@ -562,6 +568,10 @@ fn main() -> anyhow::Result<()> {
                 studio_server::eval::Method::Ec
             };
             let o = studio_server::eval::run_trial(&t, &variant, &g, method, seed, opts)?;
+            if let Some(p) = &png {
+                plot::run_png(&o, &t.file.name, p)?;
+                eprintln!("wrote {}", p.display());
+            }
             if json {
                 println!("{}", serde_json::to_string_pretty(&o)?);
             } else {

@@ -312,3 +312,187 @@ pub fn segmentation_png(
     root.present().map_err(|e| err(path, e))?;
     Ok(())
 }
+
+/// One run's contact force against time: the filtered force on each end-effector axis, the
+/// wrench limit in effect and the controller's tolerance above it, a line where each node
+/// started (labelled with its id and kind), where a funnel began, and a correction request.
+pub fn run_png(
+    outcome: &crate::eval::TrialOutcome,
+    task: &str,
+    path: &Path,
+) -> Result<(), PlotError> {
+    use lfd::executor::ExecEvent;
+    let trace = &outcome.trace;
+    if trace.is_empty() {
+        return Err(err(path, "the run kept no force trace"));
+    }
+    let t0 = trace[0].time_secs;
+    let t_end = trace[trace.len() - 1].time_secs - t0;
+    let tol = 1.0 + crate::execution::CONTROLLER_TOLERANCE;
+    let f_max = trace
+        .iter()
+        .flat_map(|s| s.force_n)
+        .map(f64::abs)
+        .fold(0.0, f64::max);
+    let l_max = trace
+        .iter()
+        .flat_map(|s| s.limit_n)
+        .filter(|l| l.is_finite())
+        .fold(0.0, f64::max);
+    let y_max = f_max.max(l_max * tol) * 1.2;
+    let root = BitMapBackend::new(path, (1500, 620)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(path, e))?;
+    let (head, rest) = root.split_vertically(40);
+    let (body, side) = rest.split_horizontally(1250);
+    let verdict = if outcome.success {
+        "completed".to_string()
+    } else {
+        format!(
+            "failed: {}",
+            outcome.failure.as_deref().unwrap_or("unknown")
+        )
+    };
+    head.titled(
+        &format!(
+            "{task} {} seed {} ({}): {verdict}; largest force {:.0} % of F_m in {}",
+            outcome.variant,
+            outcome.seed,
+            outcome.method.name(),
+            100.0 * outcome.force.max_ratio,
+            outcome.force_node.as_deref().unwrap_or("no node")
+        ),
+        ("sans-serif", 20),
+    )
+    .map_err(|e| err(path, e))?;
+    let mut chart = ChartBuilder::on(&body)
+        .margin(14)
+        .x_label_area_size(40)
+        .y_label_area_size(55)
+        .build_cartesian_2d(0.0..t_end.max(1.0), 0.0..y_max.max(1.0))
+        .map_err(|e| err(path, e))?;
+    chart
+        .configure_mesh()
+        .x_desc("time since the start of the run [s]")
+        .y_desc("|contact force| per EE axis, 20 ms low-pass [N]")
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(|e| err(path, e))?;
+    // The limit in effect (the largest over the three axes) and the tolerance above it.
+    let limit = |s: &crate::execution::ForceSample| s.limit_n.iter().copied().fold(0.0, f64::max);
+    chart
+        .draw_series(LineSeries::new(
+            trace.iter().map(|s| (s.time_secs - t0, limit(s))),
+            BLACK.stroke_width(1),
+        ))
+        .map_err(|e| err(path, e))?;
+    let pts: Vec<(f64, f64)> = trace
+        .iter()
+        .map(|s| (s.time_secs - t0, limit(s) * tol))
+        .collect();
+    chart
+        .draw_series(DashedLineSeries::new(
+            pts,
+            6,
+            4,
+            RED.mix(0.7).stroke_width(1),
+        ))
+        .map_err(|e| err(path, e))?;
+    for axis in 0..3 {
+        chart
+            .draw_series(LineSeries::new(
+                trace
+                    .iter()
+                    .map(|s| (s.time_secs - t0, s.force_n[axis].abs())),
+                PALETTE[axis].stroke_width(2),
+            ))
+            .map_err(|e| err(path, e))?;
+    }
+    // The legend beside the chart, where it hides nothing.
+    let tolerance = format!(
+        "F_m + tolerance ({:.0} %)",
+        100.0 * crate::execution::CONTROLLER_TOLERANCE
+    );
+    let entries: [(&str, RGBColor, bool); 5] = [
+        ("|f_x| (EE frame)", PALETTE[0], true),
+        ("|f_y|", PALETTE[1], true),
+        ("|f_z|", PALETTE[2], true),
+        ("F_m in effect", BLACK, true),
+        (&tolerance, RED, false),
+    ];
+    for (k, (label, color, solid)) in entries.iter().enumerate() {
+        let y = 40 + 26 * k as i32;
+        let style = color.mix(if *solid { 1.0 } else { 0.7 }).stroke_width(2);
+        if *solid {
+            side.draw(&PathElement::new([(10, y), (40, y)], style))
+                .map_err(|e| err(path, e))?;
+        } else {
+            for x in [10, 22, 34] {
+                side.draw(&PathElement::new([(x, y), (x + 6, y)], style))
+                    .map_err(|e| err(path, e))?;
+            }
+        }
+        side.draw(&Text::new(
+            label.to_string(),
+            (48, y - 8),
+            ("sans-serif", 15).into_font(),
+        ))
+        .map_err(|e| err(path, e))?;
+    }
+    // Nodes, funnels, the correction request.
+    let mut marks: Vec<(f64, String, RGBColor, bool)> = Vec::new();
+    for e in &outcome.events {
+        match e {
+            ExecEvent::NodeStarted {
+                node,
+                kind,
+                time_secs,
+            } => {
+                let k = match kind {
+                    lfd::policy_graph::PrimitiveKind::FreeSpace => "free space",
+                    lfd::policy_graph::PrimitiveKind::Plane => "plane",
+                    lfd::policy_graph::PrimitiveKind::Translation => "translation",
+                    lfd::policy_graph::PrimitiveKind::Rotation => "rotation",
+                };
+                marks.push((*time_secs - t0, format!("{node} {k}"), BLACK, true));
+            }
+            ExecEvent::FunnelStarted { time_secs, .. } => marks.push((
+                *time_secs - t0,
+                "funnel".into(),
+                RGBColor(0x80, 0x80, 0x80),
+                false,
+            )),
+            ExecEvent::CorrectionRequested(r) => {
+                marks.push((r.time_secs - t0, "correction requested".into(), RED, true))
+            }
+            _ => {}
+        }
+    }
+    for (k, (t, label, color, solid)) in marks.iter().enumerate() {
+        let line = [(*t, 0.0), (*t, y_max)];
+        if *solid {
+            chart
+                .draw_series(LineSeries::new(line, color.mix(0.6).stroke_width(1)))
+                .map_err(|e| err(path, e))?;
+        } else {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    line,
+                    3,
+                    3,
+                    color.mix(0.6).stroke_width(1),
+                ))
+                .map_err(|e| err(path, e))?;
+        }
+        // Labels alternate between two heights so that neighbours do not overlap.
+        let y = y_max * if k % 2 == 0 { 0.985 } else { 0.935 };
+        chart
+            .draw_series([Text::new(
+                label.clone(),
+                (*t + t_end * 0.004, y),
+                ("sans-serif", 14).into_font().color(color),
+            )])
+            .map_err(|e| err(path, e))?;
+    }
+    root.present().map_err(|e| err(path, e))?;
+    Ok(())
+}

@@ -104,3 +104,53 @@ fn bad_trial_flags_are_refused_before_anything_runs() {
     }
     assert!(!outcomes.exists(), "a refused eval wrote its outcomes file");
 }
+
+#[test]
+fn run_draws_the_force_against_time_with_its_nodes() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let policy = dir.path().join("drawer.json");
+    let taught = studio()
+        .args(["teach", "--task", "drawer", "--out"])
+        .arg(&policy)
+        .output()
+        .expect("studio runs");
+    assert!(
+        taught.status.success(),
+        "{}",
+        String::from_utf8_lossy(&taught.stderr)
+    );
+    // Kept where the other figures are, to be looked at.
+    let figures = concat!(env!("CARGO_MANIFEST_DIR"), "/../target/figures");
+    std::fs::create_dir_all(figures).expect("figures dir");
+    let png = std::path::Path::new(figures).join("run_drawer_silver.png");
+    let out = studio()
+        .args([
+            "run",
+            "--task",
+            "drawer",
+            "--variant",
+            "silver",
+            "--seed",
+            "1",
+            "--fixed-fixtures",
+            "--policy",
+        ])
+        .arg(&policy)
+        .arg("--plot")
+        .arg(&png)
+        .output()
+        .expect("studio runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("success"), "{stdout}");
+    let bytes = std::fs::read(&png).expect("the plot is written");
+    assert!(
+        bytes.starts_with(b"\x89PNG") && bytes.len() > 20_000,
+        "{} bytes",
+        bytes.len()
+    );
+}
