@@ -354,6 +354,17 @@ mod tests {
         )
     }
 
+    /// The hand at `p`, level, free of contact, with opening `g`, at time `t`.
+    fn at(t: f64, p: nalgebra::Vector3<f64>, g: f64) -> Observation {
+        Observation {
+            time_secs: t,
+            base_from_ee: Isometry3::from_parts(p.into(), UnitQuaternion::identity()),
+            wrench_ee: [0.0; 6],
+            wrench_base: [0.0; 6],
+            gripper_g: g,
+        }
+    }
+
     #[test]
     fn gripper_actions_are_where_the_opening_starts_to_change() {
         let mut t = Vec::new();
@@ -397,13 +408,7 @@ mod tests {
         let mut end = None;
         for k in 0..3000 {
             let t = k as f64 * 0.01;
-            let obs = Observation {
-                time_secs: t,
-                base_from_ee: Isometry3::from_parts(p.into(), UnitQuaternion::identity()),
-                wrench_ee: [0.0; 6],
-                wrench_base: [0.0; 6],
-                gripper_g: g,
-            };
+            let obs = at(t, p, g);
             let step = prim.step(&obs);
             if let Some(e) = step.event {
                 end = Some((e, t));
@@ -442,13 +447,7 @@ mod tests {
         let mut end = None;
         for k in 0..6000 {
             let t = k as f64 * 0.01;
-            let obs = Observation {
-                time_secs: t,
-                base_from_ee: Isometry3::from_parts(p.into(), UnitQuaternion::identity()),
-                wrench_ee: [0.0; 6],
-                wrench_base: [0.0; 6],
-                gripper_g: 1.0,
-            };
+            let obs = at(t, p, 1.0);
             let step = prim.step(&obs);
             if let Some(e) = step.event {
                 end = Some((e, t));

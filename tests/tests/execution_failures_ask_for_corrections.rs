@@ -70,42 +70,47 @@ fn a_missed_insertion_and_a_lost_grasp_each_ask_for_a_correction_from_a_safe_hol
     // The drawer 10 cm further away: the grasp of the handle closes on nothing.
     let drawer = task("drawer");
     let policy = taught(&drawer);
-    let opts = TrialOptions {
-        fixture_shift: Some([0.10, 0.0, 0.0]),
-        ..TrialOptions::default()
-    };
-    let o = run_trial(&drawer, "silver", &policy, Method::Ec, 1, opts).expect("runs");
-    let r = o
-        .correction
-        .unwrap_or_else(|| panic!("no correction request: {:?} {:?}", o.failure, o.nodes));
-    assert_eq!(r.node, "p1", "{r:?}");
-    assert_eq!(r.expected, TransitionEvent::GripperClose);
-    assert_eq!(r.observed, Observed::GraspLost);
+    let r = drawer_shifted_asks_at_p1(&drawer, &policy, 0.10, Observed::GraspLost);
     assert!(
         r.gripper_g < 0.05,
         "the fingers closed: g = {}",
         r.gripper_g
     );
-    assert_eq!(o.final_mode, ControlMode::Hold);
-    assert!(!o.success);
 
     // The drawer 5 cm nearer: the cabinet stands in the approach to the handle and the replay
     // is blocked where the demonstration moved freely — an unexpected contact, reported when
     // the replay has made no progress for 10 s, not at the node's 60 s timeout.
+    let r = drawer_shifted_asks_at_p1(
+        &drawer,
+        &policy,
+        -0.05,
+        Observed::Event(TransitionEvent::MakingContact),
+    );
+    assert!(r.time_secs < 30.0, "asked only at {:.1} s", r.time_secs);
+}
+
+/// Runs the drawer policy with the cabinet moved `dx` along x: the grasp node p1 (expecting
+/// the gripper to close) must ask for a correction with `observed`, from a hold.
+fn drawer_shifted_asks_at_p1(
+    drawer: &Task,
+    policy: &PolicyGraph,
+    dx: f64,
+    observed: Observed,
+) -> lfd::executor::CorrectionRequest {
     let opts = TrialOptions {
-        fixture_shift: Some([-0.05, 0.0, 0.0]),
+        fixture_shift: Some([dx, 0.0, 0.0]),
         ..TrialOptions::default()
     };
-    let o = run_trial(&drawer, "silver", &policy, Method::Ec, 1, opts).expect("runs");
+    let o = run_trial(drawer, "silver", policy, Method::Ec, 1, opts).expect("runs");
     let r = o
         .correction
         .unwrap_or_else(|| panic!("no correction request: {:?} {:?}", o.failure, o.nodes));
     assert_eq!(r.node, "p1", "{r:?}");
     assert_eq!(r.expected, TransitionEvent::GripperClose);
-    assert_eq!(r.observed, Observed::Event(TransitionEvent::MakingContact));
-    assert!(r.time_secs < 30.0, "asked only at {:.1} s", r.time_secs);
+    assert_eq!(r.observed, observed);
     assert_eq!(o.final_mode, ControlMode::Hold);
     assert!(!o.success);
+    r
 }
 
 #[test]
