@@ -57,7 +57,14 @@ pub fn load(path: &Path) -> Result<(MjModel, CellLayout)> {
     if !meta.is_file() {
         return Err(unreadable("not a file".into()));
     }
-    let model = MjModel::from_xml(path).map_err(|e| Error::SceneInvalid {
+    // MuJoCo's XML loader keeps process-wide state (the last parsed model), so loads are one
+    // at a time; simulating separate models on separate threads is safe.
+    static LOADING: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let model = {
+        let _one_at_a_time = LOADING.lock().unwrap_or_else(|p| p.into_inner());
+        MjModel::from_xml(path)
+    }
+    .map_err(|e| Error::SceneInvalid {
         path: path.to_path_buf(),
         reason: describe_load_error(e),
     })?;

@@ -182,9 +182,13 @@ enum Cmd {
         #[command(flatten)]
         trial: TrialArgs,
         /// Write every trial's outcome to this file as it ends (JSON Lines: stages, events,
-        /// nodes, force, correction request).
+        /// nodes, force, correction request; in the order the trials end).
         #[arg(long)]
         outcomes: Option<PathBuf>,
+        /// Trials run at once, each on its own thread (default: one per CPU core). Outcomes do
+        /// not depend on it; trials per minute do.
+        #[arg(long)]
+        jobs: Option<usize>,
     },
     /// Record a short free-space run of the cell to an MCAP file.
     Record {
@@ -609,6 +613,7 @@ fn main() -> anyhow::Result<()> {
             tasks_dir,
             trial,
             outcomes,
+            jobs,
         } => {
             let options = trial.options()?;
             use studio_server::eval::{EvalPlan, Method, baseline_policy, evaluate};
@@ -624,6 +629,9 @@ fn main() -> anyhow::Result<()> {
                 method,
                 first_seed,
                 options,
+                jobs: jobs.unwrap_or_else(|| {
+                    std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+                }),
             };
             plan.check(&t)?;
             let mut outcomes_file = match &outcomes {
@@ -752,8 +760,8 @@ fn main() -> anyhow::Result<()> {
                     }
                 }
                 println!(
-                    "{:.1} trials/min, {:.1}× real time",
-                    report.trials_per_minute, report.real_time_factor
+                    "{:.1} trials/min, {:.1}× real time, {} at once",
+                    report.trials_per_minute, report.real_time_factor, report.jobs
                 );
             }
             Ok(())

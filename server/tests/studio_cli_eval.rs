@@ -26,6 +26,10 @@ fn eval_reports_each_trial_and_writes_every_outcome() {
             "1",
             "--fixed-fixtures",
             "--json",
+            // One at a time: the lines and the file in plan order (with more, in the order the
+            // trials end).
+            "--jobs",
+            "1",
             "--outcomes",
         ])
         .arg(&outcomes)
@@ -72,6 +76,10 @@ fn bad_trial_flags_are_refused_before_anything_runs() {
         (
             vec!["eval", "--task", "drawer", "--trials", "0"],
             "--trials: must be at least 1",
+        ),
+        (
+            vec!["eval", "--task", "drawer", "--jobs", "0"],
+            "--jobs: must be at least 1",
         ),
         (
             vec!["eval", "--task", "drawer", "--variants", "wooden"],
@@ -152,5 +160,53 @@ fn run_draws_the_force_against_time_with_its_nodes() {
         bytes.starts_with(b"\x89PNG") && bytes.len() > 20_000,
         "{} bytes",
         bytes.len()
+    );
+}
+
+/// Every outcome of an eval, wall time left out, in plan order.
+fn outcomes_of(jobs: &str, dir: &std::path::Path) -> Vec<serde_json::Value> {
+    let file = dir.join(format!("jobs{jobs}.jsonl"));
+    let out = studio()
+        .args([
+            "eval",
+            "--task",
+            "drawer",
+            "--trials",
+            "3",
+            "--fixed-fixtures",
+            "--jobs",
+            jobs,
+            "--outcomes",
+        ])
+        .arg(&file)
+        .output()
+        .expect("studio runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&file).expect("outcomes written");
+    let mut all: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| {
+            let mut o: serde_json::Value = serde_json::from_str(l).expect("a JSON line");
+            o.as_object_mut().expect("an object").remove("wall_secs");
+            o
+        })
+        .collect();
+    all.sort_by_key(|o| (o["variant"].to_string(), o["seed"].as_u64()));
+    all
+}
+
+#[test]
+fn trials_run_at_once_end_as_they_do_one_after_another() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let one = outcomes_of("1", dir.path());
+    let three = outcomes_of("3", dir.path());
+    assert_eq!(one.len(), 6);
+    assert!(
+        one == three,
+        "outcomes differ between --jobs 1 and --jobs 3"
     );
 }

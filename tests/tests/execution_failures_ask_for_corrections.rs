@@ -193,6 +193,7 @@ fn bad_policies_and_plans_are_refused_before_anything_runs() {
         method: Method::Ec,
         first_seed: 0,
         options: TrialOptions::default(),
+        jobs: 1,
     };
     let e = plan(&["silver", "purple"], 3)
         .check(&drawer)
