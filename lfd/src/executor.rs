@@ -27,10 +27,7 @@ use crate::plane_primitive::{PlaneConfig, PlanePrimitive};
 use crate::policy_graph::{Node, PolicyGraph, PrimitiveKind, PrimitiveParams, TransitionEvent};
 use crate::primitive::{Compliance, Observation, Primitive, Setpoint, Step};
 use crate::rotation_primitive::{RotationConfig, RotationPrimitive};
-use crate::translation_primitive::{TranslationConfig, TranslationPrimitive};
-
-/// How far the translation primitive's goal travels per sample at its speed, m.
-pub const SAMPLE_TRAVEL_M: f64 = 0.006;
+use crate::translation_primitive::{SAMPLE_TRAVEL_M, TranslationConfig, TranslationPrimitive};
 
 /// Parameters of execution.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -18,6 +18,10 @@ use crate::policy_graph::TransitionEvent;
 use crate::primitive::{Compliance, Observation, Primitive, Step};
 use crate::prismatic_tracker::{PrismaticConfig, PrismaticTracker};
 
+/// How far the goal travels per sample at `speed_m_s`, m: twice the tracker's 3 mm update
+/// threshold, so a free motion always updates it.
+pub const SAMPLE_TRAVEL_M: f64 = 0.006;
+
 /// Parameters of the translation primitive (defaults: the paper's Table I).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -46,7 +50,7 @@ impl Default for TranslationConfig {
         TranslationConfig {
             step_m: 0.01,
             speed_m_s: 0.02,
-            sample_period_secs: 0.3,
+            sample_period_secs: SAMPLE_TRAVEL_M / 0.02,
             mce_attempts: 30,
             bce_m: 0.008,
             settle_secs: 1.5,

@@ -40,7 +40,7 @@ impl Stepper for Augmenter {
     }
 }
 
-pub use robot_bridge::{CONTROLLER_TOLERANCE, FORCE_FILTER_SECS, ForceRecord};
+pub use robot_bridge::{CONTROLLER_TOLERANCE, ForceRecord};
 
 #[derive(Debug)]
 
