@@ -46,14 +46,6 @@ pub struct PhaseFit {
     pub angular_displacement_rad: f64,
 }
 
-fn v3(a: [f64; 3]) -> Vector3<f64> {
-    Vector3::new(a[0], a[1], a[2])
-}
-
-fn arr(v: Vector3<f64>) -> [f64; 3] {
-    [v.x, v.y, v.z]
-}
-
 fn mean_and_scatter(p: &[Vector3<f64>]) -> (Vector3<f64>, SymmetricEigen<f64, nalgebra::U3>) {
     let n = p.len().max(1) as f64;
     let mean = p.iter().sum::<Vector3<f64>>() / n;
@@ -79,7 +71,7 @@ pub fn fit_plane(positions: &[[f64; 3]]) -> Option<PlaneFit> {
     if positions.len() < 3 {
         return None;
     }
-    let p: Vec<Vector3<f64>> = positions.iter().map(|x| v3(*x)).collect();
+    let p: Vec<Vector3<f64>> = positions.iter().map(|x| Vector3::from(*x)).collect();
     let (mean, e) = mean_and_scatter(&p);
     let [(l0, n), (_, _), (l2, _)] = sorted_eigen(&e);
     if l2 <= 0.0 {
@@ -87,8 +79,8 @@ pub fn fit_plane(positions: &[[f64; 3]]) -> Option<PlaneFit> {
     }
     let n = if n.z < 0.0 { -n } else { n };
     Some(PlaneFit {
-        normal: arr(n),
-        point_m: arr(mean),
+        normal: n.into(),
+        point_m: mean.into(),
         residual_m: l0.max(0.0).sqrt(),
     })
 }
@@ -99,7 +91,7 @@ pub fn fit_line(positions: &[[f64; 3]]) -> Option<LineFit> {
     if positions.len() < 2 {
         return None;
     }
-    let p: Vec<Vector3<f64>> = positions.iter().map(|x| v3(*x)).collect();
+    let p: Vec<Vector3<f64>> = positions.iter().map(|x| Vector3::from(*x)).collect();
     let (mean, e) = mean_and_scatter(&p);
     let [(l0, _), (l1, _), (l2, d)] = sorted_eigen(&e);
     if l2 <= 0.0 {
@@ -108,8 +100,8 @@ pub fn fit_line(positions: &[[f64; 3]]) -> Option<LineFit> {
     let forward = p[p.len() - 1] - p[0];
     let d = if d.dot(&forward) < 0.0 { -d } else { d };
     Some(LineFit {
-        direction: arr(d),
-        point_m: arr(mean),
+        direction: d.into(),
+        point_m: mean.into(),
         residual_m: (l0 + l1).max(0.0).sqrt(),
     })
 }
@@ -190,8 +182,8 @@ pub fn fit_revolute(poses: &[Isometry3<f64>]) -> Option<RevoluteFit> {
     let last = poses[poses.len() - 1].rotation * r0.inverse();
     let angle = last.scaled_axis().dot(&u);
     Some(RevoluteFit {
-        axis: arr(u),
-        point_m: arr(c),
+        axis: u.into(),
+        point_m: c.into(),
         angle_rad: angle,
         residual_m: (sq / poses.len() as f64).sqrt(),
     })
@@ -210,7 +202,7 @@ pub fn angular_displacement_rad(rotations: &[UnitQuaternion<f64>]) -> f64 {
 
 /// All models for one phase.
 pub fn fit_phase(poses: &[Isometry3<f64>]) -> PhaseFit {
-    let positions: Vec<[f64; 3]> = poses.iter().map(|p| arr(p.translation.vector)).collect();
+    let positions: Vec<[f64; 3]> = poses.iter().map(|p| p.translation.vector.into()).collect();
     let rotations: Vec<UnitQuaternion<f64>> = poses.iter().map(|p| p.rotation).collect();
     PhaseFit {
         plane: fit_plane(&positions),

@@ -1,26 +1,25 @@
 //! The teaching core of EC Studio: from one demonstration to a policy of environmental-constraint
 //! primitives (Li & Brock). No I/O, no MuJoCo, no HTTP: observations in, commands and data out.
+//!
+//! The modules follow the paper's pipeline: [`segmentation`] (Sec. V-A) → [`fitting`] →
+//! [`policy`] (the hybrid automaton, its initial form and its augmentation, Sec. IV-B, V-C) →
+//! [`executor`] (Sec. V-D–F), which runs the [`primitives`] (Sec. V-B) and their
+//! [`trackers`].
 
-pub mod augmentation;
-pub mod demonstration;
-pub mod error;
+mod demonstration;
+mod error;
 pub mod executor;
 pub mod fitting;
-pub mod free_space_primitive;
-pub mod initial_policy;
-pub mod plane_primitive;
-pub mod policy_graph;
-pub mod primitive;
-pub mod prismatic_tracker;
+mod geometry;
+pub mod policy;
+pub mod primitives;
 mod random;
-pub mod revolute_tracker;
-pub mod rotation_primitive;
 pub mod segmentation;
+#[cfg(feature = "synthetic")]
 pub mod synthetic;
-pub mod translation_primitive;
-pub mod tvd;
-pub mod zvc;
+pub mod trackers;
 
 pub use demonstration::{DemoEvent, Demonstration, Waypoint};
+pub use ec_params::{Gains, Profile};
 pub use error::{Error, Result};
 pub use segmentation::{Segmentation, SegmentationParams, segment};

@@ -1,7 +1,7 @@
 //! A policy graph round-trips through JSON unchanged; malformed ones are rejected with the path
 //! to the field; versions are immutable; the committed JSON Schema matches the types.
 
-use lfd::policy_graph::{
+use lfd::policy::{
     Edge, Node, PolicyGraph, PrimitiveKind, PrimitiveParams, SCHEMA_VERSION, SourceSegment,
     TrajectoryPoint, TransitionEvent, policy_graph_schema,
 };

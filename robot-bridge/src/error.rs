@@ -44,3 +44,22 @@ pub enum Error {
 
 /// Result with this crate's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl From<ec_params::Error> for Error {
+    fn from(e: ec_params::Error) -> Self {
+        match e {
+            ec_params::Error::InvalidParameter {
+                name,
+                value,
+                reason,
+            } => Error::InvalidParameter {
+                name,
+                value,
+                reason,
+            },
+            ec_params::Error::UnknownProfile { name, known } => {
+                Error::UnknownProfile { name, known }
+            }
+        }
+    }
+}

@@ -2,29 +2,33 @@
 //! control loop, the paper's Cartesian compliant controller and the safety supervisor.
 //!
 //! Only this crate touches MuJoCo. It knows nothing of policies (`lfd`) or HTTP (`server`).
+//!
+//! - [`robot`](Robot): the trait and its fixed-size vocabulary (state, setpoint, command), and
+//!   why a robot stopped ([`StopReason`]);
+//! - [`control`]: the compliant controller, the safety supervisor, the force record;
+//! - [`sim`]: the MuJoCo cell;
+//! - [`runtime`]: the 1 kHz loop, its queues, telemetry and events.
 
-pub mod control_loop;
-pub mod controller;
-pub mod error;
-pub mod events;
-pub mod force_monitor;
+pub mod control;
+mod error;
 pub mod math;
-pub mod params;
-pub mod robot;
-pub mod scene;
-pub mod sim_cell;
-pub mod supervisor;
-pub mod teaching_hand;
-pub mod telemetry;
+mod robot;
+pub mod runtime;
+pub mod sim;
+mod stop;
 
-pub use control_loop::{
-    CellHandle, Flow, LoopConfig, LoopIo, LoopReport, LoopStats, Pacing, SetpointSource,
+pub use control::{
+    CONTROLLER_TOLERANCE, FORCE_FILTER_SECS, ForceMonitor, ForceRecord, SupervisorConfig,
 };
+pub use ec_params::{Gains, PROFILES, Profile, profile};
 pub use error::{Error, Result};
-pub use events::{CellEvent, CellEventKind};
-pub use force_monitor::{CONTROLLER_TOLERANCE, FORCE_FILTER_SECS, ForceMonitor, ForceRecord};
-pub use params::{Gains, Profile};
-pub use robot::{Command, ControlMode, GripperReading, GripperState, Robot, RobotState, Setpoint};
-pub use sim_cell::{CellConfig, SimCell, SimFault};
-pub use supervisor::{StopReason, SupervisorConfig};
-pub use telemetry::{Sample, TelemetryRing};
+pub use robot::{
+    ARM_DOF, CameraFrame, Command, ControlMode, GRIPPER_MAX_OPENING_M, GripperReading,
+    GripperState, Robot, RobotState, Setpoint,
+};
+pub use runtime::{
+    CellEvent, CellEventKind, CellHandle, Flow, LoopConfig, LoopIo, LoopReport, LoopStats, Pacing,
+    Sample, SetpointSource, TelemetryRing,
+};
+pub use sim::{CellConfig, SimCell, SimFault};
+pub use stop::{NonFiniteSource, StopReason};

@@ -6,10 +6,11 @@
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
+use ec_params::Gains;
+
 use crate::error::{Error, Result};
 use crate::math::pose_is_finite;
-use crate::params::Gains;
-use crate::supervisor::StopReason;
+use crate::stop::StopReason;
 
 /// Number of arm joints.
 pub const ARM_DOF: usize = 7;
@@ -153,7 +154,7 @@ impl Command {
     }
 }
 
-/// A camera frame from the wrist RGB-D camera (rendered by the Vision work).
+/// A camera frame from the wrist RGB-D camera.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CameraFrame {
     /// Width and height, px.

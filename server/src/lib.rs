@@ -1,20 +1,17 @@
-//! EC Studio's server side: the HTTP app, recordings, benchmarks and experiments.
+//! EC Studio's server side, by layer: the command line (`cli`), the HTTP app (`http`), the
+//! cell and its loop (`session`), the in-loop sources (`drive`), tasks as data (`tasks`),
+//! teaching (`teach`), evaluation (`eval`), recordings (`recording`), and the benchmarks,
+//! experiments and plots people look at.
 
-pub mod api_error;
-pub mod app;
 pub mod bench;
-pub mod cell_service;
-pub mod demo;
+pub mod cli;
+pub mod drive;
 pub mod eval;
-pub mod execution;
 pub mod experiments;
+pub mod http;
 pub mod paths;
 pub mod plot;
-pub mod primitive_source;
-pub mod record;
 pub mod recording;
-pub mod runner;
-pub mod segment;
-pub mod sources;
+pub mod session;
 pub mod tasks;
 pub mod teach;

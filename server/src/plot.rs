@@ -328,7 +328,7 @@ pub fn run_png(
     }
     let t0 = trace[0].time_secs;
     let t_end = trace[trace.len() - 1].time_secs - t0;
-    let tol = 1.0 + crate::execution::CONTROLLER_TOLERANCE;
+    let tol = 1.0 + robot_bridge::CONTROLLER_TOLERANCE;
     let f_max = trace
         .iter()
         .flat_map(|s| s.force_n)
@@ -378,7 +378,7 @@ pub fn run_png(
         .draw()
         .map_err(|e| err(path, e))?;
     // The limit in effect (the largest over the three axes) and the tolerance above it.
-    let limit = |s: &crate::execution::ForceSample| s.limit_n.iter().copied().fold(0.0, f64::max);
+    let limit = |s: &crate::drive::ForceSample| s.limit_n.iter().copied().fold(0.0, f64::max);
     chart
         .draw_series(LineSeries::new(
             trace.iter().map(|s| (s.time_secs - t0, limit(s))),
@@ -410,7 +410,7 @@ pub fn run_png(
     // The legend beside the chart, where it hides nothing.
     let tolerance = format!(
         "F_m + tolerance ({:.0} %)",
-        100.0 * crate::execution::CONTROLLER_TOLERANCE
+        100.0 * robot_bridge::CONTROLLER_TOLERANCE
     );
     let entries: [(&str, RGBColor, bool); 5] = [
         ("|f_x| (EE frame)", PALETTE[0], true),
@@ -448,10 +448,10 @@ pub fn run_png(
                 time_secs,
             } => {
                 let k = match kind {
-                    lfd::policy_graph::PrimitiveKind::FreeSpace => "free space",
-                    lfd::policy_graph::PrimitiveKind::Plane => "plane",
-                    lfd::policy_graph::PrimitiveKind::Translation => "translation",
-                    lfd::policy_graph::PrimitiveKind::Rotation => "rotation",
+                    lfd::policy::PrimitiveKind::FreeSpace => "free space",
+                    lfd::policy::PrimitiveKind::Plane => "plane",
+                    lfd::policy::PrimitiveKind::Translation => "translation",
+                    lfd::policy::PrimitiveKind::Rotation => "rotation",
                 };
                 marks.push((*time_secs - t0, format!("{node} {k}"), BLACK, true));
             }

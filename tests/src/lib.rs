@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use nalgebra::Isometry3;
 use robot_bridge::{
     CellConfig, Command, Flow, Gains, LoopConfig, LoopIo, RobotState, Setpoint, SetpointSource,
-    SimCell, TelemetryRing, control_loop,
+    SimCell, TelemetryRing, runtime,
 };
 
 /// The repository root.
@@ -64,7 +64,7 @@ pub fn run<S: SetpointSource>(
         max_ticks: Some(ticks),
         ..LoopConfig::default()
     };
-    control_loop::run(
+    runtime::run(
         cell,
         source,
         &cfg,

@@ -3,7 +3,7 @@
 //! translation, rotation, translation, rotation, translation) and the drawer into free-space,
 //! translation, translation, with the transitions verified — for 10 demonstration seeds each.
 
-use lfd::policy_graph::{PrimitiveKind as K, TransitionEvent as E};
+use lfd::policy::{PrimitiveKind as K, TransitionEvent as E};
 use studio_server::tasks::load_task;
 
 fn kinds_and_events(task: &str, seed: u64) -> (Vec<K>, Vec<E>) {

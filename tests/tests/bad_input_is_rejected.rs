@@ -180,22 +180,3 @@ fn loading_a_bad_scene_leaves_the_running_cell_as_it_was() {
     assert_eq!(c.state().mode, before.mode);
     assert!(studio_tests::dist(&c.state().base_from_ee, &before.base_from_ee) < 1e-4);
 }
-
-#[test]
-fn the_teaching_core_and_the_controller_agree_on_table_i() {
-    // lfd cannot depend on robot-bridge, so Table I is written in both; the adapter maps one to
-    // the other and this keeps them equal.
-    use lfd::primitive::Compliance;
-    use studio_server::primitive_source::gains;
-    assert_eq!(gains(&Compliance::TABLE_I), Gains::TABLE_I);
-    let t = gains(&Compliance::TABLE_I_TRANSLATION);
-    assert_eq!(t.stiffness, Gains::TABLE_I_TRANSLATION_STIFFNESS);
-    assert_eq!(
-        (t.damping, t.twist_limit, t.wrench_limit),
-        (
-            Gains::TABLE_I.damping,
-            Gains::TABLE_I.twist_limit,
-            Gains::TABLE_I.wrench_limit
-        )
-    );
-}

@@ -3,7 +3,7 @@
 //! at most 30 % over and its filtered peak (the force record's measure) within the controller's
 //! tolerance. Also draws the ten curves to target/figures/fig8_contact_force.png.
 
-use studio_server::execution::CONTROLLER_TOLERANCE;
+use robot_bridge::CONTROLLER_TOLERANCE;
 use studio_server::experiments::contact_force::{self, ContactForceSettings};
 
 #[test]

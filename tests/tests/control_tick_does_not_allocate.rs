@@ -6,8 +6,8 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use nalgebra::Translation3;
-use robot_bridge::{Command, Gains, LoopConfig, LoopIo, Robot, TelemetryRing, control_loop};
-use studio_server::sources::GoalTour;
+use robot_bridge::{Command, Gains, LoopConfig, LoopIo, Robot, TelemetryRing, runtime};
+use studio_server::drive::GoalTour;
 
 struct Counting;
 
@@ -55,13 +55,13 @@ fn the_loop_makes_no_allocation_per_tick() {
         0.7,
     );
     let ring = TelemetryRing::new(512);
-    let (mut producer, mut consumer) = robot_bridge::control_loop::command_queue();
+    let (mut producer, mut consumer) = robot_bridge::runtime::command_queue();
     let cfg = LoopConfig {
         max_ticks: Some(200),
         ..LoopConfig::default()
     };
     // Warm-up: first calls may size internal buffers.
-    control_loop::run(
+    runtime::run(
         &mut cell,
         Some(&mut tour),
         &cfg,
@@ -79,7 +79,7 @@ fn the_loop_makes_no_allocation_per_tick() {
         max_ticks: Some(1800),
         ..LoopConfig::default()
     };
-    let report = control_loop::run(
+    let report = runtime::run(
         &mut cell,
         Some(&mut tour),
         &cfg,

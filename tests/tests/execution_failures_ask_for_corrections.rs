@@ -7,7 +7,7 @@
 //! evaluation plans are refused before anything runs.
 
 use lfd::executor::Observed;
-use lfd::policy_graph::{PolicyGraph, PrimitiveParams, TransitionEvent};
+use lfd::policy::{PolicyGraph, PrimitiveParams, TransitionEvent};
 use robot_bridge::ControlMode;
 use studio_server::eval::{EvalPlan, Method, TrialOptions, check_policy_for_task, run_trial};
 use studio_server::tasks::{Task, load_task};
@@ -121,7 +121,7 @@ fn teaching_from_a_demonstration_the_cell_cannot_follow_stops_and_says_where() {
     let puzzle = task("insertion_puzzle");
     let dir = tempfile::tempdir().expect("temp dir");
     let demo = dir.path().join("orange.mcap");
-    studio_server::demo::record_demo(&puzzle, "orange", 0, &demo).expect("the demo runs");
+    studio_server::teach::record_demo(&puzzle, "orange", 0, &demo).expect("the demo runs");
     let started = std::time::Instant::now();
     let err = studio_server::teach::teach(&puzzle, "green", Some(&demo), 0, dir.path())
         .expect_err("the replay is blocked");
@@ -144,7 +144,7 @@ fn every_evaluation_seed_starts_from_a_reachable_perturbed_pose() {
         let v = t.variant(&t.file.demo.variant).expect("variant");
         let mut redrawn = 0;
         for seed in 0..40 {
-            match studio_server::demo::perturbed_task_cell(&t, v, seed) {
+            match studio_server::tasks::perturbed_task_cell(&t, v, seed) {
                 Ok((_, draw)) => redrawn += usize::from(draw > 0),
                 Err(e) => panic!("{name} seed {seed}: {e:#}"),
             }
@@ -159,7 +159,7 @@ fn bad_policies_and_plans_are_refused_before_anything_runs() {
     let drawer = task("drawer");
     let dir = tempfile::tempdir().expect("temp dir");
     let demo = dir.path().join("d.mcap");
-    studio_server::demo::record_demo(&drawer, "silver", 0, &demo).expect("demo");
+    studio_server::teach::record_demo(&drawer, "silver", 0, &demo).expect("demo");
     let d = studio_server::teach::load_demonstration(&demo).expect("reads");
     let drawer_policy = studio_server::eval::baseline_policy(&d, "drawer");
 

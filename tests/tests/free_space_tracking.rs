@@ -2,8 +2,9 @@
 //! twist limit V_m bounds the desired pose's step at every tick.
 
 use nalgebra::{Translation3, UnitQuaternion, Vector3};
+use robot_bridge::control::CONTROL_PERIOD_SECS;
 use robot_bridge::math::se3_log;
-use robot_bridge::{Gains, Robot, params::CONTROL_PERIOD_SECS};
+use robot_bridge::{Gains, Robot};
 use studio_tests::{cell, goal, run};
 
 #[test]

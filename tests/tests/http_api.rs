@@ -7,7 +7,7 @@ use std::time::Duration;
 use axum::body::Body;
 use axum::http::{Request, StatusCode};
 use http_body_util::BodyExt;
-use studio_server::app::{AppState, router, start_cell};
+use studio_server::http::{AppState, router, start_cell};
 use tower::ServiceExt;
 
 async fn call(

@@ -8,9 +8,9 @@
 //! controller's tolerance. Success is judged on ground truth after each run; the policy never
 //! reads it.
 
-use lfd::policy_graph::{PolicyGraph, PrimitiveKind, TransitionEvent};
+use lfd::policy::{PolicyGraph, PrimitiveKind, TransitionEvent};
+use robot_bridge::CONTROLLER_TOLERANCE;
 use studio_server::eval::{Method, TrialOptions, TrialOutcome, baseline_policy, run_trial};
-use studio_server::execution::CONTROLLER_TOLERANCE;
 use studio_server::tasks::{Task, load_task};
 
 fn task(name: &str) -> Task {
@@ -144,7 +144,7 @@ fn trajectory_transfer_completes_orange_but_not_the_other_geometries() {
     let t = task("insertion_puzzle");
     let dir = tempfile::tempdir().expect("temp dir");
     let demo_path = dir.path().join("demo.mcap");
-    studio_server::demo::record_demo(&t, "orange", 0, &demo_path).expect("the demo runs");
+    studio_server::teach::record_demo(&t, "orange", 0, &demo_path).expect("the demo runs");
     let demo = studio_server::teach::load_demonstration(&demo_path).expect("reads back");
     let policy = baseline_policy(&demo, "insertion_puzzle");
     let completed = |variant: &str, seed: u64| {
@@ -188,7 +188,8 @@ fn the_drawer_policy_is_free_space_translation_translation_and_opens_both_drawer
         ]
     );
     check_evidence(&report.policy);
-    // Until the Vision issue's aligner, the drawer stands where it was demonstrated.
+    // The free-space primitive's aligner is the identity: the drawer stands where it was
+    // demonstrated.
     let opts = TrialOptions {
         perturb_fixtures: false,
         ..TrialOptions::default()

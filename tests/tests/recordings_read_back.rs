@@ -5,9 +5,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command as Process;
 
 use robot_bridge::{Command, Gains, Robot};
-use studio_server::recording::{Recorder, RecorderOptions, read_recording, schemas::topic};
-use studio_server::runner::run_headless;
-use studio_server::sources::GoalTour;
+use studio_server::drive::GoalTour;
+use studio_server::recording::{RecorderOptions, read_recording, schemas::topic};
+use studio_server::session::Session;
 use studio_tests::cell;
 
 const TOPICS_PER_TICK: [&str; 6] = [
@@ -22,30 +22,35 @@ const TOPICS_PER_TICK: [&str; 6] = [
 /// Records `ticks` ticks of a free-space tour (with a gripper command and an e-stop near the
 /// end, so that events are recorded too); returns the file lengths after each forced flush.
 fn record(path: &Path, ticks: u64, flush_every: Option<u64>) -> (Vec<u64>, u64) {
-    let mut c = cell("cell.xml");
+    let c = cell("cell.xml");
     let start = c.state().base_from_ee;
     let mut tour = GoalTour::square_around(start, Gains::TABLE_I, 0.5);
     let options = RecorderOptions {
         flush_every_ticks: flush_every,
         ..RecorderOptions::default()
     };
-    let mut rec = Recorder::create(path, options).expect("the file is created");
-    c.command(&Command::Gripper { g: 0.3 }).expect("valid");
+    let mut session = Session::headless(c);
+    session
+        .start_recording(path, options)
+        .expect("the file is created");
+    session.send(&Command::Gripper { g: 0.3 }).expect("valid");
     let mut lengths = Vec::new();
     let stretch = flush_every.unwrap_or(ticks / 2);
     let mut done = 0;
     while done < ticks {
         let n = stretch.min(ticks - done);
         if done + n == ticks {
-            c.command(&Command::EStop).expect("valid");
+            session.send(&Command::EStop).expect("valid");
         }
-        let r = run_headless(&mut c, Some(&mut tour), n, Some(&mut rec)).expect("recording works");
+        let r = session.run(Some(&mut tour), n).expect("recording works");
         done += r.ticks;
         lengths.push(std::fs::metadata(path).expect("file exists").len());
     }
-    let events = rec.events();
-    rec.finish().expect("the file closes");
-    (lengths, events)
+    let finished = session
+        .stop_recording()
+        .expect("the file closes")
+        .expect("a recording was running");
+    (lengths, finished.events)
 }
 
 fn tmp(name: &str) -> (tempfile::TempDir, PathBuf) {
@@ -129,16 +134,16 @@ fn a_recording_cut_mid_chunk_reads_back_up_to_its_last_flush() {
 fn an_open_recording_is_readable_up_to_its_last_flush() {
     // A crash before `finish`: no summary, no footer; what was flushed is there.
     let (_d, path) = tmp("open.mcap");
-    let mut c = cell("cell.xml");
     let options = RecorderOptions {
         flush_every_ticks: Some(300),
         ..RecorderOptions::default()
     };
-    let mut rec = Recorder::create(&path, options).expect("created");
-    run_headless(&mut c, None, 900, Some(&mut rec)).expect("records");
+    let mut session = Session::headless(cell("cell.xml"));
+    session.start_recording(&path, options).expect("created");
+    session.run(None, 900).expect("records");
     let r = read_recording(&path).expect("readable while open");
     assert_eq!(r.demonstration.len(), 900);
-    std::mem::forget(rec); // as if the process died here: nothing more reaches the disk
+    std::mem::forget(session); // as if the process died here: nothing more reaches the disk
 }
 
 fn python() -> PathBuf {

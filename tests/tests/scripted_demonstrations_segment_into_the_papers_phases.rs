@@ -4,8 +4,8 @@
 //! on the board; push down; turn; push down; turn; push down).
 
 use lfd::segmentation::SegmentLabel;
-use studio_server::segment::segment_recording;
 use studio_server::tasks::load_task;
+use studio_server::teach::segment_recording;
 
 /// Seed, segment labels, success stages of one recorded demonstration.
 type DemoPhases = (u64, Vec<SegmentLabel>, Vec<(String, bool)>);
@@ -17,7 +17,7 @@ fn phases(task: &str, seeds: std::ops::Range<u64>) -> Vec<DemoPhases> {
     seeds
         .map(|seed| {
             let out = dir.path().join(format!("{task}-{seed}.mcap"));
-            let summary = studio_server::demo::record_demo(&t, &t.file.demo.variant, seed, &out)
+            let summary = studio_server::teach::record_demo(&t, &t.file.demo.variant, seed, &out)
                 .expect("the demo runs");
             assert_eq!(
                 summary.problem, None,

@@ -13,7 +13,7 @@ fn a_full_ring_drops_the_oldest_and_the_loop_runs_every_tick() {
         max_ticks: Some(3000),
         ..LoopConfig::default()
     };
-    let report = robot_bridge::control_loop::run::<_, studio_tests::HoldGoal>(
+    let report = robot_bridge::runtime::run::<_, studio_tests::HoldGoal>(
         &mut c,
         None,
         &cfg,

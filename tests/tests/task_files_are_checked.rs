@@ -172,7 +172,7 @@ fn start_poses_are_perturbed_within_the_declared_range_and_reproducibly() {
     );
     let mut largest = 0.0f64;
     for seed in 0..200 {
-        let p = studio_server::demo::perturbed_start(&t, seed).expect("declared");
+        let p = studio_server::tasks::perturbed_start(&t, seed).expect("declared");
         assert_eq!(
             p.translation, nominal.translation,
             "only the orientation is perturbed"
@@ -188,7 +188,7 @@ fn start_poses_are_perturbed_within_the_declared_range_and_reproducibly() {
         }
         assert_eq!(
             Some(p),
-            studio_server::demo::perturbed_start(&t, seed),
+            studio_server::tasks::perturbed_start(&t, seed),
             "seeded"
         );
     }
@@ -211,14 +211,14 @@ fn fixtures_move_together_within_the_declared_range() {
     let v = t.variant("silver").expect("variant");
     let mut moved = 0.0f64;
     for seed in 0..5 {
-        let mut cell = studio_server::demo::task_cell(&t, v).expect("cell");
+        let mut cell = studio_server::tasks::task_cell(&t, v).expect("cell");
         let before: Vec<_> = f
             .bodies
             .iter()
             .map(|b| cell.ground_truth_body_pose(b).expect("body"))
             .collect();
         let handle_before = cell.ground_truth_body_pose("handle").expect("child body");
-        let shift = studio_server::demo::perturb_fixtures(&t, &mut cell, seed).expect("applies");
+        let shift = studio_server::tasks::perturb_fixtures(&t, &mut cell, seed).expect("applies");
         for (b, p0) in f.bodies.iter().zip(&before) {
             let p1 = cell.ground_truth_body_pose(b).expect("body");
             let expect = shift * p0;

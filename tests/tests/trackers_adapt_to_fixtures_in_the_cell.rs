@@ -5,11 +5,11 @@
 //! about) with its axis initialised 20° and 10 cm off within the wrench limit, where the
 //! fixed-axis replay of the same model turns less and pushes past it.
 
-use lfd::policy_graph::TransitionEvent;
-use lfd::translation_primitive::{TranslationConfig, TranslationPrimitive};
+use lfd::policy::TransitionEvent;
+use lfd::primitives::{TranslationConfig, TranslationPrimitive};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use robot_bridge::{CONTROLLER_TOLERANCE, Command, ForceMonitor, ForceRecord, Robot, SimCell};
-use studio_server::primitive_source::PrimitiveSource;
+use studio_server::drive::PrimitiveSource;
 use studio_tests::{cell, idle, run};
 
 /// The hand placed around a bar at `at` (TCP 1.7 cm below its centre, pointing down, turned
@@ -37,7 +37,7 @@ fn grasp(scene: &str, at: Vector3<f64>, yaw_deg: f64) -> SimCell {
 }
 
 /// Runs `source` until it finishes; returns the force record (F_m 5 N on every axis).
-fn drive<P: lfd::primitive::Primitive>(
+fn drive<P: lfd::primitives::Primitive>(
     c: &mut SimCell,
     source: &mut PrimitiveSource<P>,
     max_secs: f64,
@@ -103,7 +103,7 @@ fn the_translation_tracker_follows_a_rail_twenty_degrees_off_to_its_stop() {
 /// Turns the lever with a rotation primitive whose axis is initialised 20° and 10 cm off;
 /// returns (angle reached, rad; the largest filtered force component over F_m; the event).
 fn turn_lever(adapt: bool) -> (f64, f64, Option<TransitionEvent>) {
-    use lfd::rotation_primitive::{RotationConfig, RotationPrimitive};
+    use lfd::primitives::{RotationConfig, RotationPrimitive};
     let hinge = Vector3::new(0.55, 0.08, 0.25);
     let mut c = grasp("fixtures.xml", Vector3::new(0.55, 0.0, 0.25), 90.0);
     // The wrong model: tilted 20° and 10 cm away from the true (vertical) axis.
@@ -156,8 +156,8 @@ fn the_rotation_tracker_turns_a_lever_whose_axis_it_had_wrong_where_the_fixed_ax
         "the fixed-axis replay stayed at {:.0} % of F_m",
         100.0 * f_fixed
     );
-    // The adaptive turn stays within the wrench limit plus the controller's tolerance (Fig. 8:
-    // 12.7 % at 2 cm/s); the fixed axis fights the hinge.
+    // The adaptive turn stays within the wrench limit plus a margin under the controller's
+    // tolerance; the fixed axis fights the hinge.
     assert!(
         f_adapt <= 1.15,
         "the adaptive turn pushed to {:.0} % of F_m",

@@ -5,7 +5,7 @@
 use nalgebra::Translation3;
 use robot_bridge::{
     CellConfig, Command, Flow, ForceMonitor, Gains, LoopConfig, LoopIo, Robot, RobotState,
-    Setpoint, SetpointSource, SimCell, TelemetryRing, control_loop,
+    Setpoint, SetpointSource, SimCell, TelemetryRing, runtime,
 };
 use serde::Serialize;
 
@@ -107,7 +107,7 @@ pub fn run_case(
         telemetry: Some(&ring),
         ..LoopIo::default()
     };
-    control_loop::run(&mut cell, Some(&mut source), &cfg, io);
+    runtime::run(&mut cell, Some(&mut source), &cfg, io);
     let sample_every = 10;
     let mut force = Vec::with_capacity((ticks / sample_every) as usize + 1);
     let mut peak = 0.0f64;

@@ -34,6 +34,16 @@ impl Default for RecorderOptions {
     }
 }
 
+impl RecorderOptions {
+    /// The default options with the given metadata (key, value) pairs.
+    pub fn with_metadata<K: Into<String>>(pairs: impl IntoIterator<Item = (K, String)>) -> Self {
+        RecorderOptions {
+            metadata: pairs.into_iter().map(|(k, v)| (k.into(), v)).collect(),
+            ..RecorderOptions::default()
+        }
+    }
+}
+
 struct Channels {
     pose: u16,
     tf: u16,

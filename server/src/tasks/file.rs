@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::demonstrator::Step;
+use super::script::Step;
 use super::success::SuccessStage;
 
 /// Errors loading a task: each names the file and what is wrong in it.
@@ -16,6 +16,13 @@ pub enum TaskError {
     /// TOML syntax or an unknown/missing/mistyped field (the message has line and column).
     #[error("{path}: {reason}")]
     Invalid { path: String, reason: String },
+    /// No task of that name loaded from the folder.
+    #[error("no task '{name}' in {root} (tasks: {known})")]
+    NoSuchTask {
+        root: String,
+        name: String,
+        known: String,
+    },
     /// A field that parses but makes no sense; `field` is its path in the file.
     #[error("{path}: {field}: {reason}")]
     Field {
@@ -133,7 +140,7 @@ pub struct TaskFile {
     pub name: String,
     #[serde(default)]
     pub description: String,
-    /// Parameter profile (see `robot_bridge::params::PROFILES`).
+    /// Parameter profile (see `ec_params::PROFILES`).
     #[serde(default = "default_profile")]
     pub profile: String,
     pub initial: Initial,
@@ -201,8 +208,7 @@ pub fn load_task(dir: &Path) -> Result<Task, TaskError> {
         field,
         reason,
     };
-    robot_bridge::params::profile(&file.profile)
-        .map_err(|e| field("profile".into(), e.to_string()))?;
+    robot_bridge::profile(&file.profile).map_err(|e| field("profile".into(), e.to_string()))?;
     if !(0.0..=1.0).contains(&file.initial.gripper_g) {
         return Err(field(
             "initial.gripper_g".into(),
@@ -236,7 +242,7 @@ pub fn load_task(dir: &Path) -> Result<Task, TaskError> {
             ));
         }
         let scene = dir.join(&v.scene);
-        let model = robot_bridge::scene::inspect(&scene)
+        let model = robot_bridge::sim::inspect_scene(&scene)
             .map_err(|e| field(format!("variants[{i}].scene"), e.to_string()))?;
         if let Some(f) = &file.initial.fixture_offset {
             for b in &f.bodies {
@@ -288,4 +294,21 @@ pub fn load_tasks(root: &Path) -> Vec<Result<Task, TaskError>> {
         })];
     }
     dirs.iter().map(|d| load_task(d)).collect()
+}
+
+/// The task named `name` among the task folders under `root`. The error lists the tasks that
+/// loaded.
+pub fn find_task(root: &Path, name: &str) -> Result<Task, TaskError> {
+    let mut names = Vec::new();
+    for t in load_tasks(root).into_iter().flatten() {
+        if t.file.name == name {
+            return Ok(t);
+        }
+        names.push(t.file.name);
+    }
+    Err(TaskError::NoSuchTask {
+        root: root.display().to_string(),
+        name: name.to_string(),
+        known: names.join(", "),
+    })
 }

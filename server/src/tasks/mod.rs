@@ -4,9 +4,23 @@
 //!
 //! Tasks load from `assets/tasks` by default or any folder given with `--tasks-dir`; a new task
 //! or variant is a new folder or table, no code. Errors name the file, line and field.
+//!
+//! - `file`: the format and its loader; `script`: the scripted demonstration's steps;
+//! - `success`: the ground-truth success stages;
+//! - `episode`: a variant's cell staged for an episode, with the seeded perturbations.
 
-pub mod demonstrator;
-pub mod file;
-pub mod success;
+mod episode;
+mod file;
+mod script;
+mod success;
 
-pub use file::{Task, TaskError, Variant, load_task, load_tasks};
+pub use episode::{
+    START_DRAWS, perturb_fixtures, perturbed_start, perturbed_task_cell, shift_fixtures, task_cell,
+    task_cell_at,
+};
+pub use file::{
+    Demo, FixtureOffset, Grasped, Initial, StartPose, Task, TaskError, TaskFile, Variant,
+    find_task, load_task, load_tasks,
+};
+pub use script::{Step, TurnAxis};
+pub use success::{Axis, SuccessStage};

@@ -1,7 +1,7 @@
 //! Success predicates, evaluated on simulator ground truth by the success check only (never
 //! by a policy): a joint position or a body position along an axis within bounds.
 
-use robot_bridge::scene::SceneNames;
+use robot_bridge::sim::SceneNames;
 use serde::{Deserialize, Serialize};
 
 /// A base-frame axis.

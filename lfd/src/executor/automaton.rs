@@ -1,0 +1,381 @@
+//! Runs a policy graph (paper Sec. IV-B): one EC primitive at a time, following the
+//! transitions on the events the primitives report, with the funnels, the held force and the
+//! gripper phase between them, and a correction request where an expected event does not
+//! come.
+
+use nalgebra::Vector3;
+
+use super::config::ExecutorConfig;
+use super::correction::{CorrectionRequest, Observed};
+use super::events::{ExecEvent, Status};
+use super::funnel::Funnel;
+use super::gripper_phase::{GripperOutcome, GripperPhase};
+use super::held_force::HeldForce;
+use crate::policy::{Node, PolicyGraph, PrimitiveParams, TransitionEvent};
+use crate::primitives::{
+    Aligner, FreeSpacePrimitive, IdentityAligner, Observation, PlanePrimitive, Primitive,
+    RotationPrimitive, Setpoint, Step, TranslationPrimitive,
+};
+
+enum Running {
+    FreeSpace(Box<FreeSpacePrimitive>),
+    Plane(Box<PlanePrimitive>),
+    Translation(Box<TranslationPrimitive>),
+    Rotation(Box<RotationPrimitive>),
+}
+
+impl Running {
+    fn step(&mut self, obs: &Observation) -> Step {
+        match self {
+            Running::FreeSpace(p) => p.step(obs),
+            Running::Plane(p) => p.step(obs),
+            Running::Translation(p) => p.step(obs),
+            Running::Rotation(p) => p.step(obs),
+        }
+    }
+}
+
+/// What a free-space node does after its primitive has ended, before the node ends.
+#[derive(Debug, Clone, Copy)]
+enum After {
+    /// Command the gripper, wait for it to settle, then check the grasp.
+    Gripper(GripperPhase),
+    /// Move along the next EC's direction until contact.
+    Funnel(Funnel),
+}
+
+struct Active {
+    index: usize,
+    started_secs: f64,
+    primitive: Running,
+    after: Option<After>,
+    /// The force kept while breaking-contact is expected.
+    hold: Option<HeldForce>,
+}
+
+/// Runs a policy graph.
+pub struct Executor {
+    graph: PolicyGraph,
+    config: ExecutorConfig,
+    make_aligner: fn() -> Box<dyn Aligner>,
+    active: Option<Active>,
+    status: Status,
+    events: Vec<ExecEvent>,
+    /// The gripper opening while holding a part, once known.
+    grasp_g: Option<f64>,
+    gripper_cmd: Option<f64>,
+}
+
+impl std::fmt::Debug for Executor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Executor")
+            .field("node", &self.current_node())
+            .field("status", &self.status)
+            .finish()
+    }
+}
+
+/// The anticipated constraint direction of a node: into a plane, along a translation.
+fn constraint_direction(node: &Node) -> Option<Vector3<f64>> {
+    match &node.params {
+        PrimitiveParams::Plane { normal, .. } => Some(-Vector3::from(*normal)),
+        PrimitiveParams::Translation { direction, .. } => Some(Vector3::from(*direction)),
+        _ => None,
+    }
+}
+
+impl Executor {
+    /// An executor of `graph` (validated) with the identity aligner.
+    pub fn new(graph: PolicyGraph, config: ExecutorConfig) -> Self {
+        Executor {
+            graph,
+            config,
+            make_aligner: || Box::new(IdentityAligner),
+            active: None,
+            status: Status::Running,
+            events: Vec::new(),
+            grasp_g: None,
+            gripper_cmd: None,
+        }
+    }
+
+    pub fn status(&self) -> &Status {
+        &self.status
+    }
+
+    pub fn graph(&self) -> &PolicyGraph {
+        &self.graph
+    }
+
+    /// The id of the node running now.
+    pub fn current_node(&self) -> Option<&str> {
+        self.active
+            .as_ref()
+            .map(|a| self.graph.nodes[a.index].id.as_str())
+    }
+
+    /// Events since the last call.
+    pub fn drain_events(&mut self) -> Vec<ExecEvent> {
+        std::mem::take(&mut self.events)
+    }
+
+    fn start(&mut self, index: usize, obs: &Observation) {
+        let node = &self.graph.nodes[index];
+        let seed = self.config.seed ^ ((index as u64 + 1) * 0x9e37_79b9);
+        let c = &self.config;
+        let primitive = match &node.params {
+            PrimitiveParams::FreeSpace { trajectory, .. } => Running::FreeSpace(Box::new(
+                FreeSpacePrimitive::new(c.free_space, trajectory.clone(), (self.make_aligner)()),
+            )),
+            PrimitiveParams::Plane {
+                normal, trajectory, ..
+            } => Running::Plane(Box::new(PlanePrimitive::new(
+                c.plane,
+                Vector3::from(*normal),
+                trajectory.clone(),
+            ))),
+            PrimitiveParams::Translation { direction, .. } => Running::Translation(Box::new(
+                TranslationPrimitive::new(c.translation, Vector3::from(*direction), seed),
+            )),
+            PrimitiveParams::Rotation {
+                axis,
+                point_m,
+                angle_rad,
+                hand_start,
+                ..
+            } => {
+                let mut rc = c.rotation;
+                rc.direction = if *angle_rad < 0.0 { -1.0 } else { 1.0 };
+                let (mut u, mut p) = (Vector3::from(*axis), Vector3::from(*point_m));
+                if let Some(h) = hand_start {
+                    // The axis where it was relative to the hand in the demonstration.
+                    let now_from_demo = obs.base_from_ee * h.pose().inverse();
+                    u = now_from_demo.rotation * u;
+                    p = (now_from_demo * nalgebra::Point3::from(p)).coords;
+                }
+                Running::Rotation(Box::new(RotationPrimitive::new(rc, u, p, seed)))
+            }
+        };
+        let mut hold = if node.expected_event == TransitionEvent::BreakingContact {
+            self.graph
+                .expected_next(&node.id)
+                .and_then(constraint_direction)
+        } else {
+            None
+        };
+        // A turn can only break contact along its axis (the rotation primitive's
+        // breaking-contact is a displacement along it): keep the force there, so that a
+        // demonstrated sideways lean in the next phase's fit does not push the part off-centre.
+        if let (Some(d), Running::Rotation(r)) = (hold, &primitive) {
+            let u = r.initial_axis();
+            hold = (u.dot(&d).abs() > 0.5).then(|| u * u.dot(&d).signum());
+        }
+        self.events.push(ExecEvent::NodeStarted {
+            node: node.id.clone(),
+            kind: node.kind,
+            time_secs: obs.time_secs,
+        });
+        self.active = Some(Active {
+            index,
+            started_secs: obs.time_secs,
+            primitive,
+            after: None,
+            hold: hold.map(HeldForce::along),
+        });
+    }
+
+    fn request(&mut self, index: usize, observed: Observed, obs: &Observation) {
+        let req = CorrectionRequest::new(&self.graph.nodes[index], observed, obs);
+        self.events
+            .push(ExecEvent::CorrectionRequested(req.clone()));
+        self.status = Status::NeedsCorrection(req);
+        self.active = None;
+    }
+
+    /// A node ended with `event`: follow the transition, finish, or ask for a correction.
+    fn ended(&mut self, index: usize, event: TransitionEvent, obs: &Observation) {
+        let node = &self.graph.nodes[index];
+        let id = node.id.clone();
+        let last = !self.graph.edges.iter().any(|e| e.from == id);
+        let next = self.graph.next(&id, event).map(|n| n.id.clone());
+        // The last node ran to its end when its primitive completed or was blocked at the end.
+        let finished = last
+            && next.is_none()
+            && matches!(
+                event,
+                TransitionEvent::Done | TransitionEvent::MakingContact
+            )
+            && node.expected_event == TransitionEvent::Done;
+        if finished || next.is_some() {
+            let p = obs.base_from_ee.translation.vector;
+            self.events.push(ExecEvent::NodeEnded {
+                node: id,
+                event,
+                time_secs: obs.time_secs,
+                position_m: [p.x, p.y, p.z],
+            });
+        }
+        if finished {
+            self.events.push(ExecEvent::Finished {
+                time_secs: obs.time_secs,
+            });
+            self.status = Status::Finished;
+            self.active = None;
+        } else if let Some(next) = next {
+            let k = self
+                .graph
+                .nodes
+                .iter()
+                .position(|n| n.id == next)
+                .unwrap_or(index);
+            self.start(k, obs);
+        } else {
+            self.request(index, Observed::Event(event), obs);
+        }
+    }
+
+    fn hold_step(&self, obs: &Observation) -> Step {
+        let mut s = Step::toward(obs, None, self.config.free_space.compliance, None);
+        s.setpoint.gripper_g = self.gripper_cmd;
+        s
+    }
+
+    /// One step at the supervisory rate.
+    pub fn step(&mut self, obs: &Observation) -> Step {
+        if self.status != Status::Running {
+            return self.hold_step(obs);
+        }
+        if self.active.is_none() {
+            if obs.gripper_g > 0.03 && obs.gripper_g < 0.9 {
+                self.grasp_g = Some(obs.gripper_g);
+            }
+            let start = self
+                .graph
+                .nodes
+                .iter()
+                .position(|n| n.id == self.graph.start)
+                .unwrap_or(0);
+            self.start(start, obs);
+        }
+        let Some(mut a) = self.active.take() else {
+            return self.hold_step(obs);
+        };
+        let index = a.index;
+        if obs.time_secs - a.started_secs > self.config.node_timeout_secs {
+            self.request(index, Observed::Timeout, obs);
+            return self.hold_step(obs);
+        }
+        if let Some(g) = self.grasp_g
+            && self.gripper_cmd != Some(1.0)
+            && obs.gripper_g < g * self.config.lost_grasp_fraction
+        {
+            self.request(index, Observed::GraspLost, obs);
+            return self.hold_step(obs);
+        }
+        let node_id = self.graph.nodes[index].id.clone();
+        let expected = self.graph.nodes[index].expected_event;
+        let next_dir = self
+            .graph
+            .expected_next(&node_id)
+            .and_then(constraint_direction);
+        let c = self.config;
+        let mut step = match a.after {
+            None => {
+                let mut s = a.primitive.step(obs);
+                if let Some(g) = s.setpoint.gripper_g {
+                    self.gripper_cmd = Some(g);
+                }
+                if let (Running::FreeSpace(fs), Some(TransitionEvent::MakingContact)) =
+                    (&a.primitive, s.event)
+                    && fs.blocked_at_secs.is_some()
+                    && expected != TransitionEvent::MakingContact
+                {
+                    // Blocked where the demonstration moved freely, and no contact was
+                    // expected here (a contact that was expected is the funnel's, found early).
+                    self.request(index, Observed::Event(TransitionEvent::MakingContact), obs);
+                    return self.hold_step(obs);
+                }
+                if let (Running::FreeSpace(fs), Some(TransitionEvent::Done)) =
+                    (&a.primitive, s.event)
+                {
+                    if fs.problem.is_some() {
+                        self.request(index, Observed::AlignmentFailed, obs);
+                        return self.hold_step(obs);
+                    }
+                    // What ends a free-space node: a grasp, a contact to make, or its end.
+                    let want_g = match expected {
+                        TransitionEvent::GripperClose => Some(0.0),
+                        TransitionEvent::GripperOpen => Some(1.0),
+                        _ => None,
+                    };
+                    if let Some(g) = want_g {
+                        a.after = Some(After::Gripper(GripperPhase::new(g, obs)));
+                        s.event = None;
+                    } else if expected == TransitionEvent::MakingContact {
+                        let dir = next_dir.unwrap_or(-Vector3::z());
+                        a.after = Some(After::Funnel(Funnel::new(dir, obs)));
+                        self.events.push(ExecEvent::FunnelStarted {
+                            node: node_id.clone(),
+                            direction: [dir.x, dir.y, dir.z],
+                            time_secs: obs.time_secs,
+                        });
+                        s.event = None;
+                    }
+                }
+                s
+            }
+            Some(After::Gripper(mut phase)) => {
+                let g = phase.target();
+                self.gripper_cmd = Some(g);
+                let mut s = Step::toward(obs, None, c.free_space.compliance, None);
+                s.setpoint.gripper_g = Some(g);
+                match phase.step(obs, c.free_space.gripper_settle_secs) {
+                    GripperOutcome::Settling => {}
+                    GripperOutcome::Closed => {
+                        self.grasp_g = Some(obs.gripper_g);
+                        s.event = Some(TransitionEvent::GripperClose);
+                    }
+                    GripperOutcome::Opened => {
+                        self.grasp_g = None;
+                        s.event = Some(TransitionEvent::GripperOpen);
+                    }
+                    GripperOutcome::Empty => {
+                        self.request(index, Observed::GraspLost, obs);
+                        return self.hold_step(obs);
+                    }
+                }
+                a.after = Some(After::Gripper(phase));
+                s
+            }
+            Some(After::Funnel(mut funnel)) => {
+                let s = funnel.step(obs, &c);
+                a.after = Some(After::Funnel(funnel));
+                s
+            }
+        };
+        if let (Some(held), None) = (a.hold.as_mut(), step.event) {
+            held.apply(&mut step, obs, &c);
+        }
+        if step.setpoint.gripper_g.is_none() {
+            step.setpoint.gripper_g = self.gripper_cmd;
+        }
+        if let Some(e) = step.event {
+            self.active = Some(a);
+            self.ended(index, e, obs);
+            let mut s = self.hold_step(obs);
+            if self.status == Status::Running {
+                s.event = None;
+            } else {
+                s.event = Some(e);
+            }
+            return s;
+        }
+        self.active = Some(a);
+        step
+    }
+
+    /// The setpoint that holds the hand where it is (for stops).
+    pub fn hold(&self, obs: &Observation) -> Setpoint {
+        self.hold_step(obs).setpoint
+    }
+}

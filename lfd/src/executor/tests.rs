@@ -1,0 +1,221 @@
+//! Tests of the executor: the funnel and the held force against a point hand under the
+//! compliant controller reduced to its twist limit.
+
+use super::*;
+use crate::policy::{
+    Edge, Node, PolicyGraph, PrimitiveKind, PrimitiveParams, SCHEMA_VERSION, TrajectoryPoint,
+    TransitionEvent,
+};
+use crate::primitives::{Observation, Setpoint};
+use nalgebra::UnitQuaternion;
+use nalgebra::{Isometry3, Translation3, Vector3};
+
+fn node(id: &str, kind: PrimitiveKind, params: PrimitiveParams, e: TransitionEvent) -> Node {
+    Node {
+        id: id.into(),
+        kind,
+        params,
+        source_segment: None,
+        expected_event: e,
+        evidence: Vec::new(),
+    }
+}
+
+fn graph(nodes: Vec<Node>) -> PolicyGraph {
+    let edges = nodes
+        .windows(2)
+        .map(|w| Edge {
+            from: w[0].id.clone(),
+            to: w[1].id.clone(),
+            on: w[0].expected_event,
+        })
+        .collect();
+    PolicyGraph {
+        schema_version: SCHEMA_VERSION,
+        version: 1,
+        parent_version: None,
+        task: None,
+        start: nodes[0].id.clone(),
+        nodes,
+        edges,
+    }
+}
+
+/// A point hand under the compliant controller, reduced to its twist limit: each 10 ms step
+/// it moves towards the goal by at most `V_m Δt` per axis, and a floor at `floor_z` stops
+/// it, pushing back with the spring force of the goal below it (up to F_m).
+struct Hand {
+    p: Vector3<f64>,
+    t: f64,
+    floor_z: f64,
+    force_z: f64,
+    path: Vec<(f64, Vector3<f64>)>,
+}
+
+impl Hand {
+    fn obs(&self) -> Observation {
+        Observation {
+            time_secs: self.t,
+            base_from_ee: Isometry3::from_parts(
+                Translation3::from(self.p),
+                UnitQuaternion::identity(),
+            ),
+            wrench_ee: [0.0, 0.0, -self.force_z, 0.0, 0.0, 0.0],
+            wrench_base: [0.0, 0.0, self.force_z, 0.0, 0.0, 0.0],
+            gripper_g: 1.0,
+        }
+    }
+
+    fn follow(&mut self, s: &Setpoint) {
+        let c = s.compliance;
+        let goal = s.base_from_goal.translation.vector;
+        for i in 0..3 {
+            let vmax = c.twist_limit[i] * 0.01;
+            self.p[i] += (goal[i] - self.p[i]).clamp(-vmax, vmax);
+        }
+        self.force_z = 0.0;
+        if self.p.z < self.floor_z {
+            self.force_z = (c.stiffness[2] * (self.floor_z - goal.z)).min(c.wrench_limit[2]);
+            self.p.z = self.floor_z;
+        }
+        self.t += 0.01;
+        self.path.push((self.t, self.p));
+    }
+
+    /// Fastest motion along `-z` over any 0.1 s of the path between `from` and `to`, m/s.
+    fn max_descent(&self, from: f64, to: f64) -> f64 {
+        let pts: Vec<_> = self
+            .path
+            .iter()
+            .filter(|(t, _)| *t >= from && *t <= to)
+            .collect();
+        pts.windows(11)
+            .map(|w| (w[0].1.z - w[10].1.z) / (w[10].0 - w[0].0))
+            .fold(0.0, f64::max)
+    }
+}
+
+fn run(exec: &mut Executor, hand: &mut Hand, secs: f64) -> Vec<ExecEvent> {
+    let mut events = Vec::new();
+    while hand.t < secs && *exec.status() == Status::Running {
+        let step = exec.step(&hand.obs());
+        events.extend(exec.drain_events());
+        hand.follow(&step.setpoint);
+    }
+    events
+}
+
+fn started(events: &[ExecEvent], id: &str) -> Option<f64> {
+    events.iter().find_map(|e| match e {
+        ExecEvent::NodeStarted {
+            node, time_secs, ..
+        } if node == id => Some(*time_secs),
+        _ => None,
+    })
+}
+
+#[test]
+fn the_funnel_approaches_the_next_plane_at_the_approach_speed_and_makes_contact() {
+    let start = Vector3::new(0.5, 0.0, 0.3);
+    let point = |t: f64, z: f64| TrajectoryPoint {
+        time_secs: t,
+        position_m: [start.x, start.y, z],
+        quaternion_xyzw: [0.0, 0.0, 0.0, 1.0],
+        gripper_g: 1.0,
+        force_n: [0.0; 3],
+    };
+    let g = graph(vec![
+        node(
+            "p1",
+            PrimitiveKind::FreeSpace,
+            PrimitiveParams::FreeSpace {
+                waypoints: [0, 2],
+                trajectory: vec![point(0.0, 0.3), point(1.0, 0.29)],
+            },
+            TransitionEvent::MakingContact,
+        ),
+        node(
+            "p2",
+            PrimitiveKind::Plane,
+            PrimitiveParams::Plane {
+                normal: [0.0, 0.0, 1.0],
+                residual_m: 0.0,
+                trajectory: Vec::new(),
+            },
+            TransitionEvent::BreakingContact,
+        ),
+    ]);
+    let mut exec = Executor::new(g, ExecutorConfig::default());
+    let mut hand = Hand {
+        p: start,
+        t: 0.0,
+        floor_z: 0.22,
+        force_z: 0.0,
+        path: Vec::new(),
+    };
+    let events = run(&mut exec, &mut hand, 20.0);
+    let funnel = events
+        .iter()
+        .find_map(|e| match e {
+            ExecEvent::FunnelStarted { time_secs, .. } => Some(*time_secs),
+            _ => None,
+        })
+        .expect("the funnel started");
+    let contact = started(&events, "p2").expect("contact was made: the plane started");
+    let v = hand.max_descent(funnel, contact);
+    assert!(v > 0.015, "the funnel moved down at {v:.4} m/s");
+    assert!(
+        v <= ExecutorConfig::default().approach_speed_m_s + 1e-9,
+        "the funnel moved at {v:.4} m/s, faster than the approach speed"
+    );
+}
+
+#[test]
+fn the_held_force_follows_a_constraint_that_gives_way_at_the_approach_speed() {
+    // A translation along x, breaking contact into a translation down: while the break is
+    // pending, a force is held along -z; the floor gives way at once (the hand is free), so
+    // the hand descends, but no faster than the approach speed (Table I's twist limit,
+    // which the point hand obeys, would let it go at 3 cm/s).
+    let g = graph(vec![
+        node(
+            "p1",
+            PrimitiveKind::Translation,
+            PrimitiveParams::Translation {
+                direction: [1.0, 0.0, 0.0],
+                residual_m: 0.0,
+            },
+            TransitionEvent::BreakingContact,
+        ),
+        node(
+            "p2",
+            PrimitiveKind::Translation,
+            PrimitiveParams::Translation {
+                direction: [0.0, 0.0, -1.0],
+                residual_m: 0.0,
+            },
+            TransitionEvent::Done,
+        ),
+    ]);
+    let config = ExecutorConfig::default();
+    let mut exec = Executor::new(g, config);
+    let mut hand = Hand {
+        p: Vector3::new(0.5, 0.0, 0.3),
+        t: 0.0,
+        floor_z: f64::NEG_INFINITY,
+        force_z: 0.0,
+        path: Vec::new(),
+    };
+    let events = run(&mut exec, &mut hand, 6.0);
+    let broke = started(&events, "p2").unwrap_or(hand.t);
+    let v = hand.max_descent(0.0, broke);
+    assert!(v > 0.01, "the held force moved the hand down at {v:.4} m/s");
+    assert!(
+        v <= config.approach_speed_m_s + 1e-9,
+        "the hand fell at {v:.4} m/s under the held force"
+    );
+    let v_next = hand.max_descent(broke, hand.t);
+    assert!(
+        v_next <= config.translation.speed_m_s + 1e-9,
+        "the next translation moved at {v_next:.4} m/s"
+    );
+}

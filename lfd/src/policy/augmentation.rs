@@ -1,0 +1,573 @@
+//! Contact-based augmentation (paper Sec. V-C-1), done by the robot: it replays the
+//! demonstration and, at the midpoint of every in-contact phase, probes a direction `d̂`
+//!
+//! - translation candidate: `d̂ = û_t × n̂` (n̂: the contact normal felt there);
+//! - rotation candidate: `d̂ = (I − û_r û_rᵀ)(p − p_r)` (radial), or, with the hand on the axis,
+//!   the felt contact normal across the axis;
+//!
+//! both ways. Blocked both ways: the phase is the candidate (a translation or rotation EC);
+//! free: a plane EC (the direction lies in the surface). Then, still at the midpoint, it
+//! executes the next phase's motion compliantly: blocked means the current contact has to give
+//! way first (breaking-contact), free means a new contact ends the phase (making-contact).
+//! Gripper transitions are the demonstration's. The result is the augmented policy graph,
+//! with every probe kept as evidence in its node.
+//!
+//! Sans-IO: [`Augmenter::step`] is stepped like a primitive; [`Augmenter::result`] builds the
+//! graph once it is done. It never sees simulator ground truth — only the hand's pose and the
+//! wrench.
+
+use ec_params::{Gains, Profile};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::demonstration::Demonstration;
+use crate::geometry::{across, turned, unit};
+use crate::policy::sample_trajectory;
+use crate::policy::{
+    Evidence, GraphError, PolicyGraph, PrimitiveKind, PrimitiveParams, TrajectoryPoint,
+    TransitionEvent,
+};
+use crate::primitives::{FreeSpaceConfig, FreeSpacePrimitive, IdentityAligner};
+use crate::primitives::{Observation, Primitive, Setpoint, Step};
+
+/// Parameters of augmentation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AugmentConfig {
+    /// How far a probe asks the hand to move, m.
+    pub probe_m: f64,
+    /// How far trying the next phase's turn asks the hand to turn, rad.
+    pub turn_rad: f64,
+    /// How long each probe pushes, s.
+    pub probe_secs: f64,
+    /// A probe is blocked when the hand moved less than this fraction of what was asked…
+    pub blocked_fraction: f64,
+    /// …or when the environment pushes back against it with more than this fraction of the
+    /// wrench limit (the compliant controller's spring is stretched to the limit: the hand
+    /// did not get where it was sent).
+    pub resisting_fraction: f64,
+    /// Contact force across the motion below which the contact normal is taken as unknown, N.
+    pub normal_min_n: f64,
+    /// The longest wait for returning to the probe's start, s.
+    pub return_secs: f64,
+    /// The replay of the demonstration (pushing with the demonstrated force, not aligned).
+    pub replay: FreeSpaceConfig,
+    /// The gains of the probes and of the replay.
+    pub compliance: Gains,
+}
+
+impl AugmentConfig {
+    /// Augmentation under a parameter profile: probes and replay with the profile's gains.
+    pub fn for_profile(profile: &Profile) -> Self {
+        let mut c = AugmentConfig {
+            compliance: profile.gains,
+            ..AugmentConfig::default()
+        };
+        c.replay.compliance = profile.gains;
+        c
+    }
+}
+
+impl Default for AugmentConfig {
+    fn default() -> Self {
+        AugmentConfig {
+            probe_m: 0.02,
+            turn_rad: 0.26,
+            probe_secs: 1.5,
+            blocked_fraction: 0.4,
+            resisting_fraction: 0.5,
+            normal_min_n: 1.0,
+            return_secs: 2.0,
+            replay: FreeSpaceConfig {
+                align: false,
+                replay_force: true,
+                ..FreeSpaceConfig::default()
+            },
+            compliance: Gains::TABLE_I,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Motion {
+    Along(Vector3<f64>),
+    Turn {
+        axis: Vector3<f64>,
+        point: Vector3<f64>,
+        rad: f64,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Purpose {
+    Probe,
+    Transition,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Action {
+    /// Replay the demonstration up to this sample.
+    ReplayTo(usize),
+    /// Try `motion` for the node at `node`.
+    Try {
+        node: usize,
+        motion: Motion,
+        purpose: Purpose,
+    },
+}
+
+enum Doing {
+    Replay(Box<FreeSpacePrimitive>),
+    Try {
+        from: Isometry3<f64>,
+        goal: Isometry3<f64>,
+        since_secs: f64,
+        returning: Option<f64>,
+    },
+}
+
+/// One node's findings.
+#[derive(Debug, Clone, Default)]
+struct Findings {
+    probes: Vec<Evidence>,
+    transition: Option<Evidence>,
+    normal: Option<Vector3<f64>>,
+}
+
+/// The augmentation procedure's state.
+pub struct Augmenter {
+    config: AugmentConfig,
+    graph: PolicyGraph,
+    trajectory: Vec<TrajectoryPoint>,
+    plan: Vec<Action>,
+    next: usize,
+    at_sample: usize,
+    doing: Option<Doing>,
+    findings: Vec<Findings>,
+    gripper: Option<f64>,
+    done: bool,
+    demo_trajectory_of_node: Vec<Vec<TrajectoryPoint>>,
+    problem: Option<String>,
+}
+
+impl std::fmt::Debug for Augmenter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Augmenter")
+            .field("action", &self.plan.get(self.next))
+            .field("done", &self.done)
+            .finish()
+    }
+}
+
+/// The mean contact force (base frame) of the demonstration's samples near `k`.
+fn felt_force(demo: &Demonstration, time_secs: f64) -> Vector3<f64> {
+    let mut sum = Vector3::zeros();
+    let mut n = 0.0;
+    for w in &demo.waypoints {
+        if (w.time_secs - time_secs).abs() <= 0.1 {
+            sum += Vector3::new(w.wrench_base[0], w.wrench_base[1], w.wrench_base[2]);
+            n += 1.0;
+        }
+    }
+    if n > 0.0 { sum / n } else { sum }
+}
+
+/// Progress along a trajectory: path length with rotation counted at 0.1 m/rad.
+fn progress(t: &[TrajectoryPoint]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(t.len());
+    let mut s = 0.0;
+    for (k, p) in t.iter().enumerate() {
+        if k > 0 {
+            let (a, b) = (t[k - 1].pose(), p.pose());
+            s += (b.translation.vector - a.translation.vector).norm()
+                + 0.1 * a.rotation.angle_to(&b.rotation);
+        }
+        out.push(s);
+    }
+    out
+}
+
+impl Augmenter {
+    /// An augmentation of the un-augmented `graph` of `demo` (nodes in demonstration order,
+    /// each with its source segment).
+    pub fn new(config: AugmentConfig, demo: &Demonstration, graph: PolicyGraph) -> Self {
+        let trajectory = sample_trajectory(demo, 0, demo.len());
+        let at_time = |t: f64| trajectory.partition_point(|p| p.time_secs < t - 1e-9);
+        let ranges: Vec<(usize, usize)> = graph
+            .nodes
+            .iter()
+            .map(|n| match n.source_segment {
+                Some(s) => (
+                    at_time(s.start_secs),
+                    at_time(s.end_secs).max(at_time(s.start_secs) + 1),
+                ),
+                None => (0, 0),
+            })
+            .collect();
+        let mut plan = Vec::new();
+        let mut findings = vec![Findings::default(); graph.nodes.len()];
+        let demo_trajectory_of_node = ranges
+            .iter()
+            .map(|&(a, b)| trajectory[a.min(trajectory.len())..b.min(trajectory.len())].to_vec())
+            .collect();
+        for (i, node) in graph.nodes.iter().enumerate() {
+            let (a, b) = ranges[i];
+            if node.kind == PrimitiveKind::FreeSpace || b <= a + 2 || b > trajectory.len() {
+                continue;
+            }
+            let prog = progress(&trajectory[a..b]);
+            let half = prog.last().copied().unwrap_or(0.0) / 2.0;
+            let mid = a + prog.partition_point(|&s| s < half).min(b - a - 1);
+            let m = trajectory[mid];
+            let p = Vector3::from(m.position_m);
+            let f = felt_force(demo, m.time_secs);
+            let probe = match node.params {
+                PrimitiveParams::Translation { direction, .. } => {
+                    let u = unit(direction);
+                    let f_across = f - u * f.dot(&u);
+                    let n = (f_across.norm() > config.normal_min_n).then(|| f_across.normalize());
+                    findings[i].normal =
+                        n.or_else(|| (f.norm() > config.normal_min_n).then(|| f.normalize()));
+                    match n {
+                        Some(n) => u.cross(&n).normalize(),
+                        None => across(&u),
+                    }
+                }
+                PrimitiveParams::Rotation { axis, point_m, .. } => {
+                    let u = unit(axis);
+                    let r = p - Vector3::from(point_m);
+                    let radial = r - u * r.dot(&u);
+                    let f_across = f - u * f.dot(&u);
+                    findings[i].normal = (f.norm() > config.normal_min_n).then(|| f.normalize());
+                    if radial.norm() > 0.01 {
+                        radial.normalize()
+                    } else if f_across.norm() > config.normal_min_n {
+                        f_across.normalize()
+                    } else {
+                        across(&u)
+                    }
+                }
+                PrimitiveParams::Plane { normal, .. } => unit(normal),
+                PrimitiveParams::FreeSpace { .. } => continue,
+            };
+            plan.push(Action::ReplayTo(mid));
+            for d in [probe, -probe] {
+                plan.push(Action::Try {
+                    node: i,
+                    motion: Motion::Along(d),
+                    purpose: Purpose::Probe,
+                });
+            }
+            let next_motion = graph.nodes.get(i + 1).map(|next| match next.params {
+                PrimitiveParams::Translation { direction, .. } => Motion::Along(unit(direction)),
+                PrimitiveParams::Plane { normal, .. } => Motion::Along(-unit(normal)),
+                PrimitiveParams::Rotation {
+                    axis,
+                    point_m,
+                    angle_rad,
+                    ..
+                } => Motion::Turn {
+                    axis: unit(axis),
+                    point: Vector3::from(point_m),
+                    rad: config.turn_rad * angle_rad.signum(),
+                },
+                PrimitiveParams::FreeSpace { .. } => {
+                    let (na, nb) = ranges[i + 1];
+                    let from = Vector3::from(trajectory[na.min(trajectory.len() - 1)].position_m);
+                    let to_k = (na..nb.min(trajectory.len()))
+                        .find(|&k| (Vector3::from(trajectory[k].position_m) - from).norm() > 0.02)
+                        .unwrap_or(nb.saturating_sub(1).min(trajectory.len() - 1));
+                    let d = Vector3::from(trajectory[to_k].position_m) - from;
+                    Motion::Along(d.try_normalize(1e-6).unwrap_or_else(Vector3::z))
+                }
+            });
+            let gripper_boundary = matches!(
+                node.expected_event,
+                TransitionEvent::GripperClose | TransitionEvent::GripperOpen
+            );
+            if let (Some(motion), false) = (next_motion, gripper_boundary) {
+                plan.push(Action::Try {
+                    node: i,
+                    motion,
+                    purpose: Purpose::Transition,
+                });
+            }
+        }
+        plan.push(Action::ReplayTo(trajectory.len().saturating_sub(1)));
+        Augmenter {
+            config,
+            graph,
+            trajectory,
+            plan,
+            next: 0,
+            at_sample: 0,
+            doing: None,
+            findings,
+            gripper: None,
+            done: false,
+            demo_trajectory_of_node,
+            problem: None,
+        }
+    }
+
+    /// Whether every exploratory action has run.
+    pub fn is_done(&self) -> bool {
+        self.done
+    }
+
+    /// Why augmentation stopped before its plan was done, if it did.
+    pub fn problem(&self) -> Option<&str> {
+        self.problem.as_deref()
+    }
+
+    /// How many of the planned actions have run, of how many.
+    pub fn progress(&self) -> (usize, usize) {
+        (self.next, self.plan.len())
+    }
+
+    fn hold(&self, obs: &Observation) -> Step {
+        let mut s = Step::toward(obs, None, self.config.compliance, None);
+        s.setpoint.gripper_g = self.gripper;
+        s
+    }
+
+    fn motion_goal(from: &Isometry3<f64>, motion: &Motion, scale: f64) -> Isometry3<f64> {
+        match *motion {
+            Motion::Along(d) => Translation3::from(d * scale) * from,
+            Motion::Turn { axis, point, rad } => turned(from, &axis, &point, rad),
+        }
+    }
+
+    fn record(
+        &mut self,
+        node: usize,
+        motion: Motion,
+        purpose: Purpose,
+        from: &Isometry3<f64>,
+        obs: &Observation,
+    ) {
+        let c = self.config;
+        let at = &obs.base_from_ee;
+        let f = Vector3::new(obs.wrench_base[0], obs.wrench_base[1], obs.wrench_base[2]);
+        let (direction, commanded, moved) = match motion {
+            Motion::Along(d) => (
+                d,
+                c.probe_m,
+                (at.translation.vector - from.translation.vector).dot(&d),
+            ),
+            Motion::Turn { axis, rad, .. } => {
+                let rel: UnitQuaternion<f64> = at.rotation * from.rotation.inverse();
+                let sa = rel.scaled_axis();
+                (axis, rad.abs(), sa.dot(&axis) * rad.signum())
+            }
+        };
+        let resisting_n = match motion {
+            Motion::Along(d) => -f.dot(&d),
+            Motion::Turn { .. } => 0.0,
+        };
+        let blocked = moved < c.blocked_fraction * commanded
+            || resisting_n > c.resisting_fraction * c.compliance.wrench_limit[0];
+        let decision = match purpose {
+            Purpose::Probe => if blocked { "blocked" } else { "free" }.to_string(),
+            Purpose::Transition => if blocked {
+                "the next motion is blocked here: the contact must break first (breaking-contact)"
+            } else {
+                "the next motion is free here: a new contact ends the phase (making-contact)"
+            }
+            .to_string(),
+        };
+        let ev = Evidence {
+            action: match purpose {
+                Purpose::Probe => "probe",
+                Purpose::Transition => "transition",
+            }
+            .into(),
+            direction: [direction.x, direction.y, direction.z],
+            commanded,
+            moved,
+            resisting_n,
+            blocked,
+            decision,
+        };
+        match purpose {
+            Purpose::Probe => self.findings[node].probes.push(ev),
+            Purpose::Transition => self.findings[node].transition = Some(ev),
+        }
+    }
+
+    /// One step at the supervisory rate.
+    pub fn step(&mut self, obs: &Observation) -> Step {
+        loop {
+            if self.done {
+                return self.hold(obs);
+            }
+            let Some(action) = self.plan.get(self.next).copied() else {
+                self.done = true;
+                continue;
+            };
+            if self.doing.is_none() {
+                self.doing = Some(match action {
+                    Action::ReplayTo(k) => {
+                        let k = k.min(self.trajectory.len().saturating_sub(1));
+                        let slice = self.trajectory[self.at_sample.min(k)..=k].to_vec();
+                        Doing::Replay(Box::new(FreeSpacePrimitive::new(
+                            self.config.replay,
+                            slice,
+                            Box::new(IdentityAligner),
+                        )))
+                    }
+                    Action::Try { motion, .. } => Doing::Try {
+                        from: obs.base_from_ee,
+                        goal: Self::motion_goal(&obs.base_from_ee, &motion, self.config.probe_m),
+                        since_secs: obs.time_secs,
+                        returning: None,
+                    },
+                });
+            }
+            let c = self.config;
+            let step = match self.doing.as_mut() {
+                Some(Doing::Replay(fs)) => {
+                    let mut s = fs.step(obs);
+                    if let Some(g) = s.setpoint.gripper_g {
+                        self.gripper = Some(g);
+                    }
+                    s.setpoint.gripper_g = self.gripper;
+                    if let Some(at) = fs.blocked_at_secs {
+                        // The demonstration cannot be replayed from here: stop (in a hold)
+                        // and say where, instead of probing from the wrong place.
+                        let upto = match action {
+                            Action::ReplayTo(k) => format!(" up to sample {k}"),
+                            _ => String::new(),
+                        };
+                        self.problem = Some(format!(
+                            "the replay of the demonstration{upto} was blocked {at:.1} s into it \
+                             (from sample {}): the hand cannot follow it here — was it demonstrated on another \
+                             variant or fixture pose?",
+                            self.at_sample
+                        ));
+                        self.done = true;
+                        continue;
+                    }
+                    if s.event.is_some() {
+                        if let Action::ReplayTo(k) = action {
+                            self.at_sample = k;
+                        }
+                        self.doing = None;
+                        self.next += 1;
+                        continue;
+                    }
+                    s
+                }
+                Some(Doing::Try {
+                    from,
+                    goal,
+                    since_secs,
+                    returning,
+                }) => {
+                    let (from, goal, since) = (*from, *goal, *since_secs);
+                    match *returning {
+                        None if obs.time_secs - since >= c.probe_secs => {
+                            if let Action::Try {
+                                node,
+                                motion,
+                                purpose,
+                            } = action
+                            {
+                                self.record(node, motion, purpose, &from, obs);
+                            }
+                            if let Some(Doing::Try { returning, .. }) = self.doing.as_mut() {
+                                *returning = Some(obs.time_secs);
+                            }
+                            continue;
+                        }
+                        None => Step {
+                            setpoint: Setpoint {
+                                base_from_goal: goal,
+                                compliance: c.compliance,
+                                gripper_g: self.gripper,
+                            },
+                            event: None,
+                        },
+                        Some(t) => {
+                            let back = (obs.base_from_ee.translation.vector
+                                - from.translation.vector)
+                                .norm()
+                                < 0.002
+                                && obs.base_from_ee.rotation.angle_to(&from.rotation) < 0.02;
+                            if back || obs.time_secs - t > c.return_secs {
+                                self.doing = None;
+                                self.next += 1;
+                                continue;
+                            }
+                            Step {
+                                setpoint: Setpoint {
+                                    base_from_goal: from,
+                                    compliance: c.compliance,
+                                    gripper_g: self.gripper,
+                                },
+                                event: None,
+                            }
+                        }
+                    }
+                }
+                None => self.hold(obs),
+            };
+            return step;
+        }
+    }
+
+    /// The augmented policy (a new version of the graph), once done.
+    pub fn result(&self) -> Result<PolicyGraph, GraphError> {
+        let findings = self.findings.clone();
+        let trajectories = self.demo_trajectory_of_node.clone();
+        self.graph.revise(|g| {
+            for (i, node) in g.nodes.iter_mut().enumerate() {
+                let f = &findings[i];
+                let probed = !f.probes.is_empty();
+                let blocked = f.probes.iter().all(|e| e.blocked);
+                if probed && !blocked {
+                    // Free across the motion: a plane.
+                    let normal = f.normal.unwrap_or_else(Vector3::z);
+                    let residual_m = match node.params {
+                        PrimitiveParams::Translation { residual_m, .. }
+                        | PrimitiveParams::Rotation { residual_m, .. } => residual_m,
+                        _ => 0.0,
+                    };
+                    node.kind = PrimitiveKind::Plane;
+                    node.params = PrimitiveParams::Plane {
+                        normal: [normal.x, normal.y, normal.z],
+                        residual_m,
+                        trajectory: trajectories[i].clone(),
+                    };
+                }
+                if let Some(t) = &f.transition {
+                    node.expected_event = if t.blocked {
+                        TransitionEvent::BreakingContact
+                    } else {
+                        TransitionEvent::MakingContact
+                    };
+                }
+                node.evidence = f
+                    .probes
+                    .iter()
+                    .cloned()
+                    .chain(f.transition.clone())
+                    .collect();
+                for e in &mut node.evidence {
+                    if e.action == "probe" {
+                        e.decision = format!(
+                            "{} → {}",
+                            e.decision,
+                            if blocked {
+                                format!("{:?}", node.kind).to_lowercase()
+                            } else {
+                                "plane".into()
+                            }
+                        );
+                    }
+                }
+            }
+            g.edges = PolicyGraph::chain_edges(&g.nodes);
+        })
+    }
+}

@@ -1,0 +1,175 @@
+//! From a segmentation to the un-augmented policy graph (paper Sec. V-B/V-C, before the
+//! robot's augmentation): free-space segments become free-space primitives; in-contact ones
+//! become rotation primitives when the hand turns more than `rotation_threshold_rad` (the
+//! paper's 30° rule) and translation primitives otherwise, with the fitted models as
+//! parameters. Augmentation (next) decides plane vs translation and verifies the transitions.
+
+use nalgebra::Isometry3;
+
+use crate::demonstration::Demonstration;
+use crate::fitting::{PhaseFit, fit_phase};
+use crate::policy::{
+    Node, PolicyGraph, PrimitiveKind, PrimitiveParams, SCHEMA_VERSION, SourceSegment,
+    TrajectoryPoint, TransitionEvent,
+};
+use crate::segmentation::{BoundarySource, SegmentLabel, Segmentation};
+
+/// The paper's angular-displacement threshold between translation and rotation, rad (30°).
+pub const ROTATION_THRESHOLD_RAD: f64 = std::f64::consts::PI / 6.0;
+
+/// The fitted models of every segment, in order.
+pub fn fit_segments(demo: &Demonstration, seg: &Segmentation) -> Vec<PhaseFit> {
+    seg.segments
+        .iter()
+        .map(|s| {
+            let poses: Vec<Isometry3<f64>> = demo.waypoints
+                [s.start..s.end.min(demo.waypoints.len())]
+                .iter()
+                .map(|w| w.base_from_ee)
+                .collect();
+            fit_phase(&poses)
+        })
+        .collect()
+}
+
+/// Period at which policies keep a demonstrated trajectory, s.
+pub const TRAJECTORY_PERIOD_SECS: f64 = 0.01;
+
+/// The demonstration's waypoints `[start, end)` sampled every [`TRAJECTORY_PERIOD_SECS`] (and
+/// the last one), as a policy carries them.
+pub fn sample_trajectory(demo: &Demonstration, start: usize, end: usize) -> Vec<TrajectoryPoint> {
+    let end = end.min(demo.waypoints.len());
+    let mut out = Vec::new();
+    let mut next_t = f64::NEG_INFINITY;
+    for (k, w) in demo.waypoints.iter().enumerate().take(end).skip(start) {
+        if w.time_secs >= next_t || k + 1 == end {
+            let f = [w.wrench_base[0], w.wrench_base[1], w.wrench_base[2]];
+            out.push(
+                TrajectoryPoint::new(w.time_secs, &w.base_from_ee, w.gripper_g.clamp(0.0, 1.0))
+                    .with_force(f),
+            );
+            next_t = w.time_secs + TRAJECTORY_PERIOD_SECS - 1e-9;
+        }
+    }
+    out
+}
+
+/// The event at the boundary that ends segment `i` (what the next phase starts with).
+fn event_after(seg: &Segmentation, i: usize) -> TransitionEvent {
+    let Some(next) = seg.segments.get(i + 1) else {
+        return TransitionEvent::Done;
+    };
+    let at = next.start;
+    let b = seg.boundaries.iter().find(|b| b.survived && b.index == at);
+    match b.map(|b| b.source) {
+        Some(BoundarySource::Gripper) => {
+            let before = seg
+                .gripper_g
+                .get(at.saturating_sub(1))
+                .copied()
+                .unwrap_or(0.0);
+            let after = seg
+                .gripper_g
+                .get((at + 50).min(seg.gripper_g.len().saturating_sub(1)))
+                .copied()
+                .unwrap_or(0.0);
+            if after < before {
+                TransitionEvent::GripperClose
+            } else {
+                TransitionEvent::GripperOpen
+            }
+        }
+        Some(BoundarySource::ForceFalling) => TransitionEvent::BreakingContact,
+        Some(BoundarySource::ForceRising) => TransitionEvent::MakingContact,
+        // A zero-velocity crossing inside contact: the constraint changed. Whether a new
+        // contact was made or one was broken is decided by augmentation; until then, the label
+        // of the next segment says which is likelier.
+        _ => match next.label {
+            SegmentLabel::FreeSpace => TransitionEvent::BreakingContact,
+            SegmentLabel::InContact => TransitionEvent::MakingContact,
+        },
+    }
+}
+
+/// Builds the un-augmented policy graph of a segmented demonstration (version 1).
+pub fn initial_policy(
+    demo: &Demonstration,
+    seg: &Segmentation,
+    task: Option<&str>,
+) -> Option<PolicyGraph> {
+    if seg.segments.is_empty() {
+        return None;
+    }
+    let fits = fit_segments(demo, seg);
+    let mut nodes = Vec::new();
+    for (i, (s, fit)) in seg.segments.iter().zip(&fits).enumerate() {
+        let (kind, params) = match s.label {
+            SegmentLabel::FreeSpace => (
+                PrimitiveKind::FreeSpace,
+                PrimitiveParams::FreeSpace {
+                    waypoints: [s.start, s.end],
+                    trajectory: sample_trajectory(demo, s.start, s.end),
+                },
+            ),
+            SegmentLabel::InContact => match (
+                fit.angular_displacement_rad > ROTATION_THRESHOLD_RAD,
+                fit.revolute,
+                fit.line,
+            ) {
+                (true, Some(r), _) => (
+                    PrimitiveKind::Rotation,
+                    PrimitiveParams::Rotation {
+                        axis: r.axis,
+                        point_m: r.point_m,
+                        angle_rad: r.angle_rad,
+                        residual_m: r.residual_m,
+                        hand_start: demo.waypoints.get(s.start).map(|w| {
+                            TrajectoryPoint::new(
+                                w.time_secs,
+                                &w.base_from_ee,
+                                w.gripper_g.clamp(0.0, 1.0),
+                            )
+                        }),
+                    },
+                ),
+                (_, _, Some(l)) => (
+                    PrimitiveKind::Translation,
+                    PrimitiveParams::Translation {
+                        direction: l.direction,
+                        residual_m: l.residual_m,
+                    },
+                ),
+                // Too little motion for any model: replay it.
+                _ => (
+                    PrimitiveKind::FreeSpace,
+                    PrimitiveParams::FreeSpace {
+                        waypoints: [s.start, s.end],
+                        trajectory: sample_trajectory(demo, s.start, s.end),
+                    },
+                ),
+            },
+        };
+        nodes.push(Node {
+            id: format!("p{}", i + 1),
+            kind,
+            params,
+            source_segment: Some(SourceSegment {
+                index: i,
+                start_secs: s.start_secs,
+                end_secs: s.end_secs,
+            }),
+            expected_event: event_after(seg, i),
+            evidence: Vec::new(),
+        });
+    }
+    let edges = PolicyGraph::chain_edges(&nodes);
+    Some(PolicyGraph {
+        schema_version: SCHEMA_VERSION,
+        version: 1,
+        parent_version: None,
+        task: task.map(str::to_string),
+        start: nodes[0].id.clone(),
+        nodes,
+        edges,
+    })
+}

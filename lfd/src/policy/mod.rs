@@ -1,0 +1,15 @@
+//! The policy: the hybrid automaton of EC primitives (paper Sec. IV-B), the un-augmented
+//! policy a segmentation gives, and its contact-based augmentation by the robot (Sec. V-C).
+
+mod augmentation;
+mod graph;
+mod initial;
+
+pub use augmentation::{AugmentConfig, Augmenter};
+pub use graph::{
+    Edge, Evidence, GraphError, Node, PolicyGraph, PrimitiveKind, PrimitiveParams, SCHEMA_VERSION,
+    SourceSegment, TrajectoryPoint, TransitionEvent, policy_graph_schema,
+};
+pub use initial::{
+    ROTATION_THRESHOLD_RAD, TRAJECTORY_PERIOD_SECS, fit_segments, initial_policy, sample_trajectory,
+};

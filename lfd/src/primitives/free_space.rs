@@ -1,0 +1,457 @@
+//! The free-space primitive (paper Sec. V-B): trajectory transfer. It replays the demonstrated
+//! trajectory up to its highest waypoint (peak z relative to the start), asks an [`Aligner`]
+//! for the transform that puts the demonstration's frame onto the scene as seen there,
+//! replays the rest of the trajectory transformed by it, and commands the gripper as the
+//! demonstration's gripper states change. It ends with `Done` once the last waypoint is
+//! reached and the gripper has settled; what that means for the policy (contact to make, a
+//! grasp to check) is the executor's business.
+//!
+//! The replay is gated: the demonstration's clock only advances while the hand is within
+//! `lead_m`/`lead_rad` of the current goal, so the compliant controller's twist limit does not
+//! make the goal run ahead and cut corners. A plain replay at the demonstration's timing (the
+//! `replay` baseline) turns the gate and the alignment off.
+
+use ec_params::Gains;
+use nalgebra::Isometry3;
+use serde::{Deserialize, Serialize};
+
+use super::aligner::Aligner;
+use crate::policy::{TrajectoryPoint, TransitionEvent};
+use crate::primitives::{Observation, Primitive, Setpoint, Step};
+
+/// Parameters of the free-space primitive.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FreeSpaceConfig {
+    /// Advance the demonstration's clock only while the hand is this close to the goal, m.
+    pub lead_m: f64,
+    /// The same for orientation, rad.
+    pub lead_rad: f64,
+    /// false: replay at the demonstration's own timing, whatever the hand does.
+    pub gated: bool,
+    /// false: never ask the aligner (replay in the demonstration's frame).
+    pub align: bool,
+    /// Arrived when this close to the last waypoint, m and rad.
+    pub arrive_m: f64,
+    pub arrive_rad: f64,
+    /// The longest wait for arriving at the last waypoint, s.
+    pub arrive_secs: f64,
+    /// The gripper has settled when g changes by less than 0.005 over this long, s.
+    pub gripper_settle_secs: f64,
+    /// Change of the demonstrated g that counts as a gripper action.
+    pub gripper_action_g: f64,
+    /// Push as the demonstration pushed: offset each goal against the demonstrated contact
+    /// force by force / stiffness (augmentation's replay of in-contact phases; the controller's
+    /// wrench limit still bounds it).
+    pub replay_force: bool,
+    /// A gated replay whose demonstration clock has not advanced for this long is blocked:
+    /// it ends with making-contact (something stops the hand where the demonstration moved
+    /// freely), s. The arrival at the end has its own limit (`arrive_secs`).
+    pub stall_secs: f64,
+    pub compliance: Gains,
+}
+
+impl Default for FreeSpaceConfig {
+    fn default() -> Self {
+        FreeSpaceConfig {
+            lead_m: 0.01,
+            lead_rad: 0.1,
+            gated: true,
+            align: true,
+            arrive_m: 0.003,
+            arrive_rad: 0.03,
+            arrive_secs: 3.0,
+            gripper_settle_secs: 0.3,
+            gripper_action_g: 0.08,
+            replay_force: false,
+            stall_secs: 10.0,
+            compliance: Gains::TABLE_I,
+        }
+    }
+}
+
+/// The gripper actions in a demonstrated trajectory: `(index, target g)` where the measured
+/// opening starts to fall (close: 0) or rise (open: 1) by more than `action_g`.
+pub fn gripper_actions(trajectory: &[TrajectoryPoint], action_g: f64) -> Vec<(usize, f64)> {
+    let mut out = Vec::new();
+    let Some(first) = trajectory.first() else {
+        return out;
+    };
+    let (mut lo, mut hi) = (first.gripper_g, first.gripper_g);
+    let (mut lo_at, mut hi_at) = (0usize, 0usize);
+    let mut state: Option<f64> = None;
+    for (k, p) in trajectory.iter().enumerate() {
+        let g = p.gripper_g;
+        // The last index at (within noise of) the extreme: where the change starts.
+        if g >= hi - 0.005 {
+            hi = hi.max(g);
+            hi_at = k;
+        }
+        if g <= lo + 0.005 {
+            lo = lo.min(g);
+            lo_at = k;
+        }
+        if g < hi - action_g && state != Some(0.0) {
+            out.push((hi_at, 0.0));
+            state = Some(0.0);
+            (lo, hi, lo_at) = (g, g, k);
+        } else if g > lo + action_g && state != Some(1.0) {
+            out.push((lo_at, 1.0));
+            state = Some(1.0);
+            (lo, hi, hi_at) = (g, g, k);
+        }
+    }
+    out
+}
+
+/// The index of the highest waypoint (peak z relative to the first).
+pub fn highest_waypoint(trajectory: &[TrajectoryPoint]) -> usize {
+    let mut best = (0usize, f64::NEG_INFINITY);
+    for (k, p) in trajectory.iter().enumerate() {
+        if p.position_m[2] > best.1 + 1e-9 {
+            best = (k, p.position_m[2]);
+        }
+    }
+    best.0
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    ToReference,
+    Transferred,
+    Arriving { since_secs: f64 },
+    Settling { g: f64, since_secs: f64 },
+}
+
+/// The free-space primitive's state.
+pub struct FreeSpacePrimitive {
+    config: FreeSpaceConfig,
+    trajectory: Vec<TrajectoryPoint>,
+    actions: Vec<(usize, f64)>,
+    next_action: usize,
+    aligner: Box<dyn Aligner>,
+    reference: usize,
+    /// Demonstration time reached, s (from the first sample).
+    clock: f64,
+    last_secs: Option<f64>,
+    transform: Isometry3<f64>,
+    phase: Phase,
+    gripper: Option<f64>,
+    ended: Option<TransitionEvent>,
+    /// Why the primitive could not run (alignment failed), if so.
+    pub problem: Option<String>,
+    /// The demonstration time (s from its start) where the replay was blocked, if it was.
+    pub blocked_at_secs: Option<f64>,
+    /// When the demonstration clock last advanced, robot time.
+    progressed_secs: Option<f64>,
+}
+
+impl std::fmt::Debug for FreeSpacePrimitive {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FreeSpacePrimitive")
+            .field("samples", &self.trajectory.len())
+            .field("clock", &self.clock)
+            .field("phase", &self.phase)
+            .finish()
+    }
+}
+
+impl FreeSpacePrimitive {
+    pub fn new(
+        config: FreeSpaceConfig,
+        trajectory: Vec<TrajectoryPoint>,
+        aligner: Box<dyn Aligner>,
+    ) -> Self {
+        let actions = gripper_actions(&trajectory, config.gripper_action_g);
+        let reference = if config.align {
+            highest_waypoint(&trajectory)
+        } else {
+            usize::MAX
+        };
+        FreeSpacePrimitive {
+            config,
+            trajectory,
+            actions,
+            next_action: 0,
+            aligner,
+            reference,
+            clock: 0.0,
+            last_secs: None,
+            transform: Isometry3::identity(),
+            phase: Phase::ToReference,
+            gripper: None,
+            ended: None,
+            problem: None,
+            blocked_at_secs: None,
+            progressed_secs: None,
+        }
+    }
+
+    /// The gripper target the demonstration's last action asked for, if any.
+    pub fn gripper_target(&self) -> Option<f64> {
+        self.gripper
+    }
+
+    /// The transform the aligner found (identity before it ran).
+    pub fn transform(&self) -> Isometry3<f64> {
+        self.transform
+    }
+
+    fn index_at(&self, clock: f64) -> usize {
+        let t0 = self.trajectory.first().map_or(0.0, |p| p.time_secs);
+        self.trajectory
+            .partition_point(|p| p.time_secs - t0 <= clock)
+            .saturating_sub(1)
+    }
+
+    fn goal(&self, k: usize) -> Isometry3<f64> {
+        self.transform * self.trajectory[k].pose()
+    }
+
+    /// The goal sent to the controller: the demonstrated pose, pushed against the demonstrated
+    /// contact force when `replay_force`.
+    fn pushed(&self, k: usize) -> Isometry3<f64> {
+        let g = self.goal(k);
+        if !self.config.replay_force {
+            return g;
+        }
+        let f = nalgebra::Vector3::from(self.trajectory[k].force_n);
+        let kp = self.config.compliance.stiffness[0].max(1.0);
+        let push = self.transform.rotation * (-f / kp);
+        nalgebra::Translation3::from(push) * g
+    }
+}
+
+fn close_to(a: &Isometry3<f64>, b: &Isometry3<f64>, m: f64, rad: f64) -> bool {
+    (a.translation.vector - b.translation.vector).norm() <= m
+        && a.rotation.angle_to(&b.rotation) <= rad
+}
+
+impl Primitive for FreeSpacePrimitive {
+    fn step(&mut self, obs: &Observation) -> Step {
+        let c = self.config;
+        if self.trajectory.is_empty() {
+            self.ended.get_or_insert(TransitionEvent::Done);
+        }
+        if self.ended.is_some() {
+            return Step::toward(obs, None, c.compliance, self.ended);
+        }
+        let dt = self.last_secs.map_or(0.0, |t| (obs.time_secs - t).max(0.0));
+        self.last_secs = Some(obs.time_secs);
+        let last = self.trajectory.len() - 1;
+        let k = self.index_at(self.clock);
+        let goal = self.goal(k);
+        let advance =
+            !c.gated || close_to(&goal, &obs.base_from_ee, c.lead_m, c.lead_rad) || k == last;
+        if advance && !matches!(self.phase, Phase::Arriving { .. } | Phase::Settling { .. }) {
+            let mut next_clock = self.clock + dt;
+            if self.phase == Phase::ToReference && self.index_at(next_clock) >= self.reference {
+                // Hold at the reference waypoint until the hand is there, then align once.
+                let t0 = self.trajectory[0].time_secs;
+                next_clock = self.trajectory[self.reference].time_secs - t0;
+                if close_to(
+                    &self.goal(self.reference),
+                    &obs.base_from_ee,
+                    c.arrive_m * 2.0,
+                    c.arrive_rad * 2.0,
+                ) {
+                    match self.aligner.align(obs, &self.trajectory[self.reference]) {
+                        Some(t) => self.transform = t,
+                        None => {
+                            self.problem = Some("visual alignment failed".into());
+                            self.ended = Some(TransitionEvent::NoContact);
+                        }
+                    }
+                    self.phase = Phase::Transferred;
+                }
+            }
+            if next_clock > self.clock {
+                self.progressed_secs = Some(obs.time_secs);
+            }
+            self.clock = next_clock;
+        }
+        let since = *self.progressed_secs.get_or_insert(obs.time_secs);
+        if c.gated
+            && c.stall_secs > 0.0
+            && matches!(self.phase, Phase::ToReference | Phase::Transferred)
+            && obs.time_secs - since > c.stall_secs
+        {
+            self.blocked_at_secs = Some(self.clock);
+            self.ended = Some(TransitionEvent::MakingContact);
+            return Step::toward(obs, None, c.compliance, self.ended);
+        }
+        let k = self.index_at(self.clock);
+        while let Some(&(at, g)) = self.actions.get(self.next_action) {
+            if at > k {
+                break;
+            }
+            self.gripper = Some(g);
+            self.next_action += 1;
+        }
+        if k == last && !matches!(self.phase, Phase::Arriving { .. } | Phase::Settling { .. }) {
+            self.phase = Phase::Arriving {
+                since_secs: obs.time_secs,
+            };
+        }
+        let goal = self.goal(k);
+        match self.phase {
+            Phase::Arriving { since_secs }
+                if close_to(&goal, &obs.base_from_ee, c.arrive_m, c.arrive_rad)
+                    || obs.time_secs - since_secs > c.arrive_secs =>
+            {
+                self.phase = Phase::Settling {
+                    g: obs.gripper_g,
+                    since_secs: obs.time_secs,
+                };
+            }
+            Phase::Settling { g, since_secs } => {
+                if (obs.gripper_g - g).abs() > 0.005 {
+                    self.phase = Phase::Settling {
+                        g: obs.gripper_g,
+                        since_secs: obs.time_secs,
+                    };
+                } else if obs.time_secs - since_secs >= c.gripper_settle_secs {
+                    self.ended = Some(TransitionEvent::Done);
+                }
+            }
+            _ => {}
+        }
+        Step {
+            setpoint: Setpoint {
+                base_from_goal: if c.replay_force { self.pushed(k) } else { goal },
+                compliance: c.compliance,
+                gripper_g: self.gripper,
+            },
+            event: self.ended,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::primitives::IdentityAligner;
+    use nalgebra::{Translation3, UnitQuaternion};
+
+    fn point(t: f64, x: f64, z: f64, g: f64) -> TrajectoryPoint {
+        TrajectoryPoint::new(
+            t,
+            &Isometry3::from_parts(Translation3::new(x, 0.0, z), UnitQuaternion::identity()),
+            g,
+        )
+    }
+
+    /// The hand at `p`, level, free of contact, with opening `g`, at time `t`.
+    fn at(t: f64, p: nalgebra::Vector3<f64>, g: f64) -> Observation {
+        Observation {
+            time_secs: t,
+            base_from_ee: Isometry3::from_parts(p.into(), UnitQuaternion::identity()),
+            wrench_ee: [0.0; 6],
+            wrench_base: [0.0; 6],
+            gripper_g: g,
+        }
+    }
+
+    #[test]
+    fn gripper_actions_are_where_the_opening_starts_to_change() {
+        let mut t = Vec::new();
+        for k in 0..100 {
+            let g = match k {
+                0..30 => 1.0,
+                30..40 => 1.0 - 0.08 * (k - 29) as f64,
+                40..70 => 0.2,
+                _ => (0.2 + 0.1 * (k - 69) as f64).min(1.0),
+            };
+            t.push(point(k as f64 * 0.01, 0.0, 0.3, g));
+        }
+        assert_eq!(gripper_actions(&t, 0.08), vec![(29, 0.0), (69, 1.0)]);
+        // A part held all along: no action.
+        let held: Vec<_> = (0..50)
+            .map(|k| point(k as f64 * 0.01, 0.0, 0.3, 0.25))
+            .collect();
+        assert!(gripper_actions(&held, 0.08).is_empty());
+    }
+
+    #[test]
+    fn the_gated_replay_waits_for_a_slow_hand_and_arrives_with_the_gripper_closed() {
+        // Up 5 cm, then along x 20 cm, closing the gripper at the end; demonstrated in 2 s.
+        let mut traj = Vec::new();
+        for k in 0..=200 {
+            let s = k as f64 / 200.0;
+            let (x, z) = if s < 0.25 {
+                (0.0, 0.3 + 0.2 * s)
+            } else {
+                (0.2 * (s - 0.25) / 0.75, 0.35)
+            };
+            let g = if k > 190 { 0.3 } else { 1.0 };
+            traj.push(point(k as f64 * 0.01, 0.4 + x, z, g));
+        }
+        let mut prim =
+            FreeSpacePrimitive::new(FreeSpaceConfig::default(), traj, Box::new(IdentityAligner));
+        // A hand that moves at most 3 cm/s towards the goal.
+        let mut p = nalgebra::Vector3::new(0.4, 0.0, 0.3);
+        let mut g = 1.0;
+        let mut worst_off_path = 0.0f64;
+        let mut end = None;
+        for k in 0..3000 {
+            let t = k as f64 * 0.01;
+            let obs = at(t, p, g);
+            let step = prim.step(&obs);
+            if let Some(e) = step.event {
+                end = Some((e, t));
+                break;
+            }
+            let d = step.setpoint.base_from_goal.translation.vector - p;
+            p += d * (0.0003 / d.norm().max(0.0003));
+            if step.setpoint.gripper_g == Some(0.0) {
+                g = f64::max(g - 0.02, 0.3);
+            }
+            // Distance from the demonstrated L-shaped path.
+            let off = (p.x - 0.4).abs().min((p.z - 0.35).abs());
+            worst_off_path = worst_off_path.max(off);
+        }
+        let (e, t) = end.expect("ended");
+        assert_eq!(e, TransitionEvent::Done);
+        // 25 cm at 3 cm/s is over 8 s: the clock waited for the hand.
+        assert!(t > 8.0, "ended at {t}");
+        assert!((p - nalgebra::Vector3::new(0.6, 0.0, 0.35)).norm() < 0.004);
+        assert!(worst_off_path < 0.011, "cut the corner by {worst_off_path}");
+        assert!((g - 0.3).abs() < 1e-9, "the gripper closed to {g}");
+    }
+
+    #[test]
+    fn a_replay_blocked_by_a_wall_ends_with_making_contact_where_it_stopped() {
+        // Along x 20 cm in 2 s; a wall at x = 0.5 stops the hand half way.
+        let traj: Vec<_> = (0..=200)
+            .map(|k| point(k as f64 * 0.01, 0.4 + 0.001 * k as f64, 0.3, 1.0))
+            .collect();
+        let config = FreeSpaceConfig {
+            align: false,
+            ..FreeSpaceConfig::default()
+        };
+        let mut prim = FreeSpacePrimitive::new(config, traj, Box::new(IdentityAligner));
+        let mut p = nalgebra::Vector3::new(0.4, 0.0, 0.3);
+        let mut end = None;
+        for k in 0..6000 {
+            let t = k as f64 * 0.01;
+            let obs = at(t, p, 1.0);
+            let step = prim.step(&obs);
+            if let Some(e) = step.event {
+                end = Some((e, t));
+                break;
+            }
+            let d = step.setpoint.base_from_goal.translation.vector - p;
+            p += d * (0.0003 / d.norm().max(0.0003));
+            p.x = p.x.min(0.5);
+        }
+        let (e, t) = end.expect("ended");
+        assert_eq!(e, TransitionEvent::MakingContact);
+        // Reached the wall after ~3.3 s, then 10 s without progress.
+        assert!(t > 13.0 && t < 15.0, "ended at {t}");
+        let at = prim.blocked_at_secs.expect("says where");
+        assert!(
+            (at - 1.1).abs() < 0.05,
+            "blocked at {at} s of the demonstration"
+        );
+    }
+}

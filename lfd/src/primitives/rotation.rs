@@ -1,0 +1,271 @@
+//! The rotation primitive (paper Sec. V-B): follows a revolute constraint with the revolute
+//! tracker. Every sampling period it samples an axis from the EKF belief and commands the pose
+//! turned a step further (at most a few steps beyond the estimated angle) about it (`T = Rot(û, p, q) · T_init`, full
+//! Table I stiffness), then updates the belief from the observed pose. It ends with
+//! **making-contact** after `mce_attempts` samples without an update, and with
+//! **breaking-contact** when the hand moves more than `bce_m` along the axis from where it
+//! started (the constraint that held it there gave way: a part dropping through a gap). With `adapt = false` the belief is never updated:
+//! a fixed-axis replay of the fitted model, for comparison.
+
+use ec_params::Gains;
+use nalgebra::{Isometry3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::turned;
+use crate::policy::TransitionEvent;
+use crate::primitives::{Observation, Primitive, Step};
+use crate::trackers::{RevoluteConfig, RevoluteTracker};
+
+/// Parameters of the rotation primitive (defaults: the paper's Table I).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RotationConfig {
+    /// How far the commanded angle advances per sample, rad.
+    pub step_rad: f64,
+    /// How many steps the command may run ahead of the estimated angle.
+    pub max_lead_steps: f64,
+    /// Turning direction: +1 or −1 about the fitted axis.
+    pub direction: f64,
+    /// How long each sampled motion runs before the belief is updated, s.
+    pub sample_period_secs: f64,
+    /// Samples without an update that end the primitive with making-contact (Table I: 30).
+    pub mce_attempts: usize,
+    /// Departure from the revolute model that ends it with breaking-contact, m (0.8 cm).
+    pub bce_m: f64,
+    /// Update the belief from observations (false: a fixed-axis replay).
+    pub adapt: bool,
+    /// Skipped updates after which the commanded axis is drawn from the whole belief; before,
+    /// the draw's spread is scaled down in proportion (right after an update, the mean). The
+    /// paper's exploration: skipping updates widens the search.
+    pub explore_after_attempts: f64,
+    pub tracker: RevoluteConfig,
+    pub compliance: Gains,
+}
+
+impl Default for RotationConfig {
+    fn default() -> Self {
+        RotationConfig {
+            step_rad: 0.06,
+            max_lead_steps: 3.0,
+            direction: 1.0,
+            sample_period_secs: 0.2,
+            mce_attempts: 30,
+            bce_m: 0.008,
+            adapt: true,
+            explore_after_attempts: 3.0,
+            tracker: RevoluteConfig::default(),
+            compliance: Gains::TABLE_I,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Running {
+    tracker: RevoluteTracker,
+    base_from_init: Isometry3<f64>,
+    sample_started_secs: f64,
+    q_cmd: f64,
+    goal: Isometry3<f64>,
+}
+
+/// The rotation primitive's state.
+#[derive(Debug, Clone)]
+pub struct RotationPrimitive {
+    config: RotationConfig,
+    axis: Vector3<f64>,
+    point: Vector3<f64>,
+    seed: u64,
+    running: Option<Running>,
+    ended: Option<TransitionEvent>,
+}
+
+impl RotationPrimitive {
+    /// A rotation primitive initialised from the fitted revolute model (axis, point on it).
+    pub fn new(config: RotationConfig, axis: Vector3<f64>, point: Vector3<f64>, seed: u64) -> Self {
+        RotationPrimitive {
+            config,
+            axis,
+            point,
+            seed,
+            running: None,
+            ended: None,
+        }
+    }
+
+    /// The axis it was initialised with.
+    pub fn initial_axis(&self) -> Vector3<f64> {
+        self.axis.normalize()
+    }
+
+    /// The belief's (axis, point, angle), once running.
+    pub fn estimate(&self) -> Option<(Vector3<f64>, Vector3<f64>, f64)> {
+        self.running.as_ref().map(|r| {
+            let (u, p, q, _) = r.tracker.estimate();
+            (u, p, q)
+        })
+    }
+}
+
+impl Primitive for RotationPrimitive {
+    fn step(&mut self, obs: &Observation) -> Step {
+        let c = self.config;
+        if self.running.is_none() {
+            let tracker = RevoluteTracker::new(
+                c.tracker,
+                &self.axis,
+                &self.point,
+                obs.base_from_ee,
+                self.seed,
+            );
+            let q_cmd = c.direction * c.step_rad;
+            let goal = tracker.command(&self.axis, &self.point, q_cmd);
+            self.running = Some(Running {
+                tracker,
+                base_from_init: obs.base_from_ee,
+                sample_started_secs: obs.time_secs,
+                q_cmd,
+                goal,
+            });
+        }
+        if let Some(r) = self.running.as_mut()
+            && self.ended.is_none()
+            && obs.time_secs - r.sample_started_secs >= c.sample_period_secs
+        {
+            r.sample_started_secs = obs.time_secs;
+            r.tracker.predict(c.sample_period_secs);
+            let updated = c.adapt && r.tracker.update(&obs.base_from_ee);
+            if !updated && !c.adapt {
+                // Fixed-axis replay: advance along the fitted model regardless.
+                r.tracker.attempts_without_update = 0;
+            }
+            let (u, p, q, _) = r.tracker.estimate();
+            let q_now = if c.adapt { q } else { r.q_cmd };
+            // Breaking-contact: the hand moved along the axis, a direction the revolute
+            // constraint held (the radial direction is where an imprecise model shows first,
+            // and the tracker's to learn).
+            let along =
+                (obs.base_from_ee.translation.vector - r.base_from_init.translation.vector).dot(&u);
+            if along.abs() > c.bce_m {
+                self.ended = Some(TransitionEvent::BreakingContact);
+            } else if r.tracker.attempts_without_update >= c.mce_attempts {
+                self.ended = Some(TransitionEvent::MakingContact);
+            } else {
+                let (su, sp) = if c.adapt {
+                    let scale = r.tracker.attempts_without_update as f64
+                        / c.explore_after_attempts.max(1e-9);
+                    r.tracker.sample_scaled(scale)
+                } else {
+                    (u, p)
+                };
+                // Keep pushing: the command advances every sample, up to `max_lead_steps` ahead
+                // of the belief, so a blocked start still moves the hand enough to be learnt.
+                let lead = c.max_lead_steps * c.step_rad;
+                let ahead = (r.q_cmd + c.direction * c.step_rad - q_now) * c.direction;
+                r.q_cmd = q_now + c.direction * ahead.min(lead);
+                r.goal = turned(&r.base_from_init, &su, &sp, r.q_cmd);
+            }
+        }
+        Step::toward(
+            obs,
+            self.running.as_ref().map(|r| r.goal),
+            c.compliance,
+            self.ended,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion};
+
+    struct Hinge {
+        axis: Vector3<f64>,
+        point: Vector3<f64>,
+        start: Isometry3<f64>,
+    }
+
+    /// A handle on a hinge: each 10 ms the handle turns towards the goal's angle about the true
+    /// axis at up to 0.3 rad/s, and the hand follows it. Returns the angle reached and, after
+    /// the first second, the largest distance between the goal and the pose the hinge allows —
+    /// what the controller's spring would be stretched by.
+    fn hinge(prim: &mut RotationPrimitive, truth: &Hinge, turn_rad: f64) -> (f64, f64) {
+        let mut q = 0.0f64;
+        let mut worst = 0.0f64;
+        for k in 0..10_000 {
+            let pose = turned(&truth.start, &truth.axis, &truth.point, q);
+            let t = k as f64 * 0.01;
+            let obs = Observation {
+                time_secs: t,
+                base_from_ee: pose,
+                wrench_ee: [0.0; 6],
+                wrench_base: [0.0; 6],
+                gripper_g: 0.0,
+            };
+            let step = prim.step(&obs);
+            let goal = step.setpoint.base_from_goal;
+            let want = (goal.rotation * truth.start.rotation.inverse())
+                .scaled_axis()
+                .dot(&truth.axis);
+            let allowed = turned(&truth.start, &truth.axis, &truth.point, want);
+            if t > 1.0 {
+                worst = worst.max((goal.translation.vector - allowed.translation.vector).norm());
+            }
+            if step.event.is_some() || q >= turn_rad {
+                break;
+            }
+            q += (want - q).clamp(-0.003, 0.003);
+        }
+        (q, worst)
+    }
+
+    #[test]
+    fn completes_a_turn_with_its_axis_twenty_degrees_and_ten_centimetres_off() {
+        let truth = Hinge {
+            axis: Vector3::new(0.0, 0.0, 1.0),
+            point: Vector3::new(0.55, 0.05, 0.3),
+            start: Isometry3::from_parts(
+                Translation3::new(0.47, 0.05, 0.3),
+                UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0),
+            ),
+        };
+        // The fitted model is 20° and 10 cm off.
+        let tilt = UnitQuaternion::from_scaled_axis(Vector3::new(20f64.to_radians(), 0.0, 0.0));
+        let off_axis = tilt * truth.axis;
+        let off_point = truth.point + Vector3::new(0.0, 0.1, 0.0);
+        let mut prim = RotationPrimitive::new(RotationConfig::default(), off_axis, off_point, 3);
+        let (q, stretch) = hinge(&mut prim, &truth, 1.2);
+        assert!(q >= 1.2, "turned only {q:.2} rad");
+        let (u, _, _) = prim.estimate().expect("ran");
+        let err = u
+            .dot(&truth.axis)
+            .abs()
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees();
+        assert!(err < 5.0, "axis still {err:.1}° off");
+        let fixed_cfg = RotationConfig {
+            adapt: false,
+            ..RotationConfig::default()
+        };
+        let mut fixed = RotationPrimitive::new(fixed_cfg, off_axis, off_point, 3);
+        let (_, stretch_fixed) = hinge(&mut fixed, &truth, 1.2);
+        eprintln!(
+            "adaptive: axis error {err:.2}°, goal off the hinge by ≤ {:.1} mm; fixed axis: {:.1} mm",
+            stretch * 1e3,
+            stretch_fixed * 1e3
+        );
+        // Adapting, the goal stays within millimetres of what the hinge allows (a few N at
+        // K = 1000 N/m); the fixed axis drives it centimetres off, far past F_m = 5 N.
+        assert!(
+            stretch < 0.005,
+            "adaptive goal {:.1} mm off the hinge",
+            stretch * 1e3
+        );
+        assert!(
+            stretch_fixed > 0.02,
+            "fixed-axis goal only {:.1} mm off",
+            stretch_fixed * 1e3
+        );
+    }
+}

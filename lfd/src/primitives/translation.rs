@@ -1,0 +1,291 @@
+//! The translation primitive (paper Sec. V-B): follows a prismatic constraint with the
+//! prismatic tracker. Every sampling period it moves compliantly along a direction sampled
+//! from the tracker (goal `step_m` ahead, translational stiffness only), then updates the
+//! tracker with the motion observed. It ends with **making-contact** after `mce_attempts`
+//! samples without an update (the motion is blocked), and with **breaking-contact** when the
+//! hand moves more than `bce_m` across the tracked direction within a few samples (the
+//! constraint gave way; slow drift while the tracker converges stays under it).
+//!
+//! The goal moves towards its target at most `speed_m_s`: a translation usually ends by running
+//! into a stop (a ledge, the drawer's end), and at 2 cm/s, the speed of the paper's Fig. 8, the
+//! compliant controller meets it within the wrench limit. Table I's twist limit (3 cm/s) lands
+//! the part past the controller's tolerance; `studio eval --approach-speed 0.03` measures it.
+
+use ec_params::Gains;
+use nalgebra::{Isometry3, Translation3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::policy::TransitionEvent;
+use crate::primitives::{Observation, Primitive, Step};
+use crate::trackers::{PrismaticConfig, PrismaticTracker};
+
+/// How far the goal travels per sample at `speed_m_s`, m: twice the tracker's 3 mm update
+/// threshold, so a free motion always updates it.
+pub const SAMPLE_TRAVEL_M: f64 = 0.006;
+
+/// Parameters of the translation primitive (defaults: the paper's Table I).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TranslationConfig {
+    /// How far ahead of the hand the goal is placed along the sampled direction, m.
+    pub step_m: f64,
+    /// How fast the goal moves towards the sampled step, m/s.
+    pub speed_m_s: f64,
+    /// How long each sampled motion runs before the tracker is updated, s (at `speed_m_s`,
+    /// 6 mm: twice the tracker's 3 mm update threshold).
+    pub sample_period_secs: f64,
+    /// Samples without an update that end the primitive with making-contact (Table I: 30).
+    pub mce_attempts: usize,
+    /// Motion across the tracked direction (over recent samples) that ends it with
+    /// breaking-contact, m (Table I's BCE, 0.8 cm).
+    pub bce_m: f64,
+    /// Motion across is not counted for this long after the start: the hand settles from the
+    /// previous primitive's forces (a sprung handle let go of springs back), s.
+    pub settle_secs: f64,
+    pub tracker: PrismaticConfig,
+    pub compliance: Gains,
+}
+
+impl Default for TranslationConfig {
+    fn default() -> Self {
+        TranslationConfig {
+            step_m: 0.01,
+            speed_m_s: 0.02,
+            sample_period_secs: SAMPLE_TRAVEL_M / 0.02,
+            mce_attempts: 30,
+            bce_m: 0.008,
+            settle_secs: 1.5,
+            tracker: PrismaticConfig::default(),
+            compliance: Gains::TABLE_I_TRANSLATION,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Running {
+    tracker: PrismaticTracker,
+    sample_started_secs: f64,
+    sample_from: Vector3<f64>,
+    /// Where the sampled motion aims: `step_m` ahead of the hand at the sample's start.
+    target: Isometry3<f64>,
+    /// The goal commanded, moving towards `target` at up to `speed_m_s`.
+    goal: Isometry3<f64>,
+    last_secs: f64,
+    started_secs: f64,
+    /// Motion across the tracked direction, accumulated over recent samples with a decay of
+    /// 0.7 per sample, m.
+    across_m: f64,
+}
+
+/// The translation primitive's state.
+#[derive(Debug, Clone)]
+pub struct TranslationPrimitive {
+    config: TranslationConfig,
+    initial_direction: Vector3<f64>,
+    seed: u64,
+    running: Option<Running>,
+    ended: Option<TransitionEvent>,
+}
+
+impl TranslationPrimitive {
+    /// A translation primitive initialised from the fitted line direction.
+    pub fn new(config: TranslationConfig, initial_direction: Vector3<f64>, seed: u64) -> Self {
+        TranslationPrimitive {
+            config,
+            initial_direction,
+            seed,
+            running: None,
+            ended: None,
+        }
+    }
+
+    /// The tracker's current direction estimate, once running.
+    pub fn direction_estimate(&self) -> Option<Vector3<f64>> {
+        self.running.as_ref().map(|r| r.tracker.estimate())
+    }
+
+    fn goal_along(&self, obs: &Observation, u: &Vector3<f64>) -> Isometry3<f64> {
+        Translation3::from(u * self.config.step_m) * obs.base_from_ee
+    }
+}
+
+impl Primitive for TranslationPrimitive {
+    fn step(&mut self, obs: &Observation) -> Step {
+        let p = obs.base_from_ee.translation.vector;
+        if self.running.is_none() {
+            let mut tracker =
+                PrismaticTracker::new(self.config.tracker, &self.initial_direction, self.seed);
+            tracker.predict();
+            let u = tracker.sample();
+            let target = self.goal_along(obs, &u);
+            self.running = Some(Running {
+                tracker,
+                sample_started_secs: obs.time_secs,
+                sample_from: p,
+                target,
+                goal: Isometry3::from_parts(obs.base_from_ee.translation, target.rotation),
+                last_secs: obs.time_secs,
+                started_secs: obs.time_secs,
+                across_m: 0.0,
+            });
+        }
+        let period = self.config.sample_period_secs;
+        let (mce, bce) = (self.config.mce_attempts, self.config.bce_m);
+        let mut next_goal = None;
+        if let Some(r) = self.running.as_mut()
+            && self.ended.is_none()
+            && obs.time_secs - r.sample_started_secs >= period
+        {
+            let m = p - r.sample_from;
+            let u = r.tracker.estimate();
+            if obs.time_secs - r.started_secs > self.config.settle_secs {
+                // A constraint giving way lets the hand move where it was pushing (against the
+                // contact force); being pushed along by the environment (a sprung handle
+                // returning) is not a contact breaking.
+                let across = m - u * m.dot(&u);
+                let f = Vector3::new(obs.wrench_base[0], obs.wrench_base[1], obs.wrench_base[2]);
+                let f_across = f - u * f.dot(&u);
+                let counted = match f_across.try_normalize(1.0) {
+                    Some(fa) if f_across.norm() > 1.0 => {
+                        let along_push = -across.dot(&fa);
+                        let sideways = (across + fa * along_push).norm();
+                        along_push.max(0.0) + sideways
+                    }
+                    _ => across.norm(),
+                };
+                r.across_m = 0.7 * r.across_m + counted;
+            }
+            r.tracker.update(&m);
+            if r.across_m > bce {
+                self.ended = Some(TransitionEvent::BreakingContact);
+            } else if r.tracker.attempts_without_update >= mce {
+                self.ended = Some(TransitionEvent::MakingContact);
+            } else {
+                r.tracker.predict();
+                next_goal = Some(r.tracker.sample());
+                r.sample_started_secs = obs.time_secs;
+                r.sample_from = p;
+            }
+        }
+        if let Some(u) = next_goal {
+            let target = self.goal_along(obs, &u);
+            if let Some(r) = self.running.as_mut() {
+                r.target = target;
+            }
+        }
+        let speed = self.config.speed_m_s;
+        if let Some(r) = self.running.as_mut() {
+            let dt = (obs.time_secs - r.last_secs).clamp(0.0, 0.1);
+            r.last_secs = obs.time_secs;
+            let to = r.target.translation.vector - r.goal.translation.vector;
+            let max = speed * dt;
+            let moved = if to.norm() > max {
+                to * (max / to.norm())
+            } else {
+                to
+            };
+            r.goal = Isometry3::from_parts(
+                Translation3::from(r.goal.translation.vector + moved),
+                r.target.rotation,
+            );
+        }
+        Step::toward(
+            obs,
+            self.running.as_ref().map(|r| r.goal),
+            self.config.compliance,
+            self.ended,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::UnitQuaternion;
+
+    /// A hand on a rail along `axis`, `length_m` long: each 10 ms it moves towards the goal's
+    /// projection on the rail at up to 3 cm/s (the compliant controller following the
+    /// constraint), and stops at the rail's ends.
+    fn rail(
+        axis: Vector3<f64>,
+        length_m: f64,
+        mut prim: TranslationPrimitive,
+    ) -> (Vec<Option<TransitionEvent>>, f64, TranslationPrimitive) {
+        let start =
+            Isometry3::from_parts(Translation3::new(0.5, 0.0, 0.3), UnitQuaternion::identity());
+        let mut s = 0.0f64;
+        let mut events = Vec::new();
+        for k in 0..20_000 {
+            let pose = Translation3::from(axis * s) * start;
+            let obs = Observation {
+                time_secs: k as f64 * 0.01,
+                base_from_ee: pose,
+                wrench_ee: [0.0; 6],
+                wrench_base: [0.0; 6],
+                gripper_g: 0.0,
+            };
+            let step = prim.step(&obs);
+            events.push(step.event);
+            if step.event.is_some() {
+                break;
+            }
+            let want = (step.setpoint.base_from_goal.translation.vector - pose.translation.vector)
+                .dot(&axis);
+            s = (s + want.clamp(-0.0003, 0.0003)).clamp(0.0, length_m);
+        }
+        (events, s, prim)
+    }
+
+    #[test]
+    fn follows_a_rail_twenty_degrees_off_its_fit_and_ends_with_making_contact_at_the_stop() {
+        let axis = Vector3::new(-1.0, 0.2, -0.1).normalize();
+        let perp = axis.cross(&Vector3::z()).normalize();
+        let guess = UnitQuaternion::from_scaled_axis(perp * 20f64.to_radians()) * axis;
+        let prim = TranslationPrimitive::new(TranslationConfig::default(), guess, 4);
+        let (events, s, prim) = rail(axis, 0.15, prim);
+        assert_eq!(
+            events.last().copied().flatten(),
+            Some(TransitionEvent::MakingContact)
+        );
+        assert!(s > 0.149, "travelled {s:.3} m of the 0.15 m rail");
+        let est = prim.direction_estimate().expect("ran");
+        let err = est.dot(&axis).clamp(-1.0, 1.0).acos().to_degrees();
+        assert!(err < 5.0, "direction still {err:.1}° off");
+    }
+
+    #[test]
+    fn a_motion_across_the_line_ends_with_breaking_contact() {
+        let config = TranslationConfig {
+            settle_secs: 0.0,
+            ..TranslationConfig::default()
+        };
+        let mut prim = TranslationPrimitive::new(config, Vector3::x(), 1);
+        let mut ended = None;
+        for k in 0..400 {
+            // The hand first slides along x, then the constraint gives way and it drops in z.
+            let t = k as f64 * 0.01;
+            let p = if t < 1.0 {
+                Vector3::new(0.01 * t, 0.0, 0.0)
+            } else {
+                Vector3::new(0.01, 0.0, -0.02 * (t - 1.0))
+            };
+            let obs = Observation {
+                time_secs: t,
+                base_from_ee: Isometry3::from_parts(
+                    Translation3::from(p),
+                    UnitQuaternion::identity(),
+                ),
+                wrench_ee: [0.0; 6],
+                wrench_base: [0.0; 6],
+                gripper_g: 0.0,
+            };
+            if let Some(e) = prim.step(&obs).event {
+                ended = Some((e, t));
+                break;
+            }
+        }
+        let (e, t) = ended.expect("ended");
+        assert_eq!(e, TransitionEvent::BreakingContact);
+        assert!(t > 1.3 && t < 2.0, "at {t}");
+    }
+}

@@ -1,0 +1,91 @@
+//! A control loop on a thread of its own, and the ends of its queues: commands in through a
+//! lock-free single-producer queue, telemetry out through the drop-oldest ring.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::thread::JoinHandle;
+
+use super::commands::{CommandProducer, command_queue};
+use super::control_loop::{LoopConfig, LoopIo, LoopStats, SetpointSource, run};
+use super::telemetry::TelemetryRing;
+use crate::error::{Error, Result};
+use crate::robot::{Command, Robot};
+
+/// A control loop running on its own thread, and the ends of its queues.
+#[derive(Debug)]
+pub struct CellHandle {
+    commands: CommandProducer,
+    /// Telemetry out of the loop.
+    pub telemetry: Arc<TelemetryRing>,
+    /// Deadline accounting.
+    pub stats: Arc<LoopStats>,
+    shutdown: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl CellHandle {
+    /// Moves `robot` onto a new thread and runs the loop there.
+    pub fn spawn<R: Robot + Send + 'static>(
+        mut robot: R,
+        mut source: Option<Box<dyn SetpointSource + Send>>,
+        cfg: LoopConfig,
+        telemetry_capacity: usize,
+    ) -> Result<Self> {
+        let (producer, mut consumer) = command_queue();
+        let telemetry = TelemetryRing::new(telemetry_capacity);
+        let stats = Arc::new(LoopStats::default());
+        let shutdown = Arc::new(AtomicBool::new(false));
+        let (t, s, d) = (
+            Arc::clone(&telemetry),
+            Arc::clone(&stats),
+            Arc::clone(&shutdown),
+        );
+        let thread = std::thread::Builder::new()
+            .name("control-1khz".into())
+            .spawn(move || {
+                let io = LoopIo {
+                    commands: Some(&mut consumer),
+                    telemetry: Some(&t),
+                    stats: Some(&s),
+                    shutdown: Some(&d),
+                };
+                run(&mut robot, source.as_deref_mut(), &cfg, io);
+            })
+            .map_err(|_| Error::LoopStopped)?;
+        Ok(CellHandle {
+            commands: producer,
+            telemetry,
+            stats,
+            shutdown,
+            thread: Some(thread),
+        })
+    }
+
+    /// Validates and queues a command for the next tick.
+    pub fn send(&mut self, command: Command) -> Result<()> {
+        command.validate()?;
+        if self.thread.as_ref().is_none_or(|t| t.is_finished()) {
+            return Err(Error::LoopStopped);
+        }
+        self.commands.push(command).map_err(|_| Error::QueueFull)
+    }
+
+    /// Whether the loop thread still runs.
+    pub fn is_running(&self) -> bool {
+        self.thread.as_ref().is_some_and(|t| !t.is_finished())
+    }
+
+    /// Asks the loop to end and waits for it.
+    pub fn shutdown(&mut self) {
+        self.shutdown.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for CellHandle {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}

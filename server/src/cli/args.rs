@@ -1,0 +1,104 @@
+//! Arguments that several subcommands share: where the tasks are, what trials run and how.
+
+use std::path::{Path, PathBuf};
+
+use lfd::policy::PolicyGraph;
+
+use crate::eval::{Method, TrialOptions, check_policy_for_task, policy_for};
+use crate::paths;
+use crate::tasks::{Task, find_task};
+
+/// Where the task folders are (`--tasks-dir`, default `assets/tasks`).
+#[derive(clap::Args, Debug)]
+pub struct TasksDir {
+    /// The folder of task folders (default: assets/tasks).
+    #[arg(long = "tasks-dir")]
+    dir: Option<PathBuf>,
+}
+
+impl TasksDir {
+    /// The folder.
+    pub fn path(&self) -> PathBuf {
+        self.dir.clone().unwrap_or_else(paths::tasks_dir)
+    }
+
+    /// The task named `name` in the folder.
+    pub fn task(&self, name: &str) -> anyhow::Result<Task> {
+        find_task(&self.path(), name).map_err(|e| anyhow::anyhow!("--task: {e}"))
+    }
+}
+
+/// How trials run (`studio run`, `studio eval`).
+#[derive(clap::Args, Debug)]
+pub struct TrialArgs {
+    /// Keep the fixtures where the scene puts them.
+    #[arg(long)]
+    fixed_fixtures: bool,
+    /// Approach expected contacts at this speed, m/s (default 0.02; Table I's twist limit is
+    /// 0.03).
+    #[arg(long)]
+    approach_speed: Option<f64>,
+}
+
+impl TrialArgs {
+    /// The trial options these ask for, checked.
+    pub fn options(&self) -> anyhow::Result<TrialOptions> {
+        if let Some(v) = self.approach_speed
+            && !(v > 0.0 && v <= 0.1)
+        {
+            anyhow::bail!("--approach-speed: {v} m/s is outside (0, 0.1]");
+        }
+        Ok(TrialOptions {
+            perturb_fixtures: !self.fixed_fixtures,
+            approach_speed_m_s: self.approach_speed,
+            ..Default::default()
+        })
+    }
+}
+
+/// What trials run (`studio run`, `studio eval`): the method, and the policy or
+/// demonstration it runs.
+#[derive(clap::Args, Debug)]
+pub struct PolicyArgs {
+    #[arg(long, value_enum, default_value_t = Method::Ec)]
+    method: Method,
+    /// The EC policy (default: teach one from the task's demonstration first).
+    #[arg(long)]
+    policy: Option<PathBuf>,
+    /// The demonstration the baselines replay (default: the task's scripted one, seed 0).
+    #[arg(long)]
+    demo: Option<PathBuf>,
+}
+
+impl PolicyArgs {
+    /// The method.
+    pub fn method(&self) -> Method {
+        self.method
+    }
+
+    /// What the policy is, in words: its file, or how it is made.
+    pub fn describe(&self) -> String {
+        match (&self.policy, self.method) {
+            (Some(p), Method::Ec) => p.display().to_string(),
+            (None, Method::Ec) => "the policy taught from the task's demonstration".into(),
+            (_, m) => m.name().to_string(),
+        }
+    }
+
+    /// The policy graph to run on `task` (taught or recorded into `work_dir` when needed),
+    /// checked against the task.
+    pub fn policy(&self, task: &Task, work_dir: &Path) -> anyhow::Result<PolicyGraph> {
+        if self.method == Method::Ec && self.policy.is_none() {
+            eprintln!("teaching {} from its demonstration…", task.file.name);
+        }
+        let g = policy_for(
+            self.method,
+            task,
+            self.policy.as_deref(),
+            self.demo.as_deref(),
+            work_dir,
+        )?;
+        check_policy_for_task(&g, task)?;
+        Ok(g)
+    }
+}

@@ -1,0 +1,37 @@
+//! `studio demo`: a task's scripted demonstration recorded through the teaching hand; the
+//! summary as JSON.
+
+use std::path::PathBuf;
+
+use super::args::TasksDir;
+use crate::tasks::load_task;
+use crate::teach::record_demo;
+
+/// Record a task's scripted demonstration (through the kinesthetic teaching hand).
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The task (its folder under the tasks folder).
+    #[arg(long)]
+    task: String,
+    /// Variant (default: the one the task's demo is written for).
+    #[arg(long)]
+    variant: Option<String>,
+    /// Seed of the hand tremor.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    tasks: TasksDir,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let t = load_task(&args.tasks.path().join(&args.task))?;
+    let variant = args.variant.unwrap_or_else(|| t.file.demo.variant.clone());
+    let summary = record_demo(&t, &variant, args.seed, &args.out)?;
+    println!("{}", serde_json::to_string_pretty(&summary)?);
+    if let Some(p) = &summary.problem {
+        anyhow::bail!("the demonstration did not go as scripted: {p}");
+    }
+    Ok(())
+}

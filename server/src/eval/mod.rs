@@ -1,0 +1,14 @@
+//! Evaluation (`studio run`, `studio eval`; the paper's Table II): what runs (`method`), one
+//! trial of it (`trial`), a plan of trials (`plan`) and the report (`report`).
+
+mod method;
+mod plan;
+mod report;
+mod trial;
+
+pub use method::{Method, baseline_policy, policy_for, read_policy};
+pub use plan::{EvalPlan, evaluate};
+pub use report::{EvalReport, ForceAt, VariantReport, summarise};
+pub use trial::{
+    MAX_TRIAL_SECS, StageResult, TrialOptions, TrialOutcome, check_policy_for_task, run_trial,
+};

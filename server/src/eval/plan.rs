@@ -1,0 +1,128 @@
+//! An evaluation plan — variants × seeds under one method — and running it, trials at once on
+//! scoped threads when asked, outcomes put back in plan order.
+
+use std::time::Instant;
+
+use lfd::policy::PolicyGraph;
+
+use super::method::Method;
+use super::report::{EvalReport, summarise};
+use super::trial::{TrialOptions, TrialOutcome, check_policy_for_task, run_trial};
+use crate::tasks::Task;
+
+/// What to evaluate.
+#[derive(Debug, Clone)]
+pub struct EvalPlan {
+    pub variants: Vec<String>,
+    pub trials: usize,
+    pub method: Method,
+    /// Seeds are `first_seed..first_seed + trials`.
+    pub first_seed: u64,
+    pub options: TrialOptions,
+    /// Trials run at once, each in its own cell on its own thread (outcomes do not depend on
+    /// it: every trial is seeded and alone in its simulation).
+    pub jobs: usize,
+}
+
+impl EvalPlan {
+    /// Checks the plan against the task before anything runs.
+    pub fn check(&self, task: &Task) -> anyhow::Result<()> {
+        if self.trials == 0 {
+            anyhow::bail!("--trials: must be at least 1");
+        }
+        if self.variants.is_empty() {
+            anyhow::bail!("--variants: name at least one variant");
+        }
+        if self.jobs == 0 {
+            anyhow::bail!("--jobs: must be at least 1");
+        }
+        for v in &self.variants {
+            task.variant(v)?;
+        }
+        Ok(())
+    }
+}
+
+/// Runs every trial of `plan` with `policy`, calling `progress` after each.
+pub fn evaluate(
+    task: &Task,
+    policy: &PolicyGraph,
+    plan: &EvalPlan,
+    mut progress: impl FnMut(&TrialOutcome),
+) -> anyhow::Result<EvalReport> {
+    plan.check(task)?;
+    check_policy_for_task(policy, task)?;
+    let wall = Instant::now();
+    let work: Vec<(&str, u64)> = plan
+        .variants
+        .iter()
+        .flat_map(|v| (0..plan.trials as u64).map(move |k| (v.as_str(), plan.first_seed + k)))
+        .collect();
+    let trial = |(v, seed): (&str, u64)| {
+        run_trial(task, v, policy, plan.method, seed, plan.options.clone())
+    };
+    let mut outcomes: Vec<TrialOutcome> = Vec::with_capacity(work.len());
+    if plan.jobs <= 1 || work.len() <= 1 {
+        for w in &work {
+            let o = trial(*w)?;
+            progress(&o);
+            outcomes.push(o);
+        }
+    } else {
+        // Workers take the next trial in order; outcomes come back as they finish and are put
+        // back in plan order. The first error stops the workers taking more.
+        use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+        let next = AtomicUsize::new(0);
+        let failed = AtomicBool::new(false);
+        let mut slots: Vec<Option<TrialOutcome>> = (0..work.len()).map(|_| None).collect();
+        let mut first_error = None;
+        std::thread::scope(|s| {
+            let (tx, rx) = std::sync::mpsc::channel();
+            for _ in 0..plan.jobs.min(work.len()) {
+                let tx = tx.clone();
+                let (next, failed, work, trial) = (&next, &failed, &work, &trial);
+                s.spawn(move || {
+                    while !failed.load(Ordering::Relaxed) {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(w) = work.get(i) else { break };
+                        let r = trial(*w);
+                        if r.is_err() {
+                            failed.store(true, Ordering::Relaxed);
+                        }
+                        if tx.send((i, r)).is_err() {
+                            break;
+                        }
+                    }
+                });
+            }
+            drop(tx);
+            for (i, r) in rx {
+                match r {
+                    Ok(o) => {
+                        progress(&o);
+                        slots[i] = Some(o);
+                    }
+                    Err(e) => {
+                        first_error.get_or_insert(e);
+                    }
+                }
+            }
+        });
+        if let Some(e) = first_error {
+            return Err(e);
+        }
+        outcomes.extend(slots.into_iter().flatten());
+    }
+    let wall_secs = wall.elapsed().as_secs_f64();
+    let sim_secs: f64 = outcomes.iter().map(|o| o.sim_secs).sum();
+    Ok(EvalReport {
+        task: task.file.name.clone(),
+        trials_per_variant: plan.trials,
+        results: summarise(&outcomes),
+        wall_secs,
+        sim_secs,
+        trials_per_minute: outcomes.len() as f64 / (wall_secs / 60.0).max(1e-9),
+        real_time_factor: sim_secs / wall_secs.max(1e-9),
+        jobs: plan.jobs.min(work.len()).max(1),
+    })
+}

@@ -1,0 +1,120 @@
+//! The evaluation report: trials summarised per variant and method (the rows of the paper's
+//! tables), with the failures, the largest force and where it was measured.
+
+use std::collections::BTreeMap;
+
+use robot_bridge::CONTROLLER_TOLERANCE;
+use serde::Serialize;
+
+use super::method::Method;
+use super::trial::TrialOutcome;
+
+/// One variant's results under one method.
+#[derive(Debug, Clone, Serialize)]
+pub struct VariantReport {
+    pub variant: String,
+    pub method: Method,
+    pub trials: usize,
+    pub successes: usize,
+    /// Trials that reached each stage.
+    pub stages: BTreeMap<String, usize>,
+    /// Failure reasons and how often.
+    pub failures: BTreeMap<String, usize>,
+    /// The seeds that failed, with their reasons (to rerun one with `studio run`).
+    pub failed_seeds: Vec<(u64, String)>,
+    /// The largest measured contact force (20 ms low-pass, per EE axis) and its ratio to the
+    /// limit in effect; the largest unfiltered component (impacts).
+    pub max_force_n: f64,
+    pub max_force_ratio: f64,
+    pub max_raw_force_n: f64,
+    /// Where the largest force ratio was measured.
+    pub max_force_at: Option<ForceAt>,
+    /// The seeds whose filtered force went past the wrench limit plus the controller's
+    /// tolerance ([`CONTROLLER_TOLERANCE`]), with the ratio.
+    pub over_force_limit: Vec<(u64, f64)>,
+    /// Every trial's outcome, in plan order (not in the JSON report: `--outcomes` writes them
+    /// as JSON Lines, and `studio run` prints one).
+    #[serde(skip_serializing)]
+    pub outcomes: Vec<TrialOutcome>,
+}
+
+/// Where a force was measured: the trial's seed, the node running, the robot time.
+#[derive(Debug, Clone, Serialize)]
+pub struct ForceAt {
+    pub seed: u64,
+    pub node: Option<String>,
+    pub at_secs: f64,
+}
+
+/// A whole evaluation.
+#[derive(Debug, Clone, Serialize)]
+pub struct EvalReport {
+    pub task: String,
+    pub trials_per_variant: usize,
+    pub results: Vec<VariantReport>,
+    pub wall_secs: f64,
+    pub sim_secs: f64,
+    pub trials_per_minute: f64,
+    /// Simulated over wall time during the trials (summed over the trials run at once).
+    pub real_time_factor: f64,
+    /// Trials run at once.
+    pub jobs: usize,
+}
+
+/// Summarises trial outcomes per variant and method.
+pub fn summarise(outcomes: &[TrialOutcome]) -> Vec<VariantReport> {
+    let mut keys: Vec<(Method, String)> = Vec::new();
+    for o in outcomes {
+        let k = (o.method, o.variant.clone());
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    keys.into_iter()
+        .map(|(method, variant)| {
+            let mine: Vec<&TrialOutcome> = outcomes
+                .iter()
+                .filter(|o| o.method == method && o.variant == variant)
+                .collect();
+            let mut stages = BTreeMap::new();
+            let mut failures = BTreeMap::new();
+            for o in &mine {
+                for s in &o.stages {
+                    *stages.entry(s.stage.clone()).or_insert(0) += usize::from(s.reached);
+                }
+                if let Some(f) = &o.failure {
+                    *failures.entry(f.clone()).or_insert(0) += 1;
+                }
+            }
+            VariantReport {
+                variant,
+                method,
+                trials: mine.len(),
+                successes: mine.iter().filter(|o| o.success).count(),
+                stages,
+                failures,
+                failed_seeds: mine
+                    .iter()
+                    .filter_map(|o| o.failure.clone().map(|f| (o.seed, f)))
+                    .collect(),
+                max_force_n: mine.iter().map(|o| o.force.max_force_n).fold(0.0, f64::max),
+                max_force_ratio: mine.iter().map(|o| o.force.max_ratio).fold(0.0, f64::max),
+                max_raw_force_n: mine.iter().map(|o| o.force.raw_peak_n).fold(0.0, f64::max),
+                over_force_limit: mine
+                    .iter()
+                    .filter(|o| o.force.max_ratio > 1.0 + CONTROLLER_TOLERANCE)
+                    .map(|o| (o.seed, o.force.max_ratio))
+                    .collect(),
+                max_force_at: mine
+                    .iter()
+                    .max_by(|a, b| a.force.max_ratio.total_cmp(&b.force.max_ratio))
+                    .map(|o| ForceAt {
+                        seed: o.seed,
+                        node: o.force_node.clone(),
+                        at_secs: o.force.at_secs,
+                    }),
+                outcomes: mine.into_iter().cloned().collect(),
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,279 @@
+//! One trial (`studio run`, and each of `studio eval`'s): a policy run with its method on a
+//! task variant, the start pose and the fixtures perturbed per seed as the task file declares,
+//! judged by the task's success stages on simulator ground truth — read only here, after the
+//! run.
+
+use std::time::Instant;
+
+use lfd::executor::{CorrectionRequest, ExecEvent, Executor, ExecutorConfig, Status};
+use lfd::policy::{PolicyGraph, PrimitiveParams, TransitionEvent};
+use robot_bridge::{ForceRecord, Robot};
+use serde::Serialize;
+
+use super::method::Method;
+use crate::drive::{ForceSample, StepperSource};
+use crate::recording::RecorderOptions;
+use crate::session::Session;
+use crate::tasks::{Task, perturb_fixtures, perturbed_task_cell, shift_fixtures};
+
+/// The longest a trial may run, simulated s.
+pub const MAX_TRIAL_SECS: f64 = 150.0;
+
+/// Whether a policy can run on `task`: taught on it (when it says) and every node's kind one
+/// the executor runs with the parameters it needs.
+pub fn check_policy_for_task(policy: &PolicyGraph, task: &Task) -> anyhow::Result<()> {
+    policy.validate()?;
+    if let Some(t) = &policy.task
+        && *t != task.file.name
+    {
+        anyhow::bail!(
+            "policy: task: the policy was taught on '{t}', not on '{}'",
+            task.file.name
+        );
+    }
+    for (i, n) in policy.nodes.iter().enumerate() {
+        if let PrimitiveParams::FreeSpace { trajectory, .. } = &n.params
+            && trajectory.is_empty()
+        {
+            anyhow::bail!(
+                "policy: nodes[{i}].params.trajectory: a free-space primitive needs its demonstrated trajectory"
+            );
+        }
+    }
+    Ok(())
+}
+
+/// One stage of the success predicate.
+#[derive(Debug, Clone, Serialize)]
+pub struct StageResult {
+    pub stage: String,
+    pub reached: bool,
+    /// The ground-truth value it was judged on (m or rad), for the report.
+    pub value: Option<f64>,
+}
+
+/// What one trial did.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrialOutcome {
+    pub variant: String,
+    pub seed: u64,
+    pub method: Method,
+    pub stages: Vec<StageResult>,
+    /// Every stage reached.
+    pub success: bool,
+    /// Why it failed, in words (None on success).
+    pub failure: Option<String>,
+    pub correction: Option<CorrectionRequest>,
+    /// What the executor reported, in order.
+    pub events: Vec<ExecEvent>,
+    /// The nodes run, in order, with the event each ended with.
+    pub nodes: Vec<(String, Option<TransitionEvent>)>,
+    pub sim_secs: f64,
+    pub wall_secs: f64,
+    pub force: ForceRecord,
+    /// The node that was running when the largest force ratio was measured (and whether in
+    /// its funnel).
+    pub force_node: Option<String>,
+    /// The filtered force at every poll, when `TrialOptions::trace` asked for it (not in the
+    /// JSON: 100 samples a second).
+    #[serde(skip)]
+    pub trace: Vec<ForceSample>,
+    /// The robot's control mode when the trial ended (a safe hold, or stopped).
+    pub final_mode: robot_bridge::ControlMode,
+    /// Which draw of the start perturbation was used (0 unless earlier ones were out of reach).
+    pub start_draw: u64,
+}
+
+/// Trial options.
+#[derive(Debug, Clone)]
+pub struct TrialOptions {
+    /// Perturb the fixtures as the task file declares.
+    pub perturb_fixtures: bool,
+    pub max_secs: f64,
+    /// Record the trial (every tick and cell event) to this MCAP file.
+    pub record: Option<std::path::PathBuf>,
+    /// Move the fixtures by this `[dx, dy, dyaw]` (m, m, rad) instead of the seeded
+    /// perturbation (an out-of-distribution trial).
+    pub fixture_shift: Option<[f64; 3]>,
+    /// Approach expected contacts at this speed instead of the default 2 cm/s, m/s.
+    pub approach_speed_m_s: Option<f64>,
+    /// Keep the filtered force of every poll in the outcome (for a plot).
+    pub trace: bool,
+}
+
+impl Default for TrialOptions {
+    fn default() -> Self {
+        TrialOptions {
+            perturb_fixtures: true,
+            max_secs: MAX_TRIAL_SECS,
+            record: None,
+            fixture_shift: None,
+            approach_speed_m_s: None,
+            trace: false,
+        }
+    }
+}
+
+/// Runs one trial of `policy` with `method` on `variant`, perturbed by `seed`.
+pub fn run_trial(
+    task: &Task,
+    variant: &str,
+    policy: &PolicyGraph,
+    method: Method,
+    seed: u64,
+    opts: TrialOptions,
+) -> anyhow::Result<TrialOutcome> {
+    let wall = Instant::now();
+    let v = task.variant(variant)?;
+    let (mut cell, start_draw) = perturbed_task_cell(task, v, seed)?;
+    if let Some([dx, dy, dyaw]) = opts.fixture_shift {
+        shift_fixtures(task, &mut cell, dx, dy, dyaw)?;
+    } else if opts.perturb_fixtures {
+        perturb_fixtures(task, &mut cell, seed)?;
+    }
+    let mut config = ExecutorConfig::for_profile(cell.profile(), seed);
+    if let Some(v) = opts.approach_speed_m_s {
+        config = config.with_approach_speed(v);
+    }
+    if method == Method::Replay {
+        // The raw demonstration: its own timing, its own frame.
+        config.free_space.gated = false;
+        config.free_space.align = false;
+    }
+    config.node_timeout_secs = config.node_timeout_secs.min(opts.max_secs);
+    let executor = Executor::new(policy.clone(), config);
+    let mut source = StepperSource::new(executor, opts.max_secs);
+    if opts.trace {
+        source = source.with_trace();
+    }
+    let t0 = cell.state().time_secs;
+    let mut session = Session::headless(cell);
+    if let Some(path) = &opts.record {
+        session.start_recording(
+            path,
+            RecorderOptions::with_metadata([
+                ("kind", "execution".to_string()),
+                ("task", task.file.name.clone()),
+                ("variant", v.name.clone()),
+                ("seed", seed.to_string()),
+                ("method", method.name().to_string()),
+            ]),
+        )?;
+    }
+    session.run(Some(&mut source), (opts.max_secs * 1000.0) as u64 + 1000)?;
+    if opts.record.is_some() {
+        // The executor's events (nodes started and ended, funnels, correction requests), in
+        // the recording's log beside the cell's own.
+        for (t, e) in &source.executor_events {
+            let text = serde_json::to_string(e).unwrap_or_default();
+            session.write_log(*t, "executor", text)?;
+        }
+        session.stop_recording()?;
+    }
+    let cell = session.cell();
+    let stages: Vec<StageResult> = v
+        .success
+        .iter()
+        .map(|s| StageResult {
+            stage: s.stage.clone(),
+            reached: s.holds(cell),
+            value: s.value(cell),
+        })
+        .collect();
+    let success = stages.iter().all(|s| s.reached);
+    let correction = match source.stepper.status() {
+        Status::NeedsCorrection(r) => Some(r.clone()),
+        _ => None,
+    };
+    let force = source.force.record();
+    let (nodes, force_node) = nodes_run(&source.executor_events, force.at_secs);
+    let failure = if success {
+        None
+    } else {
+        Some(failure_reason(
+            method,
+            correction.as_ref(),
+            source.problem.as_deref(),
+            &stages,
+        ))
+    };
+    Ok(TrialOutcome {
+        variant: v.name.clone(),
+        seed,
+        method,
+        stages,
+        success,
+        failure,
+        correction,
+        nodes,
+        events: source
+            .executor_events
+            .iter()
+            .map(|(_, e)| e.clone())
+            .collect(),
+        sim_secs: cell.state().time_secs - t0,
+        wall_secs: wall.elapsed().as_secs_f64(),
+        force,
+        force_node,
+        trace: source.trace.take().unwrap_or_default(),
+        final_mode: cell.state().mode,
+        start_draw,
+    })
+}
+
+/// The nodes run, in order, with the event each ended with; and the node (or its funnel) that
+/// was running at robot time `at_secs`.
+fn nodes_run(
+    events: &[(f64, ExecEvent)],
+    at_secs: f64,
+) -> (Vec<(String, Option<TransitionEvent>)>, Option<String>) {
+    let mut at = None;
+    let mut nodes: Vec<(String, Option<TransitionEvent>)> = Vec::new();
+    for (t, e) in events {
+        if *t <= at_secs {
+            match e {
+                ExecEvent::NodeStarted { node, .. } => at = Some(node.clone()),
+                ExecEvent::FunnelStarted { node, .. } => at = Some(format!("{node} funnel")),
+                _ => {}
+            }
+        }
+        match e {
+            ExecEvent::NodeStarted { node, .. } => nodes.push((node.clone(), None)),
+            ExecEvent::NodeEnded { node, event, .. } => {
+                if let Some(last) = nodes.iter_mut().rev().find(|(n, _)| n == node) {
+                    last.1 = Some(*event);
+                }
+            }
+            _ => {}
+        }
+    }
+    (nodes, at)
+}
+
+/// Why a trial failed, in words.
+fn failure_reason(
+    method: Method,
+    correction: Option<&CorrectionRequest>,
+    problem: Option<&str>,
+    stages: &[StageResult],
+) -> String {
+    match (correction, method) {
+        (Some(r), Method::Ec) => format!(
+            "{} expected {:?}, observed {}",
+            r.node, r.expected, r.observed
+        ),
+        // A baseline has no EC logic to correct: say what its replay did.
+        (Some(r), _) => format!("the {} replay ended with {}", method.name(), r.observed),
+        (None, _) => match problem {
+            Some(p) => p.to_string(),
+            None => {
+                let missing = stages
+                    .iter()
+                    .find(|s| !s.reached)
+                    .map(|s| s.stage.clone())
+                    .unwrap_or_default();
+                format!("the policy ended without reaching '{missing}'")
+            }
+        },
+    }
+}

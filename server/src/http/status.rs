@@ -1,0 +1,60 @@
+//! The status page of the live cell and `/api/status`: pose, wrench, gripper, mode, the loop's
+//! deadline accounting and the recording in progress.
+
+use axum::Json;
+use axum::extract::State;
+use axum::response::Html;
+use serde::Serialize;
+
+use super::AppState;
+use crate::session::LoopStatus;
+
+pub(super) async fn index() -> Html<&'static str> {
+    Html(include_str!("../../../web/index.html"))
+}
+
+/// The live cell, as `/api/status` reports it.
+#[derive(Debug, Serialize)]
+pub struct Status {
+    pub scene: String,
+    pub time_secs: f64,
+    pub mode: Option<robot_bridge::ControlMode>,
+    pub stop: Option<robot_bridge::StopReason>,
+    pub stop_text: Option<String>,
+    /// TCP position, base frame, m.
+    pub ee_position_m: [f64; 3],
+    /// TCP orientation as a quaternion [x y z w].
+    pub ee_orientation_xyzw: [f64; 4],
+    pub wrench_ee: [f64; 6],
+    pub gripper: Option<robot_bridge::GripperReading>,
+    pub q: [f64; 7],
+    #[serde(rename = "loop")]
+    pub loop_status: LoopStatus,
+    pub recording: Option<String>,
+}
+
+pub(super) async fn status(State(s): State<AppState>) -> Json<Status> {
+    let latest = s.cell.latest();
+    let st = latest.map(|x| x.state);
+    let (p, q) = st
+        .map(|x| {
+            let t = x.base_from_ee.translation.vector;
+            let r = x.base_from_ee.rotation.quaternion();
+            ([t.x, t.y, t.z], [r.i, r.j, r.k, r.w])
+        })
+        .unwrap_or(([0.0; 3], [0.0, 0.0, 0.0, 1.0]));
+    Json(Status {
+        scene: s.cell.scene().display().to_string(),
+        time_secs: st.map_or(0.0, |x| x.time_secs),
+        mode: st.map(|x| x.mode),
+        stop: st.and_then(|x| x.stop),
+        stop_text: st.and_then(|x| x.stop).map(|r| r.to_string()),
+        ee_position_m: p,
+        ee_orientation_xyzw: q,
+        wrench_ee: st.map_or([0.0; 6], |x| x.wrench_ee),
+        gripper: st.map(|x| x.gripper),
+        q: st.map_or([0.0; 7], |x| x.q),
+        loop_status: s.cell.loop_status(),
+        recording: s.cell.recording_path().map(|p| p.display().to_string()),
+    })
+}

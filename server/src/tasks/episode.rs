@@ -1,0 +1,147 @@
+//! A task variant's cell staged for an episode: its scene, profile and initial conditions, the
+//! start pose rotated and the fixtures moved as the task file declares, drawn from the seed.
+
+use robot_bridge::{CellConfig, SimCell};
+
+use super::file::{Task, Variant};
+use crate::session::Session;
+
+/// Ticks the fingers get to settle on a part put in the hand before the episode starts.
+const GRASP_SETTLE_TICKS: u64 = 300;
+
+/// The start pose of a task perturbed as its file declares: rotated by U(−r, r) about each of
+/// the base axes (about the TCP), r = `initial.start_rotation_deg`, drawn from `seed`.
+pub fn perturbed_start(task: &Task, seed: u64) -> Option<nalgebra::Isometry3<f64>> {
+    use rand::{Rng, SeedableRng};
+    let start = task.file.initial.start_pose?.isometry();
+    let r = task.file.initial.start_rotation_deg.to_radians();
+    if r == 0.0 {
+        return Some(start);
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut axis = || rng.random_range(-r..=r);
+    let (rx, ry, rz) = (axis(), axis(), axis());
+    let delta = nalgebra::UnitQuaternion::from_euler_angles(rx, ry, rz);
+    Some(nalgebra::Isometry3::from_parts(
+        start.translation,
+        delta * start.rotation,
+    ))
+}
+
+/// Moves the task's fixtures by the perturbation drawn from `seed` (see `FixtureOffset`).
+/// Returns the shift applied (a rigid transform in the base frame).
+pub fn perturb_fixtures(
+    task: &Task,
+    cell: &mut SimCell,
+    seed: u64,
+) -> anyhow::Result<nalgebra::Isometry3<f64>> {
+    use rand::{Rng, SeedableRng};
+    let Some(f) = &task.file.initial.fixture_offset else {
+        return Ok(nalgebra::Isometry3::identity());
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_f1c7);
+    let xy = f.xy_m;
+    let yaw = f.yaw_deg.to_radians();
+    let (dx, dy) = if xy > 0.0 {
+        (rng.random_range(-xy..=xy), rng.random_range(-xy..=xy))
+    } else {
+        (0.0, 0.0)
+    };
+    let dyaw = if yaw > 0.0 {
+        rng.random_range(-yaw..=yaw)
+    } else {
+        0.0
+    };
+    shift_fixtures(task, cell, dx, dy, dyaw)
+}
+
+/// Moves the task's fixture bodies together by `dx`, `dy` (m, base frame) and `dyaw` (rad,
+/// about the first body). Returns the shift applied.
+pub fn shift_fixtures(
+    task: &Task,
+    cell: &mut SimCell,
+    dx: f64,
+    dy: f64,
+    dyaw: f64,
+) -> anyhow::Result<nalgebra::Isometry3<f64>> {
+    let Some(f) = &task.file.initial.fixture_offset else {
+        anyhow::bail!(
+            "task '{}' declares no fixture bodies (initial.fixture_offset)",
+            task.file.name
+        );
+    };
+    let pivot = cell
+        .ground_truth_body_pose(&f.bodies[0])
+        .ok_or_else(|| anyhow::anyhow!("no fixture body '{}'", f.bodies[0]))?
+        .translation
+        .vector;
+    let shift = nalgebra::Translation3::new(pivot.x + dx, pivot.y + dy, pivot.z)
+        * nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, dyaw)
+        * nalgebra::Translation3::from(-pivot);
+    for b in &f.bodies {
+        let pose = cell
+            .ground_truth_body_pose(b)
+            .ok_or_else(|| anyhow::anyhow!("no fixture body '{b}'"))?;
+        cell.set_fixture_pose(b, &(shift * pose))?;
+    }
+    Ok(shift)
+}
+
+/// How many times an episode's start perturbation is drawn before giving up: a draw the arm
+/// cannot reach is drawn again (for every method alike, so the start distribution is the
+/// task's restricted to what the arm reaches).
+pub const START_DRAWS: u64 = 5;
+
+/// The cell of a task variant at the start pose perturbed by `seed` (redrawn, with seeds
+/// derived from it, while the arm cannot reach the draw). Returns the cell and the draw used.
+pub fn perturbed_task_cell(
+    task: &Task,
+    variant: &Variant,
+    seed: u64,
+) -> anyhow::Result<(SimCell, u64)> {
+    let mut last = None;
+    for draw in 0..START_DRAWS {
+        let s = seed.wrapping_add(draw.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        match task_cell_at(task, variant, perturbed_start(task, s)) {
+            Ok(cell) => return Ok((cell, draw)),
+            Err(e) => last = Some(e),
+        }
+    }
+    Err(last.unwrap_or_else(|| anyhow::anyhow!("no start pose drawn"))).map_err(|e| {
+        e.context(format!(
+            "seed {seed}: no reachable start in {START_DRAWS} draws"
+        ))
+    })
+}
+
+/// The cell a task variant starts in: its scene, profile and initial conditions (unperturbed).
+pub fn task_cell(task: &Task, variant: &Variant) -> anyhow::Result<SimCell> {
+    task_cell_at(task, variant, None)
+}
+
+/// The cell of a task variant with the hand placed at `start` (the task's start pose when
+/// `None`) before the part is put in it.
+pub fn task_cell_at(
+    task: &Task,
+    variant: &Variant,
+    start: Option<nalgebra::Isometry3<f64>>,
+) -> anyhow::Result<SimCell> {
+    let mut cfg = CellConfig::new(task.scene(variant));
+    cfg.profile = task.file.profile.clone();
+    cfg.initial_gripper_g = task.file.initial.gripper_g;
+    if let Some(q) = task.file.initial.q {
+        cfg.initial_q = q;
+    }
+    let mut cell = SimCell::new(cfg)?;
+    if let Some(p) = start.or(task.file.initial.start_pose.map(|p| p.isometry())) {
+        cell.place_ee(&p)?;
+    }
+    if let Some(g) = &task.file.initial.grasped {
+        cell.grasp_at_start(&g.body, &g.tcp_from_body.isometry(), g.width_m)?;
+        // Let the fingers settle on the part before anything is recorded.
+        let mut session = Session::headless(cell);
+        session.run(None, GRASP_SETTLE_TICKS)?;
+        cell = session.into_cell();
+    }
+    Ok(cell)
+}

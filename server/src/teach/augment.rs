@@ -1,0 +1,102 @@
+//! `studio teach`: one demonstration in, an augmented EC policy out. Demonstrates (the task's
+//! scripted person) when no recording is given, segments, builds the un-augmented policy and
+//! lets the robot augment it in the demonstration's cell (probing, trying transitions).
+
+use std::path::{Path, PathBuf};
+
+use lfd::policy::{AugmentConfig, Augmenter, PolicyGraph, PrimitiveKind, TransitionEvent};
+use lfd::{Demonstration, SegmentationParams};
+use robot_bridge::Robot;
+use serde::Serialize;
+
+use super::demonstrate::record_demo;
+use crate::drive::StepperSource;
+use crate::recording::read_recording;
+use crate::session::Session;
+use crate::tasks::{Task, task_cell};
+
+/// The longest augmentation may run, simulated s.
+pub const MAX_AUGMENT_SECS: f64 = 300.0;
+
+/// What teaching produced.
+#[derive(Debug, Clone, Serialize)]
+pub struct TeachReport {
+    pub task: String,
+    pub variant: String,
+    pub demonstration: PathBuf,
+    pub segments: usize,
+    /// The policy before augmentation (kinds by the 30° rule, events from segmentation).
+    pub initial: PolicyGraph,
+    /// The augmented policy.
+    pub policy: PolicyGraph,
+    /// The augmented policy's primitive kinds and expected events, in order.
+    pub kinds: Vec<PrimitiveKind>,
+    pub events: Vec<TransitionEvent>,
+    /// Simulated time augmentation took, s.
+    pub augmentation_secs: f64,
+}
+
+/// Reads a recorded demonstration.
+pub fn load_demonstration(path: &Path) -> anyhow::Result<Demonstration> {
+    let readout = read_recording(path)?;
+    if let Some(t) = &readout.truncated {
+        tracing::warn!("{}: read in part: {t}", path.display());
+    }
+    if readout.demonstration.is_empty() {
+        anyhow::bail!("{}: the recording has no poses", path.display());
+    }
+    Ok(readout.demonstration)
+}
+
+/// Teaches `task` from the demonstration at `demo` (recorded on `variant`), or from a new
+/// scripted demonstration on `variant` with tremor `seed` written into `work_dir`.
+pub fn teach(
+    task: &Task,
+    variant: &str,
+    demo: Option<&Path>,
+    seed: u64,
+    work_dir: &Path,
+) -> anyhow::Result<TeachReport> {
+    let v = task.variant(variant)?;
+    let path = match demo {
+        Some(p) => p.to_path_buf(),
+        None => {
+            std::fs::create_dir_all(work_dir)?;
+            let out = work_dir.join(format!("demo_{}_{}_{seed}.mcap", task.file.name, v.name));
+            let summary = record_demo(task, &v.name, seed, &out)?;
+            if let Some(p) = summary.problem.or(summary.stop) {
+                anyhow::bail!("the demonstration went wrong: {p}");
+            }
+            out
+        }
+    };
+    let demonstration = load_demonstration(&path)?;
+    let seg = lfd::segment(&demonstration, &SegmentationParams::default());
+    let initial = lfd::policy::initial_policy(&demonstration, &seg, Some(&task.file.name))
+        .ok_or_else(|| anyhow::anyhow!("the demonstration has no segments"))?;
+    let cell = task_cell(task, v)?;
+    let config = AugmentConfig::for_profile(cell.profile());
+    let augmenter = Augmenter::new(config, &demonstration, initial.clone());
+    let mut source = StepperSource::new(augmenter, MAX_AUGMENT_SECS);
+    let t0 = cell.state().time_secs;
+    let mut session = Session::headless(cell);
+    session.run(Some(&mut source), (MAX_AUGMENT_SECS * 1000.0) as u64 + 1000)?;
+    if let Some(p) = &source.problem {
+        anyhow::bail!("augmentation stopped: {p}");
+    }
+    if let Some(p) = source.stepper.problem() {
+        anyhow::bail!("augmentation stopped: {p}");
+    }
+    let policy = source.stepper.result()?;
+    Ok(TeachReport {
+        task: task.file.name.clone(),
+        variant: v.name.clone(),
+        demonstration: path,
+        segments: seg.segments.len(),
+        kinds: policy.nodes.iter().map(|n| n.kind).collect(),
+        events: policy.nodes.iter().map(|n| n.expected_event).collect(),
+        initial,
+        policy,
+        augmentation_secs: session.cell().state().time_secs - t0,
+    })
+}

@@ -1,0 +1,78 @@
+//! A task's scripted demonstration, recorded like a person's (`studio demo`, and the first
+//! step of `studio teach` when no recording is given).
+
+use std::path::Path;
+
+use robot_bridge::Robot;
+use serde::Serialize;
+
+use crate::drive::Demonstrator;
+use crate::recording::RecorderOptions;
+use crate::session::Session;
+use crate::tasks::{Task, task_cell};
+
+/// The longest a demonstration may run, s.
+pub const MAX_DEMO_SECS: f64 = 120.0;
+
+/// What a recorded demonstration did.
+#[derive(Debug, Clone, Serialize)]
+pub struct DemoSummary {
+    pub task: String,
+    pub variant: String,
+    pub seed: u64,
+    pub ticks: u64,
+    pub duration_secs: f64,
+    /// Success stages reached (ground truth), in order.
+    pub stages: Vec<(String, bool)>,
+    /// What went wrong in the program, if anything (a contact never found…).
+    pub problem: Option<String>,
+    /// A supervisor stop during the demonstration, if any.
+    pub stop: Option<String>,
+}
+
+/// Runs the task's scripted demonstration on `variant` with tremor from `seed`, recording it
+/// to `out` (MCAP).
+pub fn record_demo(
+    task: &Task,
+    variant: &str,
+    seed: u64,
+    out: &Path,
+) -> anyhow::Result<DemoSummary> {
+    let v = task.variant(variant)?;
+    let cell = task_cell(task, v)?;
+    let mut demo = Demonstrator::new(
+        task.file.demo.steps.clone(),
+        cell.config().hand.stiffness_n_per_m,
+        task.file.demo.jitter_m,
+        seed,
+    );
+    let mut session = Session::headless(cell);
+    session.start_recording(
+        out,
+        RecorderOptions::with_metadata([
+            ("kind", "demonstration".to_string()),
+            ("task", task.file.name.clone()),
+            ("variant", v.name.clone()),
+            ("seed", seed.to_string()),
+            ("scene", task.scene(v).display().to_string()),
+            ("profile", task.file.profile.clone()),
+        ]),
+    )?;
+    let report = session.run(Some(&mut demo), (MAX_DEMO_SECS * 1000.0) as u64)?;
+    session.stop_recording()?;
+    let cell = session.cell();
+    Ok(DemoSummary {
+        task: task.file.name.clone(),
+        variant: v.name.clone(),
+        seed,
+        ticks: report.ticks,
+        duration_secs: report.ticks as f64 * 1e-3,
+        stages: v
+            .success
+            .iter()
+            .map(|s| (s.stage.clone(), s.holds(cell)))
+            .collect(),
+        problem: demo.problem.clone(),
+        stop: cell.state().stop.map(|r| r.to_string()),
+    })
+}
