@@ -24,6 +24,7 @@ fn sample() -> PolicyGraph {
         version: 3,
         parent_version: Some(2),
         task: Some("insertion_puzzle".into()),
+        taught_from: None,
         start: "approach".into(),
         nodes: vec![
             node(
@@ -114,7 +115,8 @@ fn demonstrated_trajectories_round_trip_to_the_last_bit() {
         x = (x * 3.987_654_321 + 0.1).fract();
         let q = nalgebra::UnitQuaternion::from_euler_angles(x, 1.0 - x, x * x);
         let pose = nalgebra::Isometry3::from_parts(
-            nalgebra::Translation3::new(x, x / 3.0, (x * 7.0).sin()),
+            // Anywhere in the arm's reach, with every bit of the mantissa used.
+            nalgebra::Translation3::new(x, x / 3.0, 0.3 + 0.2 * (x * 7.0).sin()),
             q,
         );
         traj.push(TrajectoryPoint::new(k as f64 * 0.01, &pose, x).with_force([x, -x, x / 7.0]));
@@ -159,6 +161,14 @@ fn malformed_graphs_are_rejected_with_the_path_to_the_field() {
     assert!(e.contains("schema_version") && e.contains("99"), "{e}");
     let e = reject(|v| v["nodes"][1]["id"] = "approach".into());
     assert!(e.contains("nodes[1].id") && e.contains("twice"), "{e}");
+    let e = reject(|v| {
+        v["nodes"][0]["params"]["trajectory"][0]["position_m"] =
+            serde_json::json!([1e300, 0.0, 0.3])
+    });
+    assert!(
+        e.contains("nodes[0].params.trajectory[0].position_m") && e.contains("reach"),
+        "{e}"
+    );
     let e = PolicyGraph::from_json("{ not json")
         .expect_err("syntax")
         .to_string();

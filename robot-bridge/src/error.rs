@@ -18,10 +18,10 @@ pub enum Error {
         kind: &'static str,
         name: String,
     },
-    /// A parameter profile name that is not known.
-    #[error("unknown parameter profile '{name}'; known profiles: {known}")]
-    UnknownProfile { name: String, known: String },
-    /// A controller or supervisor parameter is out of its valid range.
+    /// A gain, threshold or profile of the paper's tables that is out of range or unknown.
+    #[error(transparent)]
+    Params(#[from] ec_params::Error),
+    /// A supervisor or cell parameter is out of its valid range.
     #[error("parameter {name} = {value}: {reason}")]
     InvalidParameter {
         name: String,
@@ -44,22 +44,3 @@ pub enum Error {
 
 /// Result with this crate's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
-
-impl From<ec_params::Error> for Error {
-    fn from(e: ec_params::Error) -> Self {
-        match e {
-            ec_params::Error::InvalidParameter {
-                name,
-                value,
-                reason,
-            } => Error::InvalidParameter {
-                name,
-                value,
-                reason,
-            },
-            ec_params::Error::UnknownProfile { name, known } => {
-                Error::UnknownProfile { name, known }
-            }
-        }
-    }
-}

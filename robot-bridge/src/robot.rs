@@ -109,10 +109,31 @@ impl Setpoint {
                 reason: "pose must be finite with a unit quaternion".into(),
             });
         }
+        check_reach("base_from_goal", &self.base_from_goal)?;
         self.gains.validate().map_err(|e| Error::InvalidCommand {
             field: "gains",
             reason: e.to_string(),
         })
+    }
+}
+
+/// Refuses a pose outside the reach box (`ec_params::REACH_MIN_M`..`REACH_MAX_M`), naming the
+/// field and the axis.
+fn check_reach(field: &'static str, pose: &Isometry3<f64>) -> Result<()> {
+    let t = pose.translation.vector;
+    let p = [t.x, t.y, t.z];
+    match ec_params::outside_reach(&p) {
+        None => Ok(()),
+        Some(i) => Err(Error::InvalidCommand {
+            field,
+            reason: format!(
+                "{} = {} m is outside the arm's reach [{}, {}] m",
+                ["x", "y", "z"][i],
+                p[i],
+                ec_params::REACH_MIN_M[i],
+                ec_params::REACH_MAX_M[i]
+            ),
+        }),
     }
 }
 
@@ -145,6 +166,7 @@ impl Command {
                     reason: "pose must be finite with a unit quaternion".into(),
                 })
             }
+            Command::Guide { base_from_hand } => check_reach("base_from_hand", base_from_hand),
             Command::Gripper { g } if !(0.0..=1.0).contains(g) => Err(Error::InvalidCommand {
                 field: "g",
                 reason: format!("{g} is outside [0, 1]"),

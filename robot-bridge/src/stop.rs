@@ -2,6 +2,7 @@
 //! instability, workspace, joint limit, joint speed, watchdog) carries the numbers that explain
 //! it, in words for people through `Display`.
 
+use ec_params::AXES;
 use serde::{Deserialize, Serialize};
 
 /// Why the robot stopped. Every variant carries the numbers that explain it.
@@ -51,7 +52,6 @@ pub enum NonFiniteSource {
 
 impl std::fmt::Display for StopReason {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        const AXES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
         match self {
             StopReason::EStop => write!(f, "emergency stop requested"),
             StopReason::WrenchOverLimit { axis, value, limit } => write!(

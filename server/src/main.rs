@@ -7,7 +7,8 @@ use studio_server::cli::{Cli, run};
 fn main() -> anyhow::Result<()> {
     tracing_subscriber::fmt()
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| "info,mujoco=warn".into()),
         )
         .with_writer(std::io::stderr)
         .init();

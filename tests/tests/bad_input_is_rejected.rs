@@ -127,6 +127,36 @@ fn nan_or_negative_gains_name_the_parameter_and_change_nothing() {
         })
         .is_err()
     );
+    // A goal kilometres away, and a damping no controller should be asked for.
+    let far = Isometry3::from_parts(
+        Translation3::new(1e300, 0.0, 0.4),
+        UnitQuaternion::identity(),
+    );
+    let e = c
+        .command(&Command::Setpoint(Setpoint {
+            base_from_goal: far,
+            gains: Gains::TABLE_I,
+        }))
+        .expect_err("out of reach")
+        .to_string();
+    assert!(e.contains("base_from_goal") && e.contains("reach"), "{e}");
+    let e = c
+        .command(&Command::Guide {
+            base_from_hand: far,
+        })
+        .expect_err("out of reach")
+        .to_string();
+    assert!(e.contains("base_from_hand") && e.contains("x = "), "{e}");
+    let mut g = Gains::TABLE_I;
+    g.damping[0] = 1e12;
+    let e = c
+        .command(&Command::Setpoint(Setpoint {
+            base_from_goal: pose,
+            gains: g,
+        }))
+        .expect_err("damping 1e12")
+        .to_string();
+    assert!(e.contains("damping.x"), "{e}");
     let e = c
         .command(&Command::Gripper { g: 1.5 })
         .expect_err("out of range")

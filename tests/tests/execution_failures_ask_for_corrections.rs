@@ -67,6 +67,36 @@ fn a_missed_insertion_and_a_lost_grasp_each_ask_for_a_correction_from_a_safe_hol
         logged.len()
     );
 
+    // A request after the part is through is a failure all the same: the last node made to
+    // expect the gripper to open, which the policy never does.
+    let mut wants_release = policy.clone();
+    if let Some(last) = wants_release.nodes.last_mut() {
+        last.expected_event = TransitionEvent::GripperOpen;
+    }
+    let o = run_trial(
+        &puzzle,
+        "orange",
+        &wants_release,
+        Method::Ec,
+        2,
+        TrialOptions::default(),
+    )
+    .expect("runs");
+    assert!(
+        o.stages.iter().all(|s| s.reached),
+        "the part went through: {:?}",
+        o.stages
+    );
+    let r = o.correction.as_ref().expect("a correction request");
+    assert_eq!(r.expected, TransitionEvent::GripperOpen);
+    assert!(!o.success, "a trial that asked for a correction succeeded");
+    assert_eq!(
+        o.failure.as_deref(),
+        Some(format!("{} expected GripperOpen, observed MakingContact", r.node).as_str()),
+        "{:?}",
+        o.failure
+    );
+
     // The drawer 10 cm further away: the grasp of the handle closes on nothing.
     let drawer = task("drawer");
     let policy = taught(&drawer);

@@ -1,5 +1,5 @@
 //! The paper's central claim in simulation, reduced for CI (the full Table II, 20 trials per
-//! variant, is `studio eval`; its figures are in the notes): one scripted demonstration on the
+//! variant, is `studio eval`): one scripted demonstration on the
 //! orange puzzle, segmented and augmented by the robot in the cell, becomes the paper's seven
 //! primitives with the right transitions, and the policy completes orange, green and blue from
 //! perturbed start poses, where trajectory transfer completes orange only; the drawer policy

@@ -40,12 +40,28 @@ impl Gains {
         ..Gains::TABLE_I
     };
 
-    /// Checks every entry: finite, stiffness/damping ≥ 0, limits > 0. Names the first bad one.
+    /// The largest gains and limits a setpoint may ask for: five times Table I's stiffness,
+    /// twenty times its damping, the Panda's Cartesian speed limits (1.7 m/s, 2.5 rad/s) and
+    /// twenty times its wrench limit. Beyond them a setpoint is a mistake, not a choice.
+    pub const MAX: Gains = Gains {
+        stiffness: [5000.0, 5000.0, 5000.0, 1000.0, 1000.0, 1000.0],
+        damping: [200.0, 200.0, 200.0, 100.0, 100.0, 100.0],
+        twist_limit: [1.7, 1.7, 1.7, 2.5, 2.5, 2.5],
+        wrench_limit: [100.0, 100.0, 100.0, 40.0, 40.0, 40.0],
+    };
+
+    /// Checks every entry: finite, stiffness/damping ≥ 0, limits > 0, none above
+    /// [`Gains::MAX`]. Names the first bad one.
     pub fn validate(&self) -> Result<()> {
+        let m = &Gains::MAX;
         check6("stiffness", &self.stiffness, false)?;
+        check_max("stiffness", &self.stiffness, &m.stiffness)?;
         check6("damping", &self.damping, false)?;
+        check_max("damping", &self.damping, &m.damping)?;
         check6("twist_limit", &self.twist_limit, true)?;
+        check_max("twist_limit", &self.twist_limit, &m.twist_limit)?;
         check6("wrench_limit", &self.wrench_limit, true)?;
+        check_max("wrench_limit", &self.wrench_limit, &m.wrench_limit)?;
         Ok(())
     }
 }
@@ -79,6 +95,20 @@ pub(crate) fn check6(name: &str, v: &[f64; 6], strictly_positive: bool) -> Resul
     Ok(())
 }
 
+/// Checks a six-vector against its largest sane values.
+fn check_max(name: &str, v: &[f64; 6], max: &[f64; 6]) -> Result<()> {
+    for i in 0..6 {
+        if v[i] > max[i] {
+            return Err(Error::InvalidParameter {
+                name: format!("{name}.{}", AXES[i]),
+                value: v[i].to_string(),
+                reason: "is above the largest sane value (Gains::MAX)",
+            });
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -104,6 +134,15 @@ mod tests {
                 .to_string()
                 .contains("wrench_limit.z")
         );
+    }
+
+    #[test]
+    fn a_damping_of_1e12_is_refused_naming_the_axis() {
+        let mut g = Gains::TABLE_I;
+        g.damping[1] = 1e12;
+        let e = g.validate().unwrap_err().to_string();
+        assert!(e.contains("damping.y") && e.contains("largest sane"), "{e}");
+        assert!(Gains::MAX.validate().is_ok());
     }
 
     #[test]

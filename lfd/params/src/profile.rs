@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::gains::{AXES, Gains, check6};
+use crate::thresholds::Thresholds;
 
 /// A named parameter profile: default gains, the translation primitive's stiffness and the
 /// safety supervisor's hard wrench limit.
@@ -18,27 +19,43 @@ pub struct Profile {
     /// Hard wrench limit of the safety supervisor, N and N·m, EE frame: above `F_m`, like
     /// Franka's collision reflexes.
     pub hard_wrench_limit: [f64; 6],
+    /// When the primitives' events fire (`MCE^p`, `MCE^t/r`, `BCE`, the spiral's radius).
+    pub thresholds: Thresholds,
 }
 
-const fn with_wrench_limit(name: &'static str, f: f64, hard_f: f64) -> Profile {
+/// The supervisor's hard torque limit in every profile, N·m (not the paper's: a collision
+/// reflex above Table I's 2 N·m).
+const HARD_TORQUE_LIMIT_NM: f64 = 10.0;
+
+/// Table I with a column of Table V: the force part of the wrench limit `F_m`, `MCE^p` and
+/// `BCE`; and the supervisor's hard limit above that `F_m`.
+const fn column(
+    name: &'static str,
+    f_m: f64,
+    plane_mce_n: f64,
+    bce_m: f64,
+    hard_f: f64,
+) -> Profile {
     let mut gains = Gains::TABLE_I;
-    gains.wrench_limit = [f, f, f, 2.0, 2.0, 2.0];
+    let t = Gains::TABLE_I.wrench_limit[3];
+    gains.wrench_limit = [f_m, f_m, f_m, t, t, t];
+    let hard_t = HARD_TORQUE_LIMIT_NM;
     Profile {
         name,
         gains,
         translation_stiffness: Gains::TABLE_I_TRANSLATION.stiffness,
-        hard_wrench_limit: [hard_f, hard_f, hard_f, 10.0, 10.0, 10.0],
+        hard_wrench_limit: [hard_f, hard_f, hard_f, hard_t, hard_t, hard_t],
+        thresholds: Thresholds::table_v(plane_mce_n, bce_m),
     }
 }
 
-/// The paper's profiles: Table I (`default`) and the Table V columns, with the force part of
-/// the wrench limit `F_m` that Table V changes.
+/// The paper's profiles: Table I (`default`) and the Table V columns.
 pub const PROFILES: [Profile; 5] = [
-    with_wrench_limit("default", 5.0, 40.0),
-    with_wrench_limit("door_locks", 5.0, 40.0),
-    with_wrench_limit("coffee_machine", 5.0, 40.0),
-    with_wrench_limit("latches", 10.0, 50.0),
-    with_wrench_limit("drawers", 25.0, 70.0),
+    column("default", 5.0, 5.0, 0.008, 40.0),
+    column("door_locks", 5.0, 5.0, 0.007, 40.0),
+    column("coffee_machine", 5.0, 8.0, 0.008, 40.0),
+    column("latches", 10.0, 5.0, 0.015, 50.0),
+    column("drawers", 25.0, 5.0, 0.02, 70.0),
 ];
 
 /// Looks a profile up by name; the error lists the known names.
@@ -57,9 +74,11 @@ pub fn profile(name: &str) -> Result<&'static Profile> {
 }
 
 impl Profile {
-    /// Checks the gains and that the hard limit lies above `F_m` on every axis.
+    /// Checks the gains, the thresholds, and that the hard limit lies above `F_m` on every
+    /// axis.
     pub fn validate(&self) -> Result<()> {
         self.gains.validate()?;
+        self.thresholds.validate()?;
         check6("translation_stiffness", &self.translation_stiffness, false)?;
         check6("hard_wrench_limit", &self.hard_wrench_limit, true)?;
         for i in 0..6 {
@@ -98,6 +117,26 @@ mod tests {
             profile("drawers").map(|p| p.gains.wrench_limit[0]).ok(),
             Some(25.0)
         );
+    }
+
+    #[test]
+    fn the_profiles_carry_table_v() {
+        let t = |name: &str| profile(name).expect("a built-in profile").thresholds;
+        assert_eq!(t("default"), Thresholds::TABLE_I);
+        assert_eq!(
+            (t("door_locks").plane_mce_n, t("door_locks").bce_m),
+            (5.0, 0.007)
+        );
+        assert_eq!(
+            (t("coffee_machine").plane_mce_n, t("coffee_machine").bce_m),
+            (8.0, 0.008)
+        );
+        assert_eq!((t("latches").plane_mce_n, t("latches").bce_m), (5.0, 0.015));
+        assert_eq!((t("drawers").plane_mce_n, t("drawers").bce_m), (5.0, 0.02));
+        for p in &PROFILES {
+            assert_eq!(p.thresholds.mce_attempts, 30, "{}", p.name);
+            assert_eq!(p.thresholds.spiral_radius_m, 0.03, "{}", p.name);
+        }
     }
 
     #[test]

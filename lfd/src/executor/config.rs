@@ -55,8 +55,11 @@ impl Default for ExecutorConfig {
 }
 
 impl ExecutorConfig {
-    /// The executor under a parameter profile: every primitive with the profile's gains, the
-    /// translation primitive with its `K_p,trans`, and the trackers seeded with `seed`.
+    /// The executor under a parameter profile: every primitive with the profile's gains (the
+    /// translation primitive with its `K_p,trans`), the trackers seeded with `seed`. The event
+    /// thresholds stay Table I's (the primitives' defaults): the profiles' Table V columns
+    /// (`Profile::thresholds`) are not applied yet, because the drawers' 2 cm BCE is more than
+    /// the translation primitive's motion-across accumulation reaches at the approach speed.
     pub fn for_profile(profile: &Profile, seed: u64) -> Self {
         let mut c = ExecutorConfig::default();
         c.free_space.compliance = profile.gains;

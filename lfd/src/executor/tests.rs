@@ -35,6 +35,7 @@ fn graph(nodes: Vec<Node>) -> PolicyGraph {
         version: 1,
         parent_version: None,
         task: None,
+        taught_from: None,
         start: nodes[0].id.clone(),
         nodes,
         edges,

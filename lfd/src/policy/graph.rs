@@ -197,10 +197,28 @@ pub struct PolicyGraph {
     pub parent_version: Option<u64>,
     /// Task the policy was taught on, if known.
     pub task: Option<String>,
+    /// The demonstration it was taught from, as its recording says, when known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub taught_from: Option<TaughtFrom>,
     /// Id of the first node.
     pub start: String,
     pub nodes: Vec<Node>,
     pub edges: Vec<Edge>,
+}
+
+/// Where a policy's demonstration came from, as its recording's metadata says: for an
+/// evaluation report, which demonstration a policy was taught from.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TaughtFrom {
+    /// The recording's file name.
+    pub recording: String,
+    /// The variant it was demonstrated on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub variant: Option<String>,
+    /// The scripted demonstration's seed, for a scripted one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
 }
 
 /// A graph that does not load, with the path to the offending field.
@@ -231,6 +249,18 @@ fn check_trajectory(node: usize, t: &[TrajectoryPoint]) -> Result<(), GraphError
             .all(|x| x.is_finite());
         if !finite {
             return Err(gerr(path, "must be finite"));
+        }
+        if let Some(i) = ec_params::outside_reach(&p.position_m) {
+            return Err(gerr(
+                format!("{path}.position_m"),
+                format!(
+                    "{} = {} m is outside the arm's reach [{}, {}] m",
+                    ["x", "y", "z"][i],
+                    p.position_m[i],
+                    ec_params::REACH_MIN_M[i],
+                    ec_params::REACH_MAX_M[i]
+                ),
+            ));
         }
         if p.time_secs < last {
             return Err(gerr(

@@ -168,6 +168,7 @@ pub fn initial_policy(
         version: 1,
         parent_version: None,
         task: task.map(str::to_string),
+        taught_from: None,
         start: nodes[0].id.clone(),
         nodes,
         edges,

@@ -8,7 +8,7 @@ mod initial;
 pub use augmentation::{AugmentConfig, Augmenter};
 pub use graph::{
     Edge, Evidence, GraphError, Node, PolicyGraph, PrimitiveKind, PrimitiveParams, SCHEMA_VERSION,
-    SourceSegment, TrajectoryPoint, TransitionEvent, policy_graph_schema,
+    SourceSegment, TaughtFrom, TrajectoryPoint, TransitionEvent, policy_graph_schema,
 };
 pub use initial::{
     ROTATION_THRESHOLD_RAD, TRAJECTORY_PERIOD_SECS, fit_segments, initial_policy, sample_trajectory,

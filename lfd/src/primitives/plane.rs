@@ -7,7 +7,7 @@
 //! the normal over `bce_m` (breaking-contact: the part dropped into a hole), or no event when
 //! the spiral is done (no-contact).
 
-use ec_params::Gains;
+use ec_params::{Gains, Thresholds};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -20,11 +20,11 @@ use crate::primitives::{Observation, Primitive, Step};
 pub struct PlaneConfig {
     /// Pressing force along the normal, N.
     pub press_n: f64,
-    /// Tangential force that ends it with making-contact, N (Table I: MCE^p = 5 N).
+    /// Tangential force that ends it with making-contact, N (`MCE^p`).
     pub mce_tangential_n: f64,
-    /// Displacement along the normal that ends it with breaking-contact, m (Table I: 0.8 cm).
+    /// Displacement along the normal that ends it with breaking-contact, m (`BCE`).
     pub bce_m: f64,
-    /// Spiral search radius, m (Table I: 3 cm).
+    /// Spiral search radius, m (`r`).
     pub spiral_radius_m: f64,
     /// Distance between the spiral's turns, m.
     pub spiral_pitch_m: f64,
@@ -39,9 +39,9 @@ impl Default for PlaneConfig {
     fn default() -> Self {
         PlaneConfig {
             press_n: 3.0,
-            mce_tangential_n: 5.0,
-            bce_m: 0.008,
-            spiral_radius_m: 0.03,
+            mce_tangential_n: Thresholds::TABLE_I.plane_mce_n,
+            bce_m: Thresholds::TABLE_I.bce_m,
+            spiral_radius_m: Thresholds::TABLE_I.spiral_radius_m,
             spiral_pitch_m: 0.004,
             spiral_speed_m_s: 0.01,
             lead_m: 0.01,

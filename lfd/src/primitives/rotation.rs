@@ -7,7 +7,7 @@
 //! started (the constraint that held it there gave way: a part dropping through a gap). With `adapt = false` the belief is never updated:
 //! a fixed-axis replay of the fitted model, for comparison.
 
-use ec_params::Gains;
+use ec_params::{Gains, Thresholds};
 use nalgebra::{Isometry3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -28,7 +28,7 @@ pub struct RotationConfig {
     pub direction: f64,
     /// How long each sampled motion runs before the belief is updated, s.
     pub sample_period_secs: f64,
-    /// Samples without an update that end the primitive with making-contact (Table I: 30).
+    /// Samples without an update that end the primitive with making-contact (`MCE^t`, `MCE^r`).
     pub mce_attempts: usize,
     /// Departure from the revolute model that ends it with breaking-contact, m (0.8 cm).
     pub bce_m: f64,
@@ -49,8 +49,8 @@ impl Default for RotationConfig {
             max_lead_steps: 3.0,
             direction: 1.0,
             sample_period_secs: 0.2,
-            mce_attempts: 30,
-            bce_m: 0.008,
+            mce_attempts: Thresholds::TABLE_I.mce_attempts,
+            bce_m: Thresholds::TABLE_I.bce_m,
             adapt: true,
             explore_after_attempts: 3.0,
             tracker: RevoluteConfig::default(),

@@ -11,7 +11,7 @@
 //! compliant controller meets it within the wrench limit. Table I's twist limit (3 cm/s) lands
 //! the part past the controller's tolerance; `studio eval --approach-speed 0.03` measures it.
 
-use ec_params::Gains;
+use ec_params::{Gains, Thresholds};
 use nalgebra::{Isometry3, Translation3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -34,10 +34,10 @@ pub struct TranslationConfig {
     /// How long each sampled motion runs before the tracker is updated, s (at `speed_m_s`,
     /// 6 mm: twice the tracker's 3 mm update threshold).
     pub sample_period_secs: f64,
-    /// Samples without an update that end the primitive with making-contact (Table I: 30).
+    /// Samples without an update that end the primitive with making-contact (`MCE^t`, `MCE^r`).
     pub mce_attempts: usize,
     /// Motion across the tracked direction (over recent samples) that ends it with
-    /// breaking-contact, m (Table I's BCE, 0.8 cm).
+    /// breaking-contact, m (`BCE`).
     pub bce_m: f64,
     /// Motion across is not counted for this long after the start: the hand settles from the
     /// previous primitive's forces (a sprung handle let go of springs back), s.
@@ -52,8 +52,8 @@ impl Default for TranslationConfig {
             step_m: 0.01,
             speed_m_s: 0.02,
             sample_period_secs: SAMPLE_TRAVEL_M / 0.02,
-            mce_attempts: 30,
-            bce_m: 0.008,
+            mce_attempts: Thresholds::TABLE_I.mce_attempts,
+            bce_m: Thresholds::TABLE_I.bce_m,
             settle_secs: 1.5,
             tracker: PrismaticConfig::default(),
             compliance: Gains::TABLE_I_TRANSLATION,
@@ -73,7 +73,7 @@ struct Running {
     last_secs: f64,
     started_secs: f64,
     /// Motion across the tracked direction, accumulated over recent samples with a decay of
-    /// 0.7 per sample, m.
+    /// 0.7 per sample, m (at [`SAMPLE_TRAVEL_M`] per sample it adds up to 2 cm at most).
     across_m: f64,
 }
 

@@ -210,7 +210,8 @@ pub fn run<R: Robot + ?Sized, S: SetpointSource + ?Sized>(
     stats.report()
 }
 
-/// Sleeps most of the way, then spins the last stretch (sleep granularity is ~50–100 µs).
+/// Sleeps most of the way, then spins the last stretch: a thread sleep wakes up late by a
+/// scheduler tick, which would cost the deadline.
 fn wait_until(deadline: Instant) {
     const SPIN: Duration = Duration::from_micros(150);
     loop {

@@ -38,7 +38,7 @@ pub const HOME_Q: [f64; ARM_DOF] = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 pub struct CellConfig {
     /// MJCF scene that includes the robot.
     pub scene: PathBuf,
-    /// Name of the parameter profile (see [`params::PROFILES`]).
+    /// Name of the parameter profile (see [`ec_params::PROFILES`]).
     pub profile: String,
     /// Joint positions at start, rad.
     pub initial_q: [f64; ARM_DOF],

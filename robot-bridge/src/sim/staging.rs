@@ -112,20 +112,7 @@ impl SimCell {
                 "width {width_m} m is outside the gripper's 0–0.08 m"
             )));
         }
-        let m = self.data.model();
-        let id = m
-            .name_to_id(mujoco_rs::prelude::MjtObjBase::mjOBJ_BODY, body)
-            .ok_or_else(|| bad(format!("no body '{body}' in the scene")))?;
-        let jnt = m.body_jntadr()[id];
-        let free =
-            jnt >= 0 && m.jnt_type()[jnt as usize] == mujoco_rs::prelude::MjtJoint::mjJNT_FREE;
-        if !free {
-            return Err(bad(format!("body '{body}' has no free joint")));
-        }
-        let (qadr, dadr) = (
-            m.jnt_qposadr()[jnt as usize] as usize,
-            m.jnt_dofadr()[jnt as usize] as usize,
-        );
+        let (id, qadr, dadr) = self.free_body(body).map_err(bad)?;
         let pose = self.state.base_from_ee * tcp_from_body;
         let t = pose.translation.vector;
         let q = pose.rotation.quaternion();
@@ -146,6 +133,45 @@ impl SimCell {
         self.sense();
         self.hold_here();
         Ok(())
+    }
+
+    /// Puts `body` (a free body of the scene) at `base_from_body` at rest, for setting up a
+    /// scene (a part lying on the table, half in a hole). Errors when it is not a free body.
+    pub fn place_free_body(&mut self, body: &str, base_from_body: &Isometry3<f64>) -> Result<()> {
+        let bad = |reason: String| Error::InvalidCommand {
+            field: "body",
+            reason,
+        };
+        if !crate::math::pose_is_finite(base_from_body) {
+            return Err(bad("pose must be finite".into()));
+        }
+        let (_, qadr, dadr) = self.free_body(body).map_err(bad)?;
+        let t = base_from_body.translation.vector;
+        let q = base_from_body.rotation.quaternion();
+        self.data.qpos_mut()[qadr..qadr + 7].copy_from_slice(&[t.x, t.y, t.z, q.w, q.i, q.j, q.k]);
+        self.data.qvel_mut()[dadr..dadr + 6].fill(0.0);
+        self.data.forward();
+        self.sense();
+        Ok(())
+    }
+
+    /// The body id and the `qpos` and `qvel` addresses of the free joint of `body`.
+    fn free_body(&self, body: &str) -> std::result::Result<(usize, usize, usize), String> {
+        let m = self.data.model();
+        let id = m
+            .name_to_id(mujoco_rs::prelude::MjtObjBase::mjOBJ_BODY, body)
+            .ok_or_else(|| format!("no body '{body}' in the scene"))?;
+        let jnt = m.body_jntadr()[id];
+        let free =
+            jnt >= 0 && m.jnt_type()[jnt as usize] == mujoco_rs::prelude::MjtJoint::mjJNT_FREE;
+        if !free {
+            return Err(format!("body '{body}' has no free joint"));
+        }
+        Ok((
+            id,
+            m.jnt_qposadr()[jnt as usize] as usize,
+            m.jnt_dofadr()[jnt as usize] as usize,
+        ))
     }
 
     /// Moves a mocap body (a fixture such as a board or a cabinet) to `base_from_body`, for

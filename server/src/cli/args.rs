@@ -85,9 +85,22 @@ impl PolicyArgs {
         }
     }
 
+    /// Refuses flags that do not go together, before anything runs or is written.
+    pub fn check(&self) -> anyhow::Result<()> {
+        if self.method != Method::Ec && self.policy.is_some() {
+            anyhow::bail!(
+                "--policy: the {} baseline replays a demonstration (give it with --demo), not a \
+                 policy",
+                self.method.name()
+            );
+        }
+        Ok(())
+    }
+
     /// The policy graph to run on `task` (taught or recorded into `work_dir` when needed),
     /// checked against the task.
     pub fn policy(&self, task: &Task, work_dir: &Path) -> anyhow::Result<PolicyGraph> {
+        self.check()?;
         if self.method == Method::Ec && self.policy.is_none() {
             eprintln!("teaching {} from its demonstration…", task.file.name);
         }

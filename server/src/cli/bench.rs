@@ -29,6 +29,7 @@ pub enum Args {
     },
 }
 
+/// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args {
         Args::Control {

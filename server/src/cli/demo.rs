@@ -25,6 +25,7 @@ pub struct Args {
     tasks: TasksDir,
 }
 
+/// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let t = load_task(&args.tasks.path().join(&args.task))?;
     let variant = args.variant.unwrap_or_else(|| t.file.demo.variant.clone());

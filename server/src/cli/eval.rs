@@ -22,8 +22,9 @@ pub struct Args {
     trials: usize,
     #[command(flatten)]
     policy: PolicyArgs,
-    /// Seed of the first trial.
-    #[arg(long, default_value_t = 0)]
+    /// Seed of the first trial. Reported figures come from seeds no test or tuning used:
+    /// tests stay below 100.
+    #[arg(long, default_value_t = 1000)]
     first_seed: u64,
     #[arg(long)]
     json: bool,
@@ -41,8 +42,10 @@ pub struct Args {
     jobs: Option<usize>,
 }
 
+/// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let options = args.trial.options()?;
+    args.policy.check()?;
     let t = args.tasks.task(&args.task)?;
     let variants = if args.variants.is_empty() {
         t.file.variants.iter().map(|v| v.name.clone()).collect()

@@ -22,6 +22,7 @@ pub enum Args {
     },
 }
 
+/// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let Args::ContactForce {
         json,

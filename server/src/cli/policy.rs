@@ -17,6 +17,7 @@ pub enum Args {
     },
 }
 
+/// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args {
         Args::Schema => println!("{}", lfd::policy::policy_graph_schema()),

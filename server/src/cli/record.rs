@@ -21,6 +21,7 @@ pub struct Args {
     secs: f64,
 }
 
+/// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let n = free_space_run(&paths::scene("cell.xml"), &args.out, args.secs)?;
     eprintln!("wrote {} ({n} ticks)", args.out.display());

@@ -35,12 +35,14 @@ pub struct Args {
     plot: Option<PathBuf>,
 }
 
+/// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let opts = TrialOptions {
         record: args.record.clone(),
         trace: args.plot.is_some(),
         ..args.trial.options()?
     };
+    args.policy.check()?;
     let t = args.tasks.task(&args.task)?;
     t.variant(&args.variant)?;
     let work = tempfile::tempdir().context("creating a work folder")?;

@@ -19,8 +19,19 @@ pub struct Args {
     plot: Option<PathBuf>,
 }
 
+/// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let report = segment_recording(&args.recording, &Default::default())?;
+    // A recording cut short (a crash, a copy stopped early) is read up to its last complete
+    // chunk: say so, and how much of it the segments cover.
+    let truncated = report.truncated.as_ref().map(|why| {
+        format!(
+            "{}: the recording is truncated after {:.3} s ({} waypoints read): {why}",
+            args.recording.display(),
+            report.duration_secs,
+            report.waypoints
+        )
+    });
     if let Some(p) = &args.plot {
         let title = format!(
             "{} — {} segments",
@@ -32,7 +43,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
-    } else if args.plot.is_none() {
+    } else if let (Some(t), Some(_)) = (&truncated, &args.plot) {
+        eprintln!("note: {t}");
+    }
+    if !args.json && args.plot.is_none() {
+        if let Some(t) = &truncated {
+            println!("{t}");
+        }
         for (i, s) in report.segmentation.segments.iter().enumerate() {
             println!(
                 "{:>2}  {:>7.3}–{:>7.3} s  {:<10}  {:>5.1} N  moved {:>5.1} cm  turned {:>5.1}°",

@@ -21,6 +21,7 @@ pub struct Args {
     recordings: PathBuf,
 }
 
+/// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scene = args.scene.unwrap_or_else(|| paths::scene("cell.xml"));
     let rt = tokio::runtime::Runtime::new().context("starting the async runtime")?;

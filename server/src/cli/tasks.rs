@@ -13,6 +13,7 @@ pub struct Args {
     json: bool,
 }
 
+/// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let dir = args.tasks.path();
     let mut ok = Vec::new();

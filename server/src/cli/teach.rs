@@ -33,6 +33,7 @@ pub struct Args {
     json: bool,
 }
 
+/// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let t = args.tasks.task(&args.task)?;
     let variant = args.variant.unwrap_or_else(|| t.file.demo.variant.clone());

@@ -1,6 +1,6 @@
 //! The adapter between the teaching core and the robot: the robot's state as a primitive's
 //! observation, a primitive's step as controller commands. The one place where the two
-//! vocabularies meet (DESIGN.md); the gains are one type on both sides (`ec_params::Gains`).
+//! vocabularies meet; the gains are one type on both sides (`ec_params::Gains`).
 
 use lfd::primitives::{Observation, Step};
 use robot_bridge::{Command, RobotState, Setpoint};

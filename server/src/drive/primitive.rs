@@ -21,6 +21,7 @@ pub struct PrimitiveSource<P> {
 }
 
 impl<P: Primitive> PrimitiveSource<P> {
+    /// Runs `primitive` for at most `max_secs` of robot time.
     pub fn new(primitive: P, max_secs: f64) -> Self {
         PrimitiveSource {
             primitive,

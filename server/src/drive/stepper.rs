@@ -70,6 +70,7 @@ pub struct ForceSample {
 }
 
 impl<S: Stepper> StepperSource<S> {
+    /// Runs `stepper` for at most `max_secs` of robot time.
     pub fn new(stepper: S, max_secs: f64) -> Self {
         StepperSource {
             stepper,

@@ -12,7 +12,7 @@ use lfd::policy::{
 use serde::Serialize;
 
 use crate::tasks::Task;
-use crate::teach::{load_demonstration, record_demo, teach};
+use crate::teach::{read_demonstration, record_demo, teach};
 
 /// How a trial acts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, clap::ValueEnum)]
@@ -28,6 +28,7 @@ pub enum Method {
 }
 
 impl Method {
+    /// The method's name on the command line and in reports.
     pub fn name(self) -> &'static str {
         match self {
             Method::Ec => "ec",
@@ -55,6 +56,7 @@ pub fn baseline_policy(demo: &Demonstration, task: &str) -> PolicyGraph {
         version: 1,
         parent_version: None,
         task: Some(task.into()),
+        taught_from: None,
         start: node.id.clone(),
         nodes: vec![node],
         edges: Vec::new(),
@@ -92,8 +94,10 @@ pub fn policy_for(
                     out
                 }
             };
-            let d = load_demonstration(&path)?;
-            Ok(baseline_policy(&d, &task.file.name))
+            let (d, from) = read_demonstration(&path)?;
+            let mut g = baseline_policy(&d, &task.file.name);
+            g.taught_from = Some(from);
+            Ok(g)
         }
     }
 }

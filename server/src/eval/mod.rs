@@ -8,7 +8,7 @@ mod trial;
 
 pub use method::{Method, baseline_policy, policy_for, read_policy};
 pub use plan::{EvalPlan, evaluate};
-pub use report::{EvalReport, ForceAt, VariantReport, summarise};
+pub use report::{EvalReport, ForceAt, Provenance, VariantReport, summarise};
 pub use trial::{
     MAX_TRIAL_SECS, StageResult, TrialOptions, TrialOutcome, check_policy_for_task, run_trial,
 };

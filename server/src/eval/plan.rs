@@ -6,18 +6,25 @@ use std::time::Instant;
 use lfd::policy::PolicyGraph;
 
 use super::method::Method;
-use super::report::{EvalReport, summarise};
+use super::report::{EvalReport, Provenance, summarise};
 use super::trial::{TrialOptions, TrialOutcome, check_policy_for_task, run_trial};
 use crate::tasks::Task;
+
+/// The most trials per variant one evaluation runs (20 is a table cell).
+pub const MAX_TRIALS: usize = 100_000;
 
 /// What to evaluate.
 #[derive(Debug, Clone)]
 pub struct EvalPlan {
+    /// The task's variants, each named once.
     pub variants: Vec<String>,
+    /// Trials per variant.
     pub trials: usize,
+    /// What every trial runs.
     pub method: Method,
     /// Seeds are `first_seed..first_seed + trials`.
     pub first_seed: u64,
+    /// How every trial runs.
     pub options: TrialOptions,
     /// Trials run at once, each in its own cell on its own thread (outcomes do not depend on
     /// it: every trial is seeded and alone in its simulation).
@@ -30,13 +37,30 @@ impl EvalPlan {
         if self.trials == 0 {
             anyhow::bail!("--trials: must be at least 1");
         }
+        if self.trials > MAX_TRIALS {
+            anyhow::bail!(
+                "--trials: {} is more than {MAX_TRIALS} per variant; split the evaluation",
+                self.trials
+            );
+        }
+        if self.first_seed.checked_add(self.trials as u64).is_none() {
+            anyhow::bail!(
+                "--first-seed: {} + {} trials runs past the largest seed ({})",
+                self.first_seed,
+                self.trials,
+                u64::MAX
+            );
+        }
         if self.variants.is_empty() {
             anyhow::bail!("--variants: name at least one variant");
         }
         if self.jobs == 0 {
             anyhow::bail!("--jobs: must be at least 1");
         }
-        for v in &self.variants {
+        for (i, v) in self.variants.iter().enumerate() {
+            if self.variants[..i].contains(v) {
+                anyhow::bail!("--variants: '{v}' is named twice");
+            }
             task.variant(v)?;
         }
         Ok(())
@@ -117,6 +141,7 @@ pub fn evaluate(
     let sim_secs: f64 = outcomes.iter().map(|o| o.sim_secs).sum();
     Ok(EvalReport {
         task: task.file.name.clone(),
+        provenance: Provenance::of(policy, plan.first_seed),
         trials_per_variant: plan.trials,
         results: summarise(&outcomes),
         wall_secs,

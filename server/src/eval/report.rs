@@ -3,8 +3,10 @@
 
 use std::collections::BTreeMap;
 
+use lfd::policy::{PolicyGraph, TaughtFrom};
 use robot_bridge::CONTROLLER_TOLERANCE;
 use serde::Serialize;
+use sha2::{Digest, Sha256};
 
 use super::method::Method;
 use super::trial::TrialOutcome;
@@ -46,10 +48,44 @@ pub struct ForceAt {
     pub at_secs: f64,
 }
 
+/// What an evaluation's figures come from, so that a table can be traced and rerun.
+#[derive(Debug, Clone, Serialize)]
+pub struct Provenance {
+    /// The code the binary was built from (`git describe --always --dirty`).
+    pub code_version: &'static str,
+    /// SHA-256 of the policy graph's JSON, hex.
+    pub policy_sha256: String,
+    /// The demonstration the policy was taught from, as its recording says.
+    pub taught_from: Option<TaughtFrom>,
+    /// The seeds: `first_seed..first_seed + trials` per variant.
+    pub first_seed: u64,
+    /// The F/T sensor the trials ran with.
+    pub sensor: &'static str,
+}
+
+/// The sensor every trial runs with today.
+pub const SENSOR: &str = "simulated F/T sensor without noise or bias, the hand's and the \
+                          grasped part's weight tared from the model";
+
+impl Provenance {
+    /// The provenance of an evaluation of `policy` from `first_seed`.
+    pub fn of(policy: &PolicyGraph, first_seed: u64) -> Self {
+        let digest = Sha256::digest(policy.to_json().as_bytes());
+        Provenance {
+            code_version: env!("STUDIO_CODE_VERSION"),
+            policy_sha256: digest.iter().map(|b| format!("{b:02x}")).collect(),
+            taught_from: policy.taught_from.clone(),
+            first_seed,
+            sensor: SENSOR,
+        }
+    }
+}
+
 /// A whole evaluation.
 #[derive(Debug, Clone, Serialize)]
 pub struct EvalReport {
     pub task: String,
+    pub provenance: Provenance,
     pub trials_per_variant: usize,
     pub results: Vec<VariantReport>,
     pub wall_secs: f64,

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use lfd::executor::{CorrectionRequest, ExecEvent, Executor, ExecutorConfig, Status};
 use lfd::policy::{PolicyGraph, PrimitiveParams, TransitionEvent};
-use robot_bridge::{ForceRecord, Robot};
+use robot_bridge::{ForceRecord, Robot, StopReason};
 use serde::Serialize;
 
 use super::method::Method;
@@ -89,6 +89,7 @@ pub struct TrialOutcome {
 pub struct TrialOptions {
     /// Perturb the fixtures as the task file declares.
     pub perturb_fixtures: bool,
+    /// The longest the trial may run, simulated s.
     pub max_secs: f64,
     /// Record the trial (every tick and cell event) to this MCAP file.
     pub record: Option<std::path::PathBuf>,
@@ -180,23 +181,20 @@ pub fn run_trial(
             value: s.value(cell),
         })
         .collect();
-    let success = stages.iter().all(|s| s.reached);
     let correction = match source.stepper.status() {
         Status::NeedsCorrection(r) => Some(r.clone()),
         _ => None,
     };
+    let failure = judge(
+        method,
+        &stages,
+        correction.as_ref(),
+        cell.state().stop,
+        source.problem.as_deref(),
+    );
+    let success = failure.is_none();
     let force = source.force.record();
     let (nodes, force_node) = nodes_run(&source.executor_events, force.at_secs);
-    let failure = if success {
-        None
-    } else {
-        Some(failure_reason(
-            method,
-            correction.as_ref(),
-            source.problem.as_deref(),
-            &stages,
-        ))
-    };
     Ok(TrialOutcome {
         variant: v.name.clone(),
         seed,
@@ -250,23 +248,31 @@ fn nodes_run(
     (nodes, at)
 }
 
-/// Why a trial failed, in words.
-fn failure_reason(
+/// Judges a trial: `None` when it succeeded — every stage reached, no correction asked for, no
+/// supervisor stop — else why it failed, in words: the correction it asked for, the stop it
+/// ended in, what stopped it early, or the first stage it did not reach. A trial that asked for
+/// a correction or was stopped failed, wherever the part ended up.
+pub fn judge(
     method: Method,
-    correction: Option<&CorrectionRequest>,
-    problem: Option<&str>,
     stages: &[StageResult],
-) -> String {
-    match (correction, method) {
+    correction: Option<&CorrectionRequest>,
+    stop: Option<StopReason>,
+    problem: Option<&str>,
+) -> Option<String> {
+    if stages.iter().all(|s| s.reached) && correction.is_none() && stop.is_none() {
+        return None;
+    }
+    Some(match (correction, method) {
         (Some(r), Method::Ec) => format!(
             "{} expected {:?}, observed {}",
             r.node, r.expected, r.observed
         ),
         // A baseline has no EC logic to correct: say what its replay did.
         (Some(r), _) => format!("the {} replay ended with {}", method.name(), r.observed),
-        (None, _) => match problem {
-            Some(p) => p.to_string(),
-            None => {
+        (None, _) => match (stop, problem) {
+            (Some(s), _) => format!("the robot stopped: {s}"),
+            (None, Some(p)) => p.to_string(),
+            (None, None) => {
                 let missing = stages
                     .iter()
                     .find(|s| !s.reached)
@@ -275,5 +281,75 @@ fn failure_reason(
                 format!("the policy ended without reaching '{missing}'")
             }
         },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lfd::executor::Observed;
+    use lfd::policy::PrimitiveKind;
+
+    fn stages(reached: bool) -> Vec<StageResult> {
+        ["inserted", "completed"]
+            .iter()
+            .map(|s| StageResult {
+                stage: s.to_string(),
+                reached,
+                value: Some(0.0),
+            })
+            .collect()
+    }
+
+    fn request() -> CorrectionRequest {
+        CorrectionRequest {
+            node: "p7".into(),
+            kind: PrimitiveKind::Translation,
+            expected: TransitionEvent::Done,
+            observed: Observed::Timeout,
+            time_secs: 40.0,
+            position_m: [0.45, 0.0, 0.05],
+            quaternion_xyzw: [1.0, 0.0, 0.0, 0.0],
+            wrench_base: [0.0; 6],
+            gripper_g: 0.25,
+            message: "translation primitive 'p7' expected Done but observed a timeout".into(),
+        }
+    }
+
+    #[test]
+    fn every_stage_reached_without_a_request_or_a_stop_succeeds() {
+        assert_eq!(judge(Method::Ec, &stages(true), None, None, None), None);
+    }
+
+    #[test]
+    fn a_trial_that_asked_for_a_correction_fails_even_with_every_stage_reached() {
+        let r = request();
+        let f = judge(Method::Ec, &stages(true), Some(&r), None, None);
+        assert_eq!(f.as_deref(), Some("p7 expected Done, observed a timeout"));
+    }
+
+    #[test]
+    fn a_supervisor_stop_fails_even_with_every_stage_reached() {
+        let stop = StopReason::WrenchOverLimit {
+            axis: 2,
+            value: 44.0,
+            limit: 40.0,
+        };
+        let f = judge(Method::Ec, &stages(true), None, Some(stop), None);
+        assert_eq!(
+            f.as_deref(),
+            Some("the robot stopped: wrench z = 44.0 over the hard limit 40.0")
+        );
+    }
+
+    #[test]
+    fn a_missed_stage_is_named() {
+        let mut s = stages(true);
+        s[1].reached = false;
+        let f = judge(Method::TrajectoryTransfer, &s, None, None, None);
+        assert_eq!(
+            f.as_deref(),
+            Some("the policy ended without reaching 'completed'")
+        );
     }
 }

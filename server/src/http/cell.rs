@@ -4,8 +4,8 @@ use axum::Json;
 use axum::extract::State;
 use robot_bridge::Command;
 
-use super::AppState;
 use super::error::ApiError;
+use super::state::AppState;
 
 pub(super) async fn command(
     State(s): State<AppState>,

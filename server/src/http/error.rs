@@ -26,7 +26,7 @@ impl From<robot_bridge::Error> for ApiError {
         match e {
             robot_bridge::Error::InvalidCommand { .. }
             | robot_bridge::Error::InvalidParameter { .. }
-            | robot_bridge::Error::UnknownProfile { .. } => ApiError::BadRequest(e.to_string()),
+            | robot_bridge::Error::Params(_) => ApiError::BadRequest(e.to_string()),
             robot_bridge::Error::QueueFull | robot_bridge::Error::LoopStopped => {
                 ApiError::Internal(e.to_string())
             }

@@ -5,7 +5,7 @@ use axum::Json;
 use axum::extract::{Query, State};
 use serde::{Deserialize, Serialize};
 
-use super::AppState;
+use super::state::AppState;
 
 #[derive(Debug, Deserialize)]
 pub(super) struct EventsQuery {

@@ -4,8 +4,8 @@ use axum::Json;
 use axum::extract::State;
 use serde::Deserialize;
 
-use super::AppState;
 use super::error::ApiError;
+use super::state::AppState;
 use crate::recording::RecorderOptions;
 use crate::session::FinishedRecording;
 

@@ -6,7 +6,7 @@ use axum::extract::State;
 use axum::response::Html;
 use serde::Serialize;
 
-use super::AppState;
+use super::state::AppState;
 use crate::session::LoopStatus;
 
 pub(super) async fn index() -> Html<&'static str> {

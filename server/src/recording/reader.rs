@@ -9,7 +9,7 @@ use std::path::Path;
 use lfd::{DemoEvent, Demonstration, Waypoint};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
-use super::RecordingError;
+use super::error::RecordingError;
 use super::schemas::{self, topic};
 
 /// What a recording holds.

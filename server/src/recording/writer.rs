@@ -10,7 +10,7 @@ use mcap::records::{MessageHeader, Metadata};
 use robot_bridge::{CellEvent, Sample};
 use serde::Serialize;
 
-use super::RecordingError;
+use super::error::RecordingError;
 use super::schemas::{self, topic};
 
 /// How a recording is written.

@@ -7,8 +7,8 @@ use robot_bridge::{
     TelemetryRing, runtime,
 };
 
+use super::common::{Session, lock};
 use super::taps::Taps;
-use super::{Session, lock};
 use crate::recording::RecordingError;
 
 /// Ticks per stretch between drains of the telemetry ring.

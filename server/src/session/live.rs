@@ -10,8 +10,8 @@ use std::time::Duration;
 
 use robot_bridge::{CellConfig, CellHandle, Command, LoopConfig, Pacing, SimCell};
 
+use super::common::{Session, lock};
 use super::taps::{LoopStatus, Taps};
-use super::{Session, lock};
 
 /// Capacity of the telemetry ring between the loop and the monitor, samples.
 const TELEMETRY_CAPACITY: usize = 8192;

@@ -296,19 +296,37 @@ pub fn load_tasks(root: &Path) -> Vec<Result<Task, TaskError>> {
     dirs.iter().map(|d| load_task(d)).collect()
 }
 
-/// The task named `name` among the task folders under `root`. The error lists the tasks that
-/// loaded.
+/// The task named `name` among the task folders under `root`. The error says when the folder
+/// does not exist, lists the tasks that loaded, and gives the loader's error for each that did
+/// not (the one asked for may be among them).
 pub fn find_task(root: &Path, name: &str) -> Result<Task, TaskError> {
-    let mut names = Vec::new();
-    for t in load_tasks(root).into_iter().flatten() {
-        if t.file.name == name {
-            return Ok(t);
-        }
-        names.push(t.file.name);
+    if !root.is_dir() {
+        return Err(TaskError::Unreadable {
+            path: root.display().to_string(),
+            reason: "no such folder".into(),
+        });
     }
+    let mut names = Vec::new();
+    let mut failed = Vec::new();
+    for r in load_tasks(root) {
+        match r {
+            Ok(t) if t.file.name == name => return Ok(t),
+            Ok(t) => names.push(t.file.name),
+            Err(e) => failed.push(e.to_string()),
+        }
+    }
+    let known = if names.is_empty() {
+        "none".to_string()
+    } else {
+        names.join(", ")
+    };
     Err(TaskError::NoSuchTask {
         root: root.display().to_string(),
         name: name.to_string(),
-        known: names.join(", "),
+        known: if failed.is_empty() {
+            known
+        } else {
+            format!("{known}; did not load: {}", failed.join("; "))
+        },
     })
 }

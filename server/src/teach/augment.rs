@@ -4,7 +4,9 @@
 
 use std::path::{Path, PathBuf};
 
-use lfd::policy::{AugmentConfig, Augmenter, PolicyGraph, PrimitiveKind, TransitionEvent};
+use lfd::policy::{
+    AugmentConfig, Augmenter, PolicyGraph, PrimitiveKind, TaughtFrom, TransitionEvent,
+};
 use lfd::{Demonstration, SegmentationParams};
 use robot_bridge::Robot;
 use serde::Serialize;
@@ -38,6 +40,11 @@ pub struct TeachReport {
 
 /// Reads a recorded demonstration.
 pub fn load_demonstration(path: &Path) -> anyhow::Result<Demonstration> {
+    Ok(read_demonstration(path)?.0)
+}
+
+/// Reads a recorded demonstration and where it came from, as its metadata says.
+pub fn read_demonstration(path: &Path) -> anyhow::Result<(Demonstration, TaughtFrom)> {
     let readout = read_recording(path)?;
     if let Some(t) = &readout.truncated {
         tracing::warn!("{}: read in part: {t}", path.display());
@@ -45,7 +52,17 @@ pub fn load_demonstration(path: &Path) -> anyhow::Result<Demonstration> {
     if readout.demonstration.is_empty() {
         anyhow::bail!("{}: the recording has no poses", path.display());
     }
-    Ok(readout.demonstration)
+    let meta = readout.metadata.get("ecstudio");
+    let get = |k: &str| meta.and_then(|m| m.get(k)).cloned();
+    let from = TaughtFrom {
+        recording: path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        variant: get("variant"),
+        seed: get("seed").and_then(|s| s.parse().ok()),
+    };
+    Ok((readout.demonstration, from))
 }
 
 /// Teaches `task` from the demonstration at `demo` (recorded on `variant`), or from a new
@@ -70,7 +87,7 @@ pub fn teach(
             out
         }
     };
-    let demonstration = load_demonstration(&path)?;
+    let (demonstration, taught_from) = read_demonstration(&path)?;
     let seg = lfd::segment(&demonstration, &SegmentationParams::default());
     let initial = lfd::policy::initial_policy(&demonstration, &seg, Some(&task.file.name))
         .ok_or_else(|| anyhow::anyhow!("the demonstration has no segments"))?;
@@ -87,7 +104,8 @@ pub fn teach(
     if let Some(p) = source.stepper.problem() {
         anyhow::bail!("augmentation stopped: {p}");
     }
-    let policy = source.stepper.result()?;
+    let mut policy = source.stepper.result()?;
+    policy.taught_from = Some(taught_from);
     Ok(TeachReport {
         task: task.file.name.clone(),
         variant: v.name.clone(),

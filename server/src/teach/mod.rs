@@ -6,6 +6,6 @@ mod augment;
 mod demonstrate;
 mod segment;
 
-pub use augment::{MAX_AUGMENT_SECS, TeachReport, load_demonstration, teach};
+pub use augment::{MAX_AUGMENT_SECS, TeachReport, load_demonstration, read_demonstration, teach};
 pub use demonstrate::{DemoSummary, MAX_DEMO_SECS, record_demo};
 pub use segment::{SegmentReport, segment_recording};

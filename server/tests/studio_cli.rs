@@ -1,6 +1,7 @@
-//! `studio eval` from the command line, as automation runs it (no terminal): a line per trial on
+//! The `studio` binary as automation runs it (no terminal): `studio eval`'s line per trial on
 //! stderr, every outcome in the `--outcomes` file as it ends, the report as JSON on stdout; bad
-//! flags refused before anything runs or is written.
+//! flags and broken task folders refused, named, before anything runs or is written; `studio
+//! segment` saying when a recording is cut short.
 
 use std::process::Command;
 
@@ -37,8 +38,14 @@ fn eval_reports_each_trial_and_writes_every_outcome() {
         .expect("studio runs");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
-    assert!(stderr.contains("drawer ec 1/2: silver seed 0"), "{stderr}");
-    assert!(stderr.contains("drawer ec 2/2: black seed 0"), "{stderr}");
+    assert!(
+        stderr.contains("drawer ec 1/2: silver seed 1000"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("drawer ec 2/2: black seed 1000"),
+        "{stderr}"
+    );
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON report");
     let results = report["results"].as_array().expect("results");
     assert_eq!(results.len(), 2);
@@ -82,6 +89,40 @@ fn bad_trial_flags_are_refused_before_anything_runs() {
             "--jobs: must be at least 1",
         ),
         (
+            vec![
+                "eval",
+                "--task",
+                "drawer",
+                "--first-seed",
+                "18446744073709551610",
+            ],
+            "--first-seed: 18446744073709551610 + 20 trials runs past the largest seed",
+        ),
+        (
+            vec!["eval", "--task", "drawer", "--trials", "10000000000"],
+            "--trials: 10000000000 is more than 100000 per variant",
+        ),
+        (
+            vec!["eval", "--task", "drawer", "--variants", "silver,silver"],
+            "--variants: 'silver' is named twice",
+        ),
+        (
+            vec![
+                "eval", "--task", "drawer", "--method", "replay", "--policy", "p.json",
+            ],
+            "--policy: the replay baseline replays a demonstration",
+        ),
+        (
+            vec![
+                "eval",
+                "--task",
+                "drawer",
+                "--tasks-dir",
+                "/nonexistent/tasks",
+            ],
+            "/nonexistent/tasks: no such folder",
+        ),
+        (
             vec!["eval", "--task", "drawer", "--variants", "wooden"],
             "wooden",
         ),
@@ -111,6 +152,49 @@ fn bad_trial_flags_are_refused_before_anything_runs() {
         );
     }
     assert!(!outcomes.exists(), "a refused eval wrote its outcomes file");
+}
+
+#[test]
+fn a_broken_task_file_is_named_by_run_eval_and_teach() {
+    // A tasks folder whose drawer task file has an unknown key: every command that looks the
+    // task up shows the loader's error, with the file and the line.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let drawer = dir.path().join("drawer");
+    std::fs::create_dir_all(&drawer).expect("writable");
+    let good = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/tasks/drawer/task.toml"),
+    )
+    .expect("the shipped task file");
+    std::fs::write(
+        drawer.join("task.toml"),
+        good.replacen(
+            "profile = \"drawers\"",
+            "profile = \"drawers\"\nspeed = 3",
+            1,
+        ),
+    )
+    .expect("writable");
+    for cmd in [
+        vec!["eval", "--task", "drawer"],
+        vec!["run", "--task", "drawer", "--variant", "silver"],
+        vec!["teach", "--task", "drawer", "--out", "p.json"],
+    ] {
+        let out = studio()
+            .args(&cmd)
+            .arg("--tasks-dir")
+            .arg(dir.path())
+            .output()
+            .expect("studio runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{cmd:?} was accepted");
+        assert!(
+            stderr.contains("no task 'drawer'")
+                && stderr.contains("did not load")
+                && stderr.contains("task.toml")
+                && stderr.contains("speed"),
+            "{cmd:?}: {stderr}"
+        );
+    }
 }
 
 #[test]
@@ -208,5 +292,39 @@ fn trials_run_at_once_end_as_they_do_one_after_another() {
     assert!(
         one == three,
         "outcomes differ between --jobs 1 and --jobs 3"
+    );
+}
+
+#[test]
+fn segment_says_when_a_recording_is_cut_short() {
+    // A recording cut in the middle of a chunk (a copy stopped early): readable up to the
+    // last complete chunk.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("cut.mcap");
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/scenes/cell.xml");
+    let cell = robot_bridge::SimCell::new(robot_bridge::CellConfig::new(&scene)).expect("loads");
+    let mut session = studio_server::session::Session::headless(cell);
+    let options = studio_server::recording::RecorderOptions {
+        flush_every_ticks: Some(300),
+        ..Default::default()
+    };
+    session.start_recording(&path, options).expect("created");
+    session.run(None, 900).expect("records");
+    session.stop_recording().expect("closes");
+    let bytes = std::fs::read(&path).expect("written");
+    std::fs::write(&path, &bytes[..bytes.len() * 3 / 4]).expect("writable");
+    let out = studio()
+        .arg("segment")
+        .arg(&path)
+        .output()
+        .expect("studio runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let said = stdout
+        .lines()
+        .find(|l| l.contains("the recording is truncated after"))
+        .unwrap_or_else(|| panic!("no word of the cut: {stdout}"));
+    assert!(
+        said.contains("cut.mcap") && said.contains("waypoints read"),
+        "{said}"
     );
 }
