@@ -30,5 +30,5 @@ pub use runtime::{
     CellEvent, CellEventKind, CellHandle, Flow, LoopConfig, LoopIo, LoopReport, LoopStats, Pacing,
     Sample, SetpointSource, TelemetryRing,
 };
-pub use sim::{CellConfig, SimCell, SimFault};
+pub use sim::{CellConfig, SensorModel, SimCell, SimFault};
 pub use stop::{NonFiniteSource, StopReason};

@@ -75,10 +75,14 @@ pub struct RobotState {
     /// End-effector twist `[v ω]`, base frame, m/s and rad/s.
     pub ee_twist_base: [f64; 6],
     /// External wrench on the end-effector `[f τ]` (environment on robot, about the TCP),
-    /// end-effector frame, N and N·m; tared of the hand's weight.
+    /// end-effector frame, N and N·m: the F/T sensor's estimate — the tared reading through
+    /// the 20 ms low-pass (`FORCE_FILTER_SECS`) — which every decision reads.
     pub wrench_ee: [f64; 6],
-    /// The same wrench in the base frame.
+    /// The same estimate in the base frame.
     pub wrench_base: [f64; 6],
+    /// The latest tared F/T sample, unfiltered, end-effector frame: for the controller's
+    /// wrench limiting within the tick, the supervisor's hard limit and raw peaks only.
+    pub raw_wrench_ee: [f64; 6],
     /// Gripper reading.
     pub gripper: GripperReading,
     /// Current control mode.
@@ -153,6 +157,9 @@ pub enum Command {
     EStop,
     /// Explicit recovery from a stop: hold the current pose and accept commands again.
     Recover,
+    /// Tare the F/T sensor: average its reading over the next `window_secs` (the arm at rest)
+    /// and subtract that from then on. Ends with a `Tared` event.
+    Tare { window_secs: f64 },
 }
 
 impl Command {
@@ -171,6 +178,19 @@ impl Command {
                 field: "g",
                 reason: format!("{g} is outside [0, 1]"),
             }),
+            Command::Tare { window_secs }
+                if !(window_secs.is_finite()
+                    && *window_secs > 0.0
+                    && *window_secs <= crate::sim::MAX_TARE_WINDOW_SECS) =>
+            {
+                Err(Error::InvalidCommand {
+                    field: "window_secs",
+                    reason: format!(
+                        "{window_secs} s is outside (0, {}] s",
+                        crate::sim::MAX_TARE_WINDOW_SECS
+                    ),
+                })
+            }
             _ => Ok(()),
         }
     }

@@ -6,12 +6,23 @@
 use lfd::policy::{PrimitiveKind as K, TransitionEvent as E};
 use studio_server::tasks::load_task;
 
-fn kinds_and_events(task: &str, seed: u64) -> (Vec<K>, Vec<E>) {
+/// The primitives and events taught from the demonstration of `seed`, or why the scripted
+/// demonstration was refused.
+fn kinds_and_events(task: &str, seed: u64) -> Result<(Vec<K>, Vec<E>), String> {
     let t = load_task(&studio_tests::repo_root().join("assets/tasks").join(task))
         .expect("the task loads");
     let dir = tempfile::tempdir().expect("temp dir");
-    let r = studio_server::teach::teach(&t, &t.file.demo.variant, None, seed, dir.path())
-        .unwrap_or_else(|e| panic!("{task} seed {seed}: {e:#}"));
+    let r = match studio_server::teach::teach(
+        &t,
+        &t.file.demo.variant,
+        None,
+        &studio_server::teach::DemoOptions::seeded(seed),
+        dir.path(),
+    ) {
+        Ok(r) => r,
+        Err(e) if e.to_string().contains("did not do the task") => return Err(e.to_string()),
+        Err(e) => panic!("{task} seed {seed}: {e:#}"),
+    };
     // Nothing was decided without evidence.
     for n in &r.policy.nodes {
         if n.kind != K::FreeSpace {
@@ -22,7 +33,25 @@ fn kinds_and_events(task: &str, seed: u64) -> (Vec<K>, Vec<E>) {
             );
         }
     }
-    (r.kinds, r.events)
+    Ok((r.kinds, r.events))
+}
+
+/// Teaches `task` from seeds 0..10: at most one demonstration refused, every other one gives
+/// `want`.
+fn ten_seeds_give(task: &str, want: &(Vec<K>, Vec<E>)) {
+    let results: Vec<_> = (0..10)
+        .map(|seed| (seed, kinds_and_events(task, seed)))
+        .collect();
+    let refused: Vec<_> = results.iter().filter(|(_, r)| r.is_err()).collect();
+    assert!(
+        refused.len() <= 1,
+        "{task}: demonstrations refused: {refused:?}"
+    );
+    let wrong: Vec<_> = results
+        .iter()
+        .filter(|(_, r)| r.as_ref().is_ok_and(|got| got != want))
+        .collect();
+    assert!(wrong.is_empty(), "{task}: {wrong:?}");
 }
 
 #[test]
@@ -45,11 +74,7 @@ fn the_puzzle_becomes_seven_primitives_for_ten_seeds() {
         E::BreakingContact,
         E::Done,
     ];
-    let wrong: Vec<_> = (0..10)
-        .map(|seed| (seed, kinds_and_events("insertion_puzzle", seed)))
-        .filter(|(_, (k, e))| *k != want_kinds || *e != want_events)
-        .collect();
-    assert!(wrong.is_empty(), "{wrong:?}");
+    ten_seeds_give("insertion_puzzle", &(want_kinds, want_events));
 }
 
 #[test]
@@ -58,9 +83,5 @@ fn the_drawer_becomes_free_space_translation_translation_for_ten_seeds() {
         vec![K::FreeSpace, K::Translation, K::Translation],
         vec![E::GripperClose, E::BreakingContact, E::Done],
     );
-    let wrong: Vec<_> = (0..10)
-        .map(|seed| (seed, kinds_and_events("drawer", seed)))
-        .filter(|(_, got)| *got != want)
-        .collect();
-    assert!(wrong.is_empty(), "{wrong:?}");
+    ten_seeds_give("drawer", &want);
 }

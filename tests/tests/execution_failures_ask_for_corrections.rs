@@ -18,9 +18,15 @@ fn task(name: &str) -> Task {
 
 fn taught(t: &Task) -> PolicyGraph {
     let dir = tempfile::tempdir().expect("temp dir");
-    studio_server::teach::teach(t, &t.file.demo.variant, None, 0, dir.path())
-        .expect("teaching runs")
-        .policy
+    studio_server::teach::teach(
+        t,
+        &t.file.demo.variant,
+        None,
+        &studio_server::teach::DemoOptions::seeded(0),
+        dir.path(),
+    )
+    .expect("teaching runs")
+    .policy
 }
 
 #[test]
@@ -151,10 +157,22 @@ fn teaching_from_a_demonstration_the_cell_cannot_follow_stops_and_says_where() {
     let puzzle = task("insertion_puzzle");
     let dir = tempfile::tempdir().expect("temp dir");
     let demo = dir.path().join("orange.mcap");
-    studio_server::teach::record_demo(&puzzle, "orange", 0, &demo).expect("the demo runs");
+    studio_server::teach::record_demo(
+        &puzzle,
+        "orange",
+        &studio_server::teach::DemoOptions::seeded(0),
+        &demo,
+    )
+    .expect("the demo runs");
     let started = std::time::Instant::now();
-    let err = studio_server::teach::teach(&puzzle, "green", Some(&demo), 0, dir.path())
-        .expect_err("the replay is blocked");
+    let err = studio_server::teach::teach(
+        &puzzle,
+        "green",
+        Some(&demo),
+        &studio_server::teach::DemoOptions::seeded(0),
+        dir.path(),
+    )
+    .expect_err("the replay is blocked");
     let text = format!("{err:#}");
     eprintln!("{text} ({:.1} s)", started.elapsed().as_secs_f64());
     assert!(
@@ -174,7 +192,12 @@ fn every_evaluation_seed_starts_from_a_reachable_perturbed_pose() {
         let v = t.variant(&t.file.demo.variant).expect("variant");
         let mut redrawn = 0;
         for seed in 0..40 {
-            match studio_server::tasks::perturbed_task_cell(&t, v, seed) {
+            match studio_server::tasks::perturbed_task_cell(
+                &t,
+                v,
+                seed,
+                studio_server::tasks::Sensor::Wrist,
+            ) {
                 Ok((_, draw)) => redrawn += usize::from(draw > 0),
                 Err(e) => panic!("{name} seed {seed}: {e:#}"),
             }
@@ -189,7 +212,13 @@ fn bad_policies_and_plans_are_refused_before_anything_runs() {
     let drawer = task("drawer");
     let dir = tempfile::tempdir().expect("temp dir");
     let demo = dir.path().join("d.mcap");
-    studio_server::teach::record_demo(&drawer, "silver", 0, &demo).expect("demo");
+    studio_server::teach::record_demo(
+        &drawer,
+        "silver",
+        &studio_server::teach::DemoOptions::seeded(0),
+        &demo,
+    )
+    .expect("demo");
     let d = studio_server::teach::load_demonstration(&demo).expect("reads");
     let drawer_policy = studio_server::eval::baseline_policy(&d, "drawer");
 

@@ -18,7 +18,14 @@ fn task(name: &str) -> Task {
 }
 
 fn teach(t: &Task, seed: u64, dir: &std::path::Path) -> studio_server::teach::TeachReport {
-    studio_server::teach::teach(t, &t.file.demo.variant, None, seed, dir).expect("teaching runs")
+    studio_server::teach::teach(
+        t,
+        &t.file.demo.variant,
+        None,
+        &studio_server::teach::DemoOptions::seeded(seed),
+        dir,
+    )
+    .expect("teaching runs")
 }
 
 const PUZZLE_KINDS: [PrimitiveKind; 7] = [
@@ -144,7 +151,13 @@ fn trajectory_transfer_completes_orange_but_not_the_other_geometries() {
     let t = task("insertion_puzzle");
     let dir = tempfile::tempdir().expect("temp dir");
     let demo_path = dir.path().join("demo.mcap");
-    studio_server::teach::record_demo(&t, "orange", 0, &demo_path).expect("the demo runs");
+    studio_server::teach::record_demo(
+        &t,
+        "orange",
+        &studio_server::teach::DemoOptions::seeded(0),
+        &demo_path,
+    )
+    .expect("the demo runs");
     let demo = studio_server::teach::load_demonstration(&demo_path).expect("reads back");
     let policy = baseline_policy(&demo, "insertion_puzzle");
     let completed = |variant: &str, seed: u64| {

@@ -17,8 +17,13 @@ fn phases(task: &str, seeds: std::ops::Range<u64>) -> Vec<DemoPhases> {
     seeds
         .map(|seed| {
             let out = dir.path().join(format!("{task}-{seed}.mcap"));
-            let summary = studio_server::teach::record_demo(&t, &t.file.demo.variant, seed, &out)
-                .expect("the demo runs");
+            let summary = studio_server::teach::record_demo(
+                &t,
+                &t.file.demo.variant,
+                &studio_server::teach::DemoOptions::seeded(seed),
+                &out,
+            )
+            .expect("the demo runs");
             assert_eq!(
                 summary.problem, None,
                 "seed {seed}: the script did not go as planned"

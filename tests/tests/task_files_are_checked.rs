@@ -211,7 +211,8 @@ fn fixtures_move_together_within_the_declared_range() {
     let v = t.variant("silver").expect("variant");
     let mut moved = 0.0f64;
     for seed in 0..5 {
-        let mut cell = studio_server::tasks::task_cell(&t, v).expect("cell");
+        let mut cell =
+            studio_server::tasks::task_cell(&t, v, robot_bridge::SensorModel::IDEAL).expect("cell");
         let before: Vec<_> = f
             .bodies
             .iter()

@@ -219,6 +219,12 @@ pub struct TaughtFrom {
     /// The scripted demonstration's seed, for a scripted one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,
+    /// The scripted person's style as drawn (preset or ranges, and the draws).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub style: Option<String>,
+    /// The F/T sensor it was recorded with.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor: Option<String>,
 }
 
 /// A graph that does not load, with the path to the offending field.

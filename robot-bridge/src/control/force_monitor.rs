@@ -45,7 +45,6 @@ pub struct ForceRecord {
 pub struct ForceMonitor {
     record: ForceRecord,
     filtered: [f64; 3],
-    last_secs: Option<f64>,
     limit_n: [f64; 3],
     from_secs: f64,
     /// The largest |filtered| per axis since the last [`ForceMonitor::take_window_peak`].
@@ -67,16 +66,11 @@ impl ForceMonitor {
         self.limit_n = limit_n;
     }
 
-    /// One control tick's state.
+    /// One control tick's state: its force estimate (`wrench_ee`, the sensor's 20 ms
+    /// low-pass) and its raw sample (`raw_wrench_ee`).
     pub fn observe(&mut self, state: &RobotState) {
-        let dt = self.last_secs.map_or(0.0, |t| state.time_secs - t);
-        if self.last_secs.is_none() {
-            self.filtered = [state.wrench_ee[0], state.wrench_ee[1], state.wrench_ee[2]];
-        }
-        self.last_secs = Some(state.time_secs);
-        let a = (dt / FORCE_FILTER_SECS).clamp(0.0, 1.0);
         for i in 0..3 {
-            self.filtered[i] += a * (state.wrench_ee[i] - self.filtered[i]);
+            self.filtered[i] = state.wrench_ee[i];
             self.window_peak[i] = self.window_peak[i].max(self.filtered[i].abs());
         }
         if state.time_secs < self.from_secs || self.limit_n.iter().any(|l| *l <= 0.0) {
@@ -84,7 +78,7 @@ impl ForceMonitor {
         }
         let r = &mut self.record;
         for i in 0..3 {
-            r.raw_peak_n = r.raw_peak_n.max(state.wrench_ee[i].abs());
+            r.raw_peak_n = r.raw_peak_n.max(state.raw_wrench_ee[i].abs());
             let f = self.filtered[i].abs();
             r.max_force_n = r.max_force_n.max(f);
             let ratio = f / self.limit_n[i];
@@ -124,7 +118,8 @@ mod tests {
     use crate::robot::{ControlMode, GripperReading, GripperState};
     use nalgebra::Isometry3;
 
-    fn state(t: f64, fz: f64) -> RobotState {
+    /// A state whose force estimate reads `fz` and whose raw sample reads `raw_fz`.
+    fn state_raw(t: f64, fz: f64, raw_fz: f64) -> RobotState {
         RobotState {
             time_secs: t,
             q: [0.0; 7],
@@ -134,6 +129,7 @@ mod tests {
             ee_twist_base: [0.0; 6],
             wrench_ee: [0.0, 0.0, fz, 0.0, 0.0, 0.0],
             wrench_base: [0.0; 6],
+            raw_wrench_ee: [0.0, 0.0, raw_fz, 0.0, 0.0, 0.0],
             gripper: GripperReading {
                 opening_m: 0.08,
                 g: 1.0,
@@ -147,17 +143,26 @@ mod tests {
         }
     }
 
+    fn state(t: f64, fz: f64) -> RobotState {
+        state_raw(t, fz, fz)
+    }
+
     #[test]
-    fn a_one_millisecond_spike_counts_raw_but_barely_filtered() {
+    fn a_spike_counts_as_the_raw_peak_and_the_estimate_as_the_force() {
         let mut m = ForceMonitor::counting_from(0.0);
         m.set_limit([5.0; 3]);
         for k in 0..200 {
             let t = k as f64 * 0.001;
-            m.observe(&state(t, if k == 100 { 9.0 } else { 4.0 }));
+            let spike = k == 100;
+            m.observe(&state_raw(
+                t,
+                if spike { 4.25 } else { 4.0 },
+                if spike { 9.0 } else { 4.0 },
+            ));
         }
         let r = m.record();
         assert_eq!(r.raw_peak_n, 9.0);
-        assert!(r.max_force_n < 4.3, "filtered {}", r.max_force_n);
+        assert_eq!(r.max_force_n, 4.25);
         assert!((r.max_ratio - r.max_force_n / 5.0).abs() < 1e-12);
     }
 

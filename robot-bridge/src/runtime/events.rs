@@ -29,6 +29,8 @@ pub enum CellEventKind {
     CommandIgnoredWhileStopped,
     /// The gripper was commanded to g ∈ [0, 1].
     GripperCommanded { g: f64 },
+    /// The F/T sensor was tared: `force_n` is the force part of the tare, sensor frame, N.
+    Tared { force_n: [f64; 3] },
 }
 
 impl std::fmt::Display for CellEventKind {
@@ -41,6 +43,9 @@ impl std::fmt::Display for CellEventKind {
                 write!(f, "commands are ignored while stopped (recover first)")
             }
             CellEventKind::GripperCommanded { g } => write!(f, "gripper to g = {g:.2}"),
+            CellEventKind::Tared { force_n: t } => {
+                write!(f, "F/T tared at [{:.2}, {:.2}, {:.2}] N", t[0], t[1], t[2])
+            }
         }
     }
 }
@@ -51,7 +56,9 @@ impl CellEventKind {
         match self {
             CellEventKind::Stopped { .. } => 4,
             CellEventKind::CommandIgnoredWhileStopped => 3,
-            CellEventKind::Recovered | CellEventKind::GripperCommanded { .. } => 2,
+            CellEventKind::Recovered
+            | CellEventKind::GripperCommanded { .. }
+            | CellEventKind::Tared { .. } => 2,
             CellEventKind::ModeChanged { .. } => 1,
         }
     }

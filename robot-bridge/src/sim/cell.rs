@@ -12,11 +12,12 @@ use std::sync::Arc;
 
 use crossbeam_queue::ArrayQueue;
 use mujoco_rs::prelude::{MjData, MjModel};
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
 use ec_params::{Gains, Profile};
 
+use super::ft_sensor::{FtSensor, SensorModel};
 use super::scene::{self, CellLayout};
 use super::teaching_hand::HandSpring;
 use crate::control::{ControllerState, Jacobian, NullSpace, SupervisorConfig, SupervisorState};
@@ -55,6 +56,9 @@ pub struct CellConfig {
     /// Cartesian damping while stopped, EE frame, N·s/m and N·m·s/rad: near critical, so the
     /// arm comes to rest quickly after a collision instead of ringing on Table I's light `K_d`.
     pub stop_damping: [f64; 6],
+    /// How the wrist F/T sensor errs (ideal by default; episodes of tasks use
+    /// [`SensorModel::wrist`]).
+    pub sensor: SensorModel,
 }
 
 impl CellConfig {
@@ -70,6 +74,7 @@ impl CellConfig {
             hand: HandSpring::default(),
             guided_joint_damping: 0.3,
             stop_damping: [60.0, 60.0, 60.0, 5.0, 5.0, 5.0],
+            sensor: SensorModel::IDEAL,
         }
     }
 }
@@ -112,9 +117,8 @@ pub struct SimCell {
     pub(super) physics_warnings: i32,
     pub(super) supervisor: SupervisorState,
     pub(super) pending_fault: Option<SimFault>,
-    /// A load held in the hand whose weight the F/T tare removes (mass kg, centre of mass in
-    /// the TCP frame m), as Franka's configured load: set by `grasp_at_start`.
-    pub(super) payload: Option<(f64, Vector3<f64>)>,
+    /// The wrist F/T sensor: its errors, tare and 20 ms estimate.
+    pub(super) ft: FtSensor,
     /// Whether the first command ignored since the last stop was reported.
     pub(super) ignored_reported: bool,
     /// Wall time of the last tick's control section (sense, supervise, control), ns. Deadline
@@ -147,6 +151,7 @@ impl SimCell {
                 reason: "must lie in [0, 1]",
             });
         }
+        let ft = FtSensor::new(config.sensor)?;
         let (model, layout) = scene::load_scene(&config.scene)?;
         for i in 0..ARM_DOF {
             supervisor_cfg.joint_lower_rad[i] = layout.arm_range_rad[i][0];
@@ -205,7 +210,7 @@ impl SimCell {
             supervisor: SupervisorState::default(),
             pending_fault: None,
             ignored_reported: false,
-            payload: None,
+            ft,
             control_ns: 0,
             layout,
         };
@@ -283,6 +288,16 @@ impl SimCell {
         self.pending_fault = Some(fault);
     }
 
+    /// The F/T sensor model the cell reads with.
+    pub fn sensor(&self) -> &SensorModel {
+        self.ft.model()
+    }
+
+    /// Whether a tare of the F/T sensor is being measured (`Command::Tare`).
+    pub fn taring(&self) -> bool {
+        self.ft.taring()
+    }
+
     /// Wall time the last tick spent sensing, supervising and computing torques, ns
     /// (everything but MuJoCo's own step).
     pub fn last_control_ns(&self) -> u64 {
@@ -300,6 +315,7 @@ fn empty_state() -> RobotState {
         ee_twist_base: [0.0; 6],
         wrench_ee: [0.0; 6],
         wrench_base: [0.0; 6],
+        raw_wrench_ee: [0.0; 6],
         gripper: GripperReading {
             opening_m: 0.0,
             g: 0.0,

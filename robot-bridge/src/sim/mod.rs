@@ -1,10 +1,11 @@
 //! The simulated cell: a Panda in MuJoCo behind the [`Robot`](crate::Robot) trait — built
 //! from a scene (`cell`, `scene`), staged for an episode (`staging`), sensing like the real
-//! arm (`sensing`), ticked at 1 kHz (`tick`), with ground truth for success checks only
+//! arm (`sensing`, its F/T sensor's noise, offset, drift and tare in `ft_sensor`), ticked at 1 kHz (`tick`), with ground truth for success checks only
 //! (`ground_truth`) and the simulated person's hand for kinesthetic teaching
 //! (`teaching_hand`). Only this module touches MuJoCo.
 
 mod cell;
+mod ft_sensor;
 mod ground_truth;
 mod scene;
 mod sensing;
@@ -13,5 +14,6 @@ mod teaching_hand;
 mod tick;
 
 pub use cell::{CellConfig, EVENT_QUEUE_CAPACITY, HOME_Q, SimCell, SimFault};
+pub use ft_sensor::{MAX_TARE_WINDOW_SECS, SensorModel};
 pub use scene::{CellLayout, SceneNames, inspect_scene, load_scene};
 pub use teaching_hand::HandSpring;

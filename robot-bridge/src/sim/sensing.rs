@@ -1,6 +1,7 @@
 //! What the simulated robot senses each tick: joint state, the TCP pose, twist and Jacobian,
-//! the wrist F/T reading tared of the hand's weight (and of a configured load) and turned
-//! into the environment's wrench on the end-effector, the gripper reading.
+//! the wrist F/T reading compensated for the hand's weight, turned into the environment's
+//! wrench on the end-effector and read through the sensor model (`ft_sensor`), the gripper
+//! reading.
 
 use mujoco_rs::mujoco_c::mj_jacSite;
 use nalgebra::{Isometry3, Translation3, Vector3};
@@ -56,48 +57,47 @@ impl SimCell {
             Isometry3::from_parts(Translation3::new(tcp_p[0], tcp_p[1], tcp_p[2]), tcp_r);
 
         // F/T: MuJoCo's force/torque sensors report the wrench the parent (link 7) exerts on
-        // the hand subtree, in the sensor site frame (checked: a hanging hand reads +m·g up). Tare the hand's weight from the model (as Franka's
-        // load compensation does) and turn it into the environment's wrench on the EE, about
-        // the TCP.
+        // the hand subtree, in the sensor site frame (checked: a hanging hand reads +m·g up).
+        // The hand's own weight is compensated from its model (as Franka's configured
+        // end-effector load is); what else hangs in the hand stays in the reading until a tare.
+        // The true environment wrench about the TCP, turned into the EE frame, goes through the
+        // sensor model (noise, offset, drift, tare, 20 ms estimate: `ft_sensor`).
         let sd = self.data.sensordata();
         let ft_p = self.data.site_xpos()[l.ft_site];
         let ft_r = quat_from_mj_mat(&self.data.site_xmat()[l.ft_site]);
         let f_site = Vector3::new(sd[l.force_adr], sd[l.force_adr + 1], sd[l.force_adr + 2]);
         let t_site = Vector3::new(sd[l.torque_adr], sd[l.torque_adr + 1], sd[l.torque_adr + 2]);
         let model = self.data.model();
-        let mass = model.body_subtreemass()[l.hand_body];
         let g = model.opt().gravity;
-        let weight = Vector3::new(g[0], g[1], g[2]) * mass;
+        let weight = Vector3::new(g[0], g[1], g[2]) * model.body_subtreemass()[l.hand_body];
         let com = self.data.subtree_com()[l.hand_body];
+        let com = Vector3::new(com[0], com[1], com[2]);
         let p_site = Vector3::new(ft_p[0], ft_p[1], ft_p[2]);
-        let lever = Vector3::new(com[0], com[1], com[2]) - p_site;
-        // Statics of the hand subtree: F_parent + m·g + F_ext = 0 (torques about the site alike).
+        let lever = com - p_site;
+        // Statics of the hand: F_parent + m·g + F_ext = 0 (torques about the site alike).
         let f_parent = ft_r * f_site;
         let t_parent = ft_r * t_site;
-        let mut f_ext = -f_parent - weight;
-        let mut t_ext_site = -t_parent - lever.cross(&weight);
-        if let Some((m, com_tcp)) = self.payload {
-            // The configured load: its weight at its centre of mass is not the environment's.
-            let w = Vector3::new(g[0], g[1], g[2]) * m;
-            let com = Isometry3::from_parts(Translation3::new(tcp_p[0], tcp_p[1], tcp_p[2]), tcp_r)
-                * nalgebra::Point3::from(com_tcp);
-            f_ext += w;
-            t_ext_site += (com.coords - p_site).cross(&w);
-        }
+        let f_ext = -f_parent - weight;
+        let t_ext_site = -t_parent - lever.cross(&weight);
         let p_tcp = s.base_from_ee.translation.vector;
         let t_ext_tcp = t_ext_site + (p_site - p_tcp).cross(&f_ext);
-        s.wrench_base = [
-            f_ext.x,
-            f_ext.y,
-            f_ext.z,
-            t_ext_tcp.x,
-            t_ext_tcp.y,
-            t_ext_tcp.z,
-        ];
         let r_inv = tcp_r.inverse();
         let f_ee = r_inv * f_ext;
         let t_ee = r_inv * t_ext_tcp;
-        s.wrench_ee = [f_ee.x, f_ee.y, f_ee.z, t_ee.x, t_ee.y, t_ee.z];
+        let truth = [f_ee.x, f_ee.y, f_ee.z, t_ee.x, t_ee.y, t_ee.z];
+        let tared = self.ft.read(&truth, s.time_secs, &mut s.raw_wrench_ee);
+        let e = *self.ft.estimate();
+        s.wrench_ee = e;
+        let f_b = tcp_r * Vector3::new(e[0], e[1], e[2]);
+        let t_b = tcp_r * Vector3::new(e[3], e[4], e[5]);
+        s.wrench_base = [f_b.x, f_b.y, f_b.z, t_b.x, t_b.y, t_b.z];
+        if tared {
+            let t = self.ft.tare();
+            self.emit(crate::runtime::CellEventKind::Tared {
+                force_n: [t[0], t[1], t[2]],
+            });
+        }
+        let s = &mut self.state;
 
         let opening = qpos[l.finger_qpos[0]] + qpos[l.finger_qpos[1]];
         let speed = qvel[l.finger_dof[0]].abs() + qvel[l.finger_dof[1]].abs();

@@ -95,8 +95,8 @@ impl SimCell {
 
     /// Starts an episode with `body` (a free body of the scene) held in the hand: placed at
     /// `tcp_from_body` relative to the TCP, the fingers at `width_m` around it and commanded
-    /// closed, so that they grip it; its weight is tared from the F/T reading from then on (a
-    /// configured load). The paper's assumption of a part firmly grasped at start.
+    /// closed, so that they grip it. Its weight stays in the F/T reading until the sensor is
+    /// tared (`Command::Tare`), as on a real arm. The paper's assumption of a part firmly grasped at start.
     pub fn grasp_at_start(
         &mut self,
         body: &str,
@@ -112,7 +112,7 @@ impl SimCell {
                 "width {width_m} m is outside the gripper's 0–0.08 m"
             )));
         }
-        let (id, qadr, dadr) = self.free_body(body).map_err(bad)?;
+        let (_, qadr, dadr) = self.free_body(body).map_err(bad)?;
         let pose = self.state.base_from_ee * tcp_from_body;
         let t = pose.translation.vector;
         let q = pose.rotation.quaternion();
@@ -125,10 +125,6 @@ impl SimCell {
         }
         self.data.qvel_mut()[dadr..dadr + 6].fill(0.0);
         self.gripper_g = 0.0;
-        let mass = self.data.model().body_mass()[id];
-        let ipos = self.data.model().body_ipos()[id];
-        let com_tcp = tcp_from_body * nalgebra::Point3::new(ipos[0], ipos[1], ipos[2]);
-        self.payload = Some((mass, com_tcp.coords));
         self.data.forward();
         self.sense();
         self.hold_here();

@@ -143,6 +143,10 @@ impl Robot for SimCell {
 
     fn command(&mut self, command: &Command) -> Result<()> {
         command.validate()?;
+        if let Command::Tare { window_secs } = command {
+            // Allowed while stopped: taring moves nothing.
+            return self.ft.start_tare(*window_secs);
+        }
         let now = self.state.time_secs;
         if self.mode == ControlMode::Stopped {
             match command {
@@ -205,7 +209,7 @@ impl Robot for SimCell {
                 self.emit(CellEventKind::GripperCommanded { g: *g });
             }
             Command::EStop => self.halt(StopReason::EStop),
-            Command::Recover => {}
+            Command::Recover | Command::Tare { .. } => {}
         }
         Ok(())
     }
@@ -247,7 +251,7 @@ impl Robot for SimCell {
                     s.base_from_ee.translation.y,
                     s.base_from_ee.translation.z,
                 ],
-                wrench_ee: &s.wrench_ee,
+                wrench_ee: &s.raw_wrench_ee,
                 driven,
                 last_setpoint_secs: self.last_setpoint_secs,
             };
@@ -276,7 +280,7 @@ impl Robot for SimCell {
             bias[i] = qfrc_bias[l.arm_dof[i]];
         }
         let twist = Vec6::from_column_slice(&s.ee_twist_base);
-        let wrench = Vec6::from_column_slice(&s.wrench_ee);
+        let wrench = Vec6::from_column_slice(&s.raw_wrench_ee);
         let tau = if self.mode == ControlMode::Guided {
             // Gravity compensation; the person's spring pulls link 7 (above the F/T sensor).
             let (f, t) =

@@ -6,7 +6,8 @@ use lfd::policy::PolicyGraph;
 
 use crate::eval::{Method, TrialOptions, check_policy_for_task, policy_for};
 use crate::paths;
-use crate::tasks::{Task, find_task};
+use crate::tasks::{Sensor, StyleRanges, Task, find_task};
+use crate::teach::DemoOptions;
 
 /// Where the task folders are (`--tasks-dir`, default `assets/tasks`).
 #[derive(clap::Args, Debug)]
@@ -38,6 +39,10 @@ pub struct TrialArgs {
     /// 0.03).
     #[arg(long)]
     approach_speed: Option<f64>,
+    /// The F/T sensor the trials read with: `wrist` (noise, offset and drift drawn from each
+    /// trial's seed, tared at rest) or `ideal`.
+    #[arg(long, value_enum, default_value_t = Sensor::Wrist)]
+    sensor: Sensor,
 }
 
 impl TrialArgs {
@@ -51,6 +56,7 @@ impl TrialArgs {
         Ok(TrialOptions {
             perturb_fixtures: !self.fixed_fixtures,
             approach_speed_m_s: self.approach_speed,
+            sensor: self.sensor,
             ..Default::default()
         })
     }
@@ -113,5 +119,39 @@ impl PolicyArgs {
         )?;
         check_policy_for_task(&g, task)?;
         Ok(g)
+    }
+}
+
+/// How a scripted demonstration is given (`studio demo`, `studio teach`).
+#[derive(clap::Args, Debug)]
+pub struct DemoArgs {
+    /// Seed of the scripted person's draws (tremor, style) and of the sensor's episode.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// The F/T sensor the demonstration is recorded with: `wrist` (noise, offset and drift,
+    /// tared at rest) or `ideal`.
+    #[arg(long, value_enum, default_value_t = Sensor::Wrist)]
+    sensor: Sensor,
+    /// How the person gives it: a preset (scripted, natural, hurried) and/or ranges,
+    /// e.g. `natural,speed_scale=2..2.5,rest_secs=0` (default: the task file's
+    /// `[demo.style]`, else scripted).
+    #[arg(long)]
+    style: Option<String>,
+}
+
+impl DemoArgs {
+    /// The options these ask for on `task`, checked.
+    pub fn options(&self, task: &Task) -> anyhow::Result<DemoOptions> {
+        let style = match &self.style {
+            Some(text) => Some(
+                StyleRanges::parse(text, &task.file.demo.style).map_err(|e| anyhow::anyhow!(e))?,
+            ),
+            None => None,
+        };
+        Ok(DemoOptions {
+            seed: self.seed,
+            sensor: self.sensor,
+            style,
+        })
     }
 }

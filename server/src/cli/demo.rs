@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use super::args::TasksDir;
+use super::args::{DemoArgs, TasksDir};
 use crate::tasks::load_task;
 use crate::teach::record_demo;
 
@@ -16,9 +16,8 @@ pub struct Args {
     /// Variant (default: the one the task's demo is written for).
     #[arg(long)]
     variant: Option<String>,
-    /// Seed of the hand tremor.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    #[command(flatten)]
+    demo_args: DemoArgs,
     #[arg(long)]
     out: PathBuf,
     #[command(flatten)]
@@ -29,10 +28,17 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let t = load_task(&args.tasks.path().join(&args.task))?;
     let variant = args.variant.unwrap_or_else(|| t.file.demo.variant.clone());
-    let summary = record_demo(&t, &variant, args.seed, &args.out)?;
+    let summary = record_demo(&t, &variant, &args.demo_args.options(&t)?, &args.out)?;
     println!("{}", serde_json::to_string_pretty(&summary)?);
     if let Some(p) = &summary.problem {
         anyhow::bail!("the demonstration did not go as scripted: {p}");
+    }
+    if let Some((stage, _)) = summary.stages.iter().find(|(_, held)| !*held) {
+        anyhow::bail!(
+            "the demonstration did not do the task (stage '{stage}' not reached); the recording \
+             is kept in {}, but teach from another --seed",
+            args.out.display()
+        );
     }
     Ok(())
 }

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-use super::args::TasksDir;
+use super::args::{DemoArgs, TasksDir};
 use crate::teach::teach;
 
 /// Teach a task from one demonstration: segment it, let the robot augment the policy in
@@ -20,9 +20,8 @@ pub struct Args {
     /// A recorded demonstration (MCAP); without it, the task's scripted person demonstrates.
     #[arg(long)]
     demo: Option<PathBuf>,
-    /// Seed of the scripted person's tremor.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    #[command(flatten)]
+    demo_args: DemoArgs,
     /// Where the policy graph goes (JSON).
     #[arg(long)]
     out: PathBuf,
@@ -43,7 +42,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .parent()
         .map(|p| p.to_path_buf())
         .unwrap_or_else(|| PathBuf::from("."));
-    let report = teach(&t, &variant, args.demo.as_deref(), args.seed, &work)?;
+    let report = teach(
+        &t,
+        &variant,
+        args.demo.as_deref(),
+        &args.demo_args.options(&t)?,
+        &work,
+    )?;
     std::fs::write(&args.out, report.policy.to_json())
         .with_context(|| format!("writing {}", args.out.display()))?;
     if args.json {

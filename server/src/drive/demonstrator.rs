@@ -4,8 +4,13 @@
 //!
 //! The person's hand pose is the *nominal* pose the program moves, plus a pressing offset
 //! along `press_dir` (force / hand stiffness, so the spring presses with that force), plus
-//! tremor. The person feels what the robot feels: the wrench at the wrist and where the hand
-//! went — never the simulator's ground truth.
+//! tremor. The person feels what the robot feels: the wrench at the wrist (the sensor's
+//! estimate) and where the hand went — never the simulator's ground truth.
+//!
+//! How the program is played is the person's [`Style`]: the waits become their rests, every
+//! speed is scaled, and each motion runs on its own clock `τ` that advances at a rate rising
+//! from 0 to 1 over the ramp (a minimum-jerk speed profile) and dipping to a tenth during a
+//! hesitation; a free move may overshoot its end and come back.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::Rng;
@@ -13,7 +18,14 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use robot_bridge::{Command, Flow, RobotState, SetpointSource};
 
-use crate::tasks::{Step, TurnAxis};
+use crate::tasks::{Hesitation, Step, Style, StyleRanges, TurnAxis};
+
+/// How long the hand settles into a press before a give-way is felt, s.
+const GIVE_WAY_SETTLE_SECS: f64 = 0.3;
+/// How long an overshoot takes to come back, s.
+const OVERSHOOT_RETURN_SECS: f64 = 0.3;
+/// The speed left during a hesitation, as a fraction.
+const HESITATION_SPEED: f64 = 0.1;
 
 fn smooth(a: f64) -> f64 {
     let a = a.clamp(0.0, 1.0);
@@ -43,6 +55,13 @@ struct Running {
     from: Isometry3<f64>,
     /// For contact steps: the TCP position when the step began.
     tcp_start: Vector3<f64>,
+    /// The step's own clock (ramps and hesitations slow it), s.
+    tau: f64,
+    /// Robot time of the last poll in this step, s.
+    last_secs: f64,
+    hesitation: Option<Hesitation>,
+    /// A free move's overshoot, m; a wait's rest, s.
+    extra: f64,
 }
 
 /// Runs a program as a [`SetpointSource`] of `Guide` commands.
@@ -65,15 +84,35 @@ pub struct Demonstrator {
     tremor: Vector3<f64>,
     rng: ChaCha8Rng,
     last_time: f64,
+    style: Style,
     /// Why the program ended early, if it did (a contact never found, …).
     pub problem: Option<String>,
 }
 
 impl Demonstrator {
-    /// A person executing `steps`, pulling the arm through a spring of `hand_stiffness_n_per_m`,
-    /// with tremor of σ `jitter_m` drawn from `seed`.
+    /// A person executing `steps` as written, pulling the arm through a spring of
+    /// `hand_stiffness_n_per_m`, with tremor of σ `jitter_m` drawn from `seed`.
     pub fn new(steps: Vec<Step>, hand_stiffness_n_per_m: f64, jitter_m: f64, seed: u64) -> Self {
+        Self::with_style(
+            steps,
+            hand_stiffness_n_per_m,
+            jitter_m,
+            StyleRanges::SCRIPTED.draw(seed),
+            seed,
+        )
+    }
+
+    /// A person executing `steps` in `style` (its tremor replaces `jitter_m` when it has one).
+    pub fn with_style(
+        steps: Vec<Step>,
+        hand_stiffness_n_per_m: f64,
+        jitter_m: f64,
+        style: Style,
+        seed: u64,
+    ) -> Self {
+        let jitter_m = style.tremor_m.unwrap_or(jitter_m);
         Demonstrator {
+            style,
             steps,
             index: 0,
             running: None,
@@ -118,16 +157,26 @@ impl Demonstrator {
         state.base_from_ee.translation.vector
     }
 
-    /// Whether the hand gave way along the press direction by `free_m` since `run` began; if so
-    /// the nominal pose stops where the arm is (the person stops the motion).
+    /// Whether the hand gave way along the press direction by `free_m` since it settled in
+    /// this step; if so the nominal pose stops where the arm is (the person stops the motion).
+    /// For the first [`GIVE_WAY_SETTLE_SECS`] the reference follows the hand: a press that has
+    /// only just begun (no rest after the push) still sinks the hand into its compliance, and
+    /// that is not the part giving way.
     fn gave_way(
-        &self,
+        &mut self,
         state: &RobotState,
         run: &Running,
         free_m: f64,
         nominal: &mut Isometry3<f64>,
     ) -> bool {
-        let moved = (Self::tcp(state) - run.tcp_start).dot(&self.press_dir);
+        if state.time_secs - run.started_secs < GIVE_WAY_SETTLE_SECS {
+            if let Some(r) = self.running.as_mut() {
+                r.tcp_start = Self::tcp(state);
+            }
+            return false;
+        }
+        let tcp_start = self.running.map_or(run.tcp_start, |r| r.tcp_start);
+        let moved = (Self::tcp(state) - tcp_start).dot(&self.press_dir);
         let free = self.press_dir.norm() > 0.0 && moved >= free_m;
         if free {
             *nominal =
@@ -147,21 +196,87 @@ impl Demonstrator {
         let Some(step) = self.steps.get(self.index).cloned() else {
             return false;
         };
-        let run = *self.running.get_or_insert(Running {
-            started_secs: now,
-            from: *nominal,
-            tcp_start: Self::tcp(state),
-        });
-        let t = now - run.started_secs;
+        if self.running.is_none() {
+            let (hesitation, extra) = match &step {
+                Step::Wait { secs } if self.index > 0 => (None, self.style.rest(*secs)),
+                Step::Wait { secs } => (None, *secs),
+                Step::Move { secs, .. } => (
+                    self.style.hesitation(secs / self.style.speed_scale),
+                    self.style.overshoot(),
+                ),
+                Step::Turn { secs, .. } => {
+                    (self.style.hesitation(secs / self.style.speed_scale), 0.0)
+                }
+                Step::PushUntilContact { .. }
+                | Step::TurnUntilFree { .. }
+                | Step::MoveUntilFree { .. } => (self.style.hesitation(1.0), 0.0),
+                _ => (None, 0.0),
+            };
+            self.running = Some(Running {
+                started_secs: now,
+                from: *nominal,
+                tcp_start: Self::tcp(state),
+                tau: 0.0,
+                last_secs: now,
+                hesitation,
+                extra,
+            });
+        }
+        let scale = self.style.speed_scale;
+        let ramp = self.style.ramp_secs;
+        let Some(r) = self.running.as_mut() else {
+            return false;
+        };
+        let t = now - r.started_secs;
+        // The step's clock: ramping up (motions that start from rest at a speed), slowed in a
+        // hesitation.
+        let dt = (now - r.last_secs).clamp(0.0, 0.1);
+        r.last_secs = now;
+        let ramps = matches!(
+            step,
+            Step::PushUntilContact { .. } | Step::TurnUntilFree { .. } | Step::MoveUntilFree { .. }
+        );
+        let mut rate = if ramps && ramp > 0.0 {
+            smooth(t / ramp).max(0.02)
+        } else {
+            1.0
+        };
+        if let Some(h) = r.hesitation
+            && r.tau >= h.at_secs
+            && r.tau < h.at_secs + h.secs * HESITATION_SPEED
+        {
+            rate *= HESITATION_SPEED;
+        }
+        r.tau += dt * rate;
+        let run = *r;
+        // The timeouts of until-steps read `τ` too.
+        let tau = run.tau;
         let done = match step {
             Step::Move { by_m, secs } => {
-                let d = Vector3::from(by_m) * smooth(t / secs);
-                *nominal = Translation3::from(d) * run.from;
-                t >= secs
+                let secs = secs / scale;
+                let by = Vector3::from(by_m);
+                let over = if by.norm() > 0.0 {
+                    run.extra / by.norm()
+                } else {
+                    0.0
+                };
+                let a = if tau < secs {
+                    (1.0 + over) * smooth(tau / secs)
+                } else {
+                    1.0 + over - over * smooth((tau - secs) / OVERSHOOT_RETURN_SECS)
+                };
+                *nominal = Translation3::from(by * a) * run.from;
+                tau >= secs
+                    + if over > 0.0 {
+                        OVERSHOOT_RETURN_SECS
+                    } else {
+                        0.0
+                    }
             }
             Step::Turn { axis, deg, secs } => {
-                *nominal = turn(axis, &run.from, deg.to_radians() * smooth(t / secs));
-                t >= secs
+                let secs = secs / scale;
+                *nominal = turn(axis, &run.from, deg.to_radians() * smooth(tau / secs));
+                tau >= secs
             }
             Step::Gripper { g, secs } => {
                 if t == 0.0 {
@@ -169,7 +284,7 @@ impl Demonstrator {
                 }
                 t >= secs
             }
-            Step::Wait { secs } => t >= secs,
+            Step::Wait { .. } => t >= run.extra,
             Step::PushUntilContact {
                 dir,
                 speed_m_s,
@@ -190,7 +305,8 @@ impl Demonstrator {
                     }
                 }
                 let from = self.running.map_or(run.from, |r| r.from);
-                let travelled = (speed_m_s * t).min(max_m);
+                let speed_m_s = speed_m_s * scale;
+                let travelled = (speed_m_s * tau).min(max_m);
                 *nominal = Translation3::from(dir * travelled) * from;
                 if Self::resisting_n(state, &dir) >= force_n {
                     // Contact: from here on, hold the arm where it is and press with force_n.
@@ -201,7 +317,7 @@ impl Demonstrator {
                     self.press_dir = dir;
                     self.press_n = force_n;
                     true
-                } else if travelled >= max_m && t > max_m / speed_m_s + 1.0 {
+                } else if travelled >= max_m && tau > max_m / speed_m_s + 1.0 {
                     self.problem = Some(format!("no contact along {dir:?} within {max_m} m"));
                     true
                 } else {
@@ -214,11 +330,12 @@ impl Demonstrator {
                 max_deg,
                 free_m,
             } => {
-                let angle = (speed_deg_s * t).min(max_deg).to_radians();
+                let speed_deg_s = speed_deg_s * scale;
+                let angle = (speed_deg_s * tau).min(max_deg).to_radians();
                 *nominal = turn(axis, &run.from, angle);
                 if self.gave_way(state, &run, free_m, nominal) {
                     true
-                } else if angle >= max_deg.to_radians() && t > max_deg / speed_deg_s + 1.0 {
+                } else if angle >= max_deg.to_radians() && tau > max_deg / speed_deg_s + 1.0 {
                     self.problem = Some(format!("still blocked after turning {max_deg}°"));
                     true
                 } else {
@@ -232,11 +349,12 @@ impl Demonstrator {
             } => {
                 let total = Vector3::from(by_m);
                 let len = total.norm();
-                let travelled = (speed_m_s * t).min(len);
+                let speed_m_s = speed_m_s * scale;
+                let travelled = (speed_m_s * tau).min(len);
                 *nominal = Translation3::from(total * (travelled / len)) * run.from;
                 if self.gave_way(state, &run, free_m, nominal) {
                     true
-                } else if travelled >= len && t > len / speed_m_s + 1.0 {
+                } else if travelled >= len && tau > len / speed_m_s + 1.0 {
                     self.problem = Some(format!("did not give way within {len} m"));
                     true
                 } else {

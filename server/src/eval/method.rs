@@ -12,7 +12,7 @@ use lfd::policy::{
 use serde::Serialize;
 
 use crate::tasks::Task;
-use crate::teach::{read_demonstration, record_demo, teach};
+use crate::teach::{DemoOptions, read_demonstration, record_demo, teach};
 
 /// How a trial acts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, clap::ValueEnum)]
@@ -84,13 +84,15 @@ pub fn policy_for(
     let demo_variant = task.file.demo.variant.clone();
     match (method, policy) {
         (Method::Ec, Some(p)) => read_policy(p),
-        (Method::Ec, None) => Ok(teach(task, &demo_variant, demo, 0, work_dir)?.policy),
+        (Method::Ec, None) => {
+            Ok(teach(task, &demo_variant, demo, &DemoOptions::seeded(0), work_dir)?.policy)
+        }
         (Method::TrajectoryTransfer | Method::Replay, _) => {
             let path = match demo {
                 Some(d) => d.to_path_buf(),
                 None => {
                     let out = work_dir.join("demo.mcap");
-                    record_demo(task, &demo_variant, 0, &out)?;
+                    record_demo(task, &demo_variant, &DemoOptions::seeded(0), &out)?;
                     out
                 }
             };

@@ -141,7 +141,7 @@ pub fn evaluate(
     let sim_secs: f64 = outcomes.iter().map(|o| o.sim_secs).sum();
     Ok(EvalReport {
         task: task.file.name.clone(),
-        provenance: Provenance::of(policy, plan.first_seed),
+        provenance: Provenance::of(policy, plan.first_seed, plan.options.sensor),
         trials_per_variant: plan.trials,
         results: summarise(&outcomes),
         wall_secs,

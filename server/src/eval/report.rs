@@ -10,6 +10,7 @@ use sha2::{Digest, Sha256};
 
 use super::method::Method;
 use super::trial::TrialOutcome;
+use crate::tasks::Sensor;
 
 /// One variant's results under one method.
 #[derive(Debug, Clone, Serialize)]
@@ -59,24 +60,21 @@ pub struct Provenance {
     pub taught_from: Option<TaughtFrom>,
     /// The seeds: `first_seed..first_seed + trials` per variant.
     pub first_seed: u64,
-    /// The F/T sensor the trials ran with.
-    pub sensor: &'static str,
+    /// The F/T sensor the trials ran with (each trial's episode drawn from its seed).
+    pub sensor: String,
 }
 
-/// The sensor every trial runs with today.
-pub const SENSOR: &str = "simulated F/T sensor without noise or bias, the hand's and the \
-                          grasped part's weight tared from the model";
-
 impl Provenance {
-    /// The provenance of an evaluation of `policy` from `first_seed`.
-    pub fn of(policy: &PolicyGraph, first_seed: u64) -> Self {
+    /// The provenance of an evaluation of `policy` from `first_seed`, its trials reading
+    /// with `sensor`.
+    pub fn of(policy: &PolicyGraph, first_seed: u64, sensor: Sensor) -> Self {
         let digest = Sha256::digest(policy.to_json().as_bytes());
         Provenance {
             code_version: env!("STUDIO_CODE_VERSION"),
             policy_sha256: digest.iter().map(|b| format!("{b:02x}")).collect(),
             taught_from: policy.taught_from.clone(),
             first_seed,
-            sensor: SENSOR,
+            sensor: sensor.model(first_seed).describe(),
         }
     }
 }

@@ -14,7 +14,7 @@ use super::method::Method;
 use crate::drive::{ForceSample, StepperSource};
 use crate::recording::RecorderOptions;
 use crate::session::Session;
-use crate::tasks::{Task, perturb_fixtures, perturbed_task_cell, shift_fixtures};
+use crate::tasks::{Sensor, Task, perturb_fixtures, perturbed_task_cell, shift_fixtures};
 
 /// The longest a trial may run, simulated s.
 pub const MAX_TRIAL_SECS: f64 = 150.0;
@@ -100,6 +100,8 @@ pub struct TrialOptions {
     pub approach_speed_m_s: Option<f64>,
     /// Keep the filtered force of every poll in the outcome (for a plot).
     pub trace: bool,
+    /// The F/T sensor the trial reads with (its episode drawn from the trial's seed).
+    pub sensor: Sensor,
 }
 
 impl Default for TrialOptions {
@@ -111,6 +113,7 @@ impl Default for TrialOptions {
             fixture_shift: None,
             approach_speed_m_s: None,
             trace: false,
+            sensor: Sensor::default(),
         }
     }
 }
@@ -126,7 +129,7 @@ pub fn run_trial(
 ) -> anyhow::Result<TrialOutcome> {
     let wall = Instant::now();
     let v = task.variant(variant)?;
-    let (mut cell, start_draw) = perturbed_task_cell(task, v, seed)?;
+    let (mut cell, start_draw) = perturbed_task_cell(task, v, seed, opts.sensor)?;
     if let Some([dx, dy, dyaw]) = opts.fixture_shift {
         shift_fixtures(task, &mut cell, dx, dy, dyaw)?;
     } else if opts.perturb_fixtures {

@@ -1,13 +1,40 @@
 //! A task variant's cell staged for an episode: its scene, profile and initial conditions, the
 //! start pose rotated and the fixtures moved as the task file declares, drawn from the seed.
 
-use robot_bridge::{CellConfig, SimCell};
+use robot_bridge::{CellConfig, Command, SensorModel, SimCell};
+use serde::Serialize;
 
 use super::file::{Task, Variant};
 use crate::session::Session;
 
 /// Ticks the fingers get to settle on a part put in the hand before the episode starts.
 const GRASP_SETTLE_TICKS: u64 = 300;
+
+/// The rest window the F/T sensor is tared over before an episode starts, s (the arm holding
+/// still, the part in the hand).
+pub const TARE_WINDOW_SECS: f64 = 0.2;
+
+/// Which F/T sensor an episode reads with (`--sensor`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sensor {
+    /// A wrist F/T sensor of the Panda's class: noise, an offset and drift drawn per episode
+    /// from its seed.
+    #[default]
+    Wrist,
+    /// A perfect sensor (for comparisons and the paper's idealised figures).
+    Ideal,
+}
+
+impl Sensor {
+    /// The model of an episode seeded by `seed`.
+    pub fn model(self, seed: u64) -> SensorModel {
+        match self {
+            Sensor::Wrist => SensorModel::wrist(seed),
+            Sensor::Ideal => SensorModel::IDEAL,
+        }
+    }
+}
 
 /// The start pose of a task perturbed as its file declares: rotated by U(−r, r) about each of
 /// the base axes (about the TCP), r = `initial.start_rotation_deg`, drawn from `seed`.
@@ -98,11 +125,12 @@ pub fn perturbed_task_cell(
     task: &Task,
     variant: &Variant,
     seed: u64,
+    sensor: Sensor,
 ) -> anyhow::Result<(SimCell, u64)> {
     let mut last = None;
     for draw in 0..START_DRAWS {
         let s = seed.wrapping_add(draw.wrapping_mul(0x9e37_79b9_7f4a_7c15));
-        match task_cell_at(task, variant, perturbed_start(task, s)) {
+        match task_cell_at(task, variant, perturbed_start(task, s), sensor.model(seed)) {
             Ok(cell) => return Ok((cell, draw)),
             Err(e) => last = Some(e),
         }
@@ -114,19 +142,23 @@ pub fn perturbed_task_cell(
     })
 }
 
-/// The cell a task variant starts in: its scene, profile and initial conditions (unperturbed).
-pub fn task_cell(task: &Task, variant: &Variant) -> anyhow::Result<SimCell> {
-    task_cell_at(task, variant, None)
+/// The cell a task variant starts in: its scene, profile and initial conditions (unperturbed),
+/// reading with `sensor`.
+pub fn task_cell(task: &Task, variant: &Variant, sensor: SensorModel) -> anyhow::Result<SimCell> {
+    task_cell_at(task, variant, None, sensor)
 }
 
 /// The cell of a task variant with the hand placed at `start` (the task's start pose when
-/// `None`) before the part is put in it.
+/// `None`) before the part is put in it, its F/T sensor (`sensor`) tared over
+/// [`TARE_WINDOW_SECS`] at rest with the part in the hand, as an operator does before a run.
 pub fn task_cell_at(
     task: &Task,
     variant: &Variant,
     start: Option<nalgebra::Isometry3<f64>>,
+    sensor: SensorModel,
 ) -> anyhow::Result<SimCell> {
     let mut cfg = CellConfig::new(task.scene(variant));
+    cfg.sensor = sensor;
     cfg.profile = task.file.profile.clone();
     cfg.initial_gripper_g = task.file.initial.gripper_g;
     if let Some(q) = task.file.initial.q {
@@ -136,12 +168,20 @@ pub fn task_cell_at(
     if let Some(p) = start.or(task.file.initial.start_pose.map(|p| p.isometry())) {
         cell.place_ee(&p)?;
     }
-    if let Some(g) = &task.file.initial.grasped {
+    let settle = if let Some(g) = &task.file.initial.grasped {
         cell.grasp_at_start(&g.body, &g.tcp_from_body.isometry(), g.width_m)?;
-        // Let the fingers settle on the part before anything is recorded.
-        let mut session = Session::headless(cell);
-        session.run(None, GRASP_SETTLE_TICKS)?;
-        cell = session.into_cell();
-    }
+        // Let the fingers settle on the part before anything is measured.
+        GRASP_SETTLE_TICKS
+    } else {
+        0
+    };
+    let mut session = Session::headless(cell);
+    session.run(None, settle)?;
+    session.send(&Command::Tare {
+        window_secs: TARE_WINDOW_SECS,
+    })?;
+    session.run(None, (TARE_WINDOW_SECS * 1000.0).round() as u64 + 1)?;
+    let cell = session.into_cell();
+    anyhow::ensure!(!cell.taring(), "the F/T tare did not finish");
     Ok(cell)
 }

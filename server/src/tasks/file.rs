@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::script::Step;
+use super::style::StyleRanges;
 use super::success::SuccessStage;
 
 /// Errors loading a task: each names the file and what is wrong in it.
@@ -127,6 +128,10 @@ pub struct Demo {
     #[serde(default = "default_jitter")]
     pub jitter_m: f64,
     pub steps: Vec<Step>,
+    /// The ranges the demonstration's style is drawn from when `--style` names none
+    /// (default: the program as written).
+    #[serde(default)]
+    pub style: StyleRanges,
 }
 
 fn default_jitter() -> f64 {
@@ -266,6 +271,10 @@ pub fn load_task(dir: &Path) -> Result<Task, TaskError> {
             format!("no variant '{}'", file.demo.variant),
         ));
     }
+    file.demo
+        .style
+        .validate()
+        .map_err(|reason| field("demo.style".into(), reason))?;
     for (i, s) in file.demo.steps.iter().enumerate() {
         s.validate()
             .map_err(|reason| field(format!("demo.steps[{i}]"), reason))?;

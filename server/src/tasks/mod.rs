@@ -6,21 +6,24 @@
 //! or variant is a new folder or table, no code. Errors name the file, line and field.
 //!
 //! - `file`: the format and its loader; `script`: the scripted demonstration's steps;
+//!   `style`: how a person plays them (rests, speeds, ramps, hesitations, overshoots, tremor);
 //! - `success`: the ground-truth success stages;
 //! - `episode`: a variant's cell staged for an episode, with the seeded perturbations.
 
 mod episode;
 mod file;
 mod script;
+mod style;
 mod success;
 
 pub use episode::{
-    START_DRAWS, perturb_fixtures, perturbed_start, perturbed_task_cell, shift_fixtures, task_cell,
-    task_cell_at,
+    START_DRAWS, Sensor, TARE_WINDOW_SECS, perturb_fixtures, perturbed_start, perturbed_task_cell,
+    shift_fixtures, task_cell, task_cell_at,
 };
 pub use file::{
     Demo, FixtureOffset, Grasped, Initial, StartPose, Task, TaskError, TaskFile, Variant,
     find_task, load_task, load_tasks,
 };
 pub use script::{Step, TurnAxis};
+pub use style::{Hesitation, STYLE_PRESETS, Span, Style, StyleRanges};
 pub use success::{Axis, SuccessStage};

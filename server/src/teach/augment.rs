@@ -11,7 +11,11 @@ use lfd::{Demonstration, SegmentationParams};
 use robot_bridge::Robot;
 use serde::Serialize;
 
-use super::demonstrate::record_demo;
+use super::demonstrate::{DemoOptions, record_demo};
+
+/// Mixed into the teaching seed for the augmentation's sensor episode (another power-up of the
+/// sensor than the demonstration's).
+const AUGMENT_SENSOR_SEED: u64 = 0xa6_3e47;
 use crate::drive::StepperSource;
 use crate::recording::read_recording;
 use crate::session::Session;
@@ -61,28 +65,41 @@ pub fn read_demonstration(path: &Path) -> anyhow::Result<(Demonstration, TaughtF
             .unwrap_or_default(),
         variant: get("variant"),
         seed: get("seed").and_then(|s| s.parse().ok()),
+        style: get("style"),
+        sensor: get("sensor"),
     };
     Ok((readout.demonstration, from))
 }
 
 /// Teaches `task` from the demonstration at `demo` (recorded on `variant`), or from a new
-/// scripted demonstration on `variant` with tremor `seed` written into `work_dir`.
+/// scripted demonstration on `variant` given as `opts` say, written into `work_dir`. The
+/// augmentation runs with `opts.sensor`, its episode drawn apart from the demonstration's.
 pub fn teach(
     task: &Task,
     variant: &str,
     demo: Option<&Path>,
-    seed: u64,
+    opts: &DemoOptions,
     work_dir: &Path,
 ) -> anyhow::Result<TeachReport> {
+    let seed = opts.seed;
     let v = task.variant(variant)?;
     let path = match demo {
         Some(p) => p.to_path_buf(),
         None => {
             std::fs::create_dir_all(work_dir)?;
             let out = work_dir.join(format!("demo_{}_{}_{seed}.mcap", task.file.name, v.name));
-            let summary = record_demo(task, &v.name, seed, &out)?;
+            let summary = record_demo(task, &v.name, opts, &out)?;
             if let Some(p) = summary.problem.or(summary.stop) {
                 anyhow::bail!("the demonstration went wrong: {p}");
+            }
+            // The person sees whether the part went in: a demonstration that did not do the
+            // task is given again, not taught from.
+            if let Some((stage, _)) = summary.stages.iter().find(|(_, held)| !*held) {
+                anyhow::bail!(
+                    "the scripted demonstration (seed {seed}, {}) did not do the task: stage \
+                     '{stage}' not reached; give it again with another --seed",
+                    summary.style
+                );
             }
             out
         }
@@ -91,7 +108,7 @@ pub fn teach(
     let seg = lfd::segment(&demonstration, &SegmentationParams::default());
     let initial = lfd::policy::initial_policy(&demonstration, &seg, Some(&task.file.name))
         .ok_or_else(|| anyhow::anyhow!("the demonstration has no segments"))?;
-    let cell = task_cell(task, v)?;
+    let cell = task_cell(task, v, opts.sensor.model(seed ^ AUGMENT_SENSOR_SEED))?;
     let config = AugmentConfig::for_profile(cell.profile());
     let augmenter = Augmenter::new(config, &demonstration, initial.clone());
     let mut source = StepperSource::new(augmenter, MAX_AUGMENT_SECS);

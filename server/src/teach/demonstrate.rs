@@ -9,7 +9,7 @@ use serde::Serialize;
 use crate::drive::Demonstrator;
 use crate::recording::RecorderOptions;
 use crate::session::Session;
-use crate::tasks::{Task, task_cell};
+use crate::tasks::{Sensor, StyleRanges, Task, task_cell};
 
 /// The longest a demonstration may run, s.
 pub const MAX_DEMO_SECS: f64 = 120.0;
@@ -20,6 +20,8 @@ pub struct DemoSummary {
     pub task: String,
     pub variant: String,
     pub seed: u64,
+    /// The person's style as drawn for this seed.
+    pub style: String,
     pub ticks: u64,
     pub duration_secs: f64,
     /// Success stages reached (ground truth), in order.
@@ -30,22 +32,51 @@ pub struct DemoSummary {
     pub stop: Option<String>,
 }
 
-/// Runs the task's scripted demonstration on `variant` with tremor from `seed`, recording it
-/// to `out` (MCAP).
+/// How a scripted demonstration is given: the seed of the person's draws and the sensor the
+/// cell records with.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DemoOptions {
+    /// Seed of the person's draws (tremor, style) and of the sensor's episode.
+    pub seed: u64,
+    /// The F/T sensor the demonstration is recorded with.
+    pub sensor: Sensor,
+    /// The ranges the person's style is drawn from (default: the task file's).
+    pub style: Option<StyleRanges>,
+}
+
+impl DemoOptions {
+    /// The default demonstration with seed `seed`.
+    pub fn seeded(seed: u64) -> Self {
+        DemoOptions {
+            seed,
+            ..Default::default()
+        }
+    }
+}
+
+/// Runs the task's scripted demonstration on `variant` as `opts` say, recording it to `out`
+/// (MCAP).
 pub fn record_demo(
     task: &Task,
     variant: &str,
-    seed: u64,
+    opts: &DemoOptions,
     out: &Path,
 ) -> anyhow::Result<DemoSummary> {
+    let seed = opts.seed;
     let v = task.variant(variant)?;
-    let cell = task_cell(task, v)?;
-    let mut demo = Demonstrator::new(
+    let cell = task_cell(task, v, opts.sensor.model(seed))?;
+    let ranges = opts.style.unwrap_or(task.file.demo.style);
+    ranges.validate().map_err(|e| anyhow::anyhow!(e))?;
+    let style = ranges.draw(seed);
+    let style_text = style.describe();
+    let mut demo = Demonstrator::with_style(
         task.file.demo.steps.clone(),
         cell.config().hand.stiffness_n_per_m,
         task.file.demo.jitter_m,
+        style,
         seed,
     );
+    let cell_sensor = *cell.sensor();
     let mut session = Session::headless(cell);
     session.start_recording(
         out,
@@ -56,6 +87,8 @@ pub fn record_demo(
             ("seed", seed.to_string()),
             ("scene", task.scene(v).display().to_string()),
             ("profile", task.file.profile.clone()),
+            ("sensor", cell_sensor.describe()),
+            ("style", style_text.clone()),
         ]),
     )?;
     let report = session.run(Some(&mut demo), (MAX_DEMO_SECS * 1000.0) as u64)?;
@@ -65,6 +98,7 @@ pub fn record_demo(
         task: task.file.name.clone(),
         variant: v.name.clone(),
         seed,
+        style: style_text,
         ticks: report.ticks,
         duration_secs: report.ticks as f64 * 1e-3,
         stages: v

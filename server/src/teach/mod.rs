@@ -7,5 +7,5 @@ mod demonstrate;
 mod segment;
 
 pub use augment::{MAX_AUGMENT_SECS, TeachReport, load_demonstration, read_demonstration, teach};
-pub use demonstrate::{DemoSummary, MAX_DEMO_SECS, record_demo};
+pub use demonstrate::{DemoOptions, DemoSummary, MAX_DEMO_SECS, record_demo};
 pub use segment::{SegmentReport, segment_recording};
