@@ -201,3 +201,104 @@ fn broken_demonstrations_give_diagnostics_not_panics() {
     assert!(s.denoised_force_n.iter().all(|x| x.is_finite()));
     assert_eq!(s.segments.len(), 2);
 }
+
+/// A demonstration that never comes to rest: at each waypoint (1 kHz) the hand moves with
+/// `v(t)` (m/s, base frame) and turns about base z at `w(t)` (rad/s), pressing with 15 N.
+fn flowing(secs: f64, v: impl Fn(f64) -> [f64; 3], w: impl Fn(f64) -> f64) -> Demonstration {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+    let dt = 1e-3;
+    let mut p = Vector3::new(0.4, 0.0, 0.3);
+    let mut yaw = 0.0;
+    let mut waypoints = Vec::new();
+    let mut noise = lfd::synthetic::Noise::new(9);
+    for k in 0..(secs / dt) as usize {
+        let t = k as f64 * dt;
+        p += Vector3::from(v(t)) * dt;
+        yaw += w(t) * dt;
+        let f = 15.0 + 0.3 * noise.gauss();
+        waypoints.push(lfd::Waypoint {
+            time_secs: t,
+            base_from_ee: Isometry3::from_parts(
+                Translation3::from(p),
+                UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, yaw),
+            ),
+            wrench_ee: [0.0, 0.0, -f, 0.0, 0.0, 0.0],
+            wrench_base: [0.0, 0.0, f, 0.0, 0.0, 0.0],
+            gripper_g: 0.0,
+            q: [0.0; 7],
+            dq: [0.0; 7],
+        });
+    }
+    Demonstration {
+        waypoints,
+        events: Vec::new(),
+    }
+}
+
+#[test]
+fn motion_that_never_rests_is_split_where_its_direction_changes() {
+    // A slide at 2 cm/s straight into a drop at 5 cm/s, the drop straight into a turn at
+    // 60°/s, the turn straight into another drop: no rest anywhere.
+    let d = flowing(
+        6.0,
+        |t| match t {
+            t if t < 3.0 => [-0.02, 0.0, 0.0],
+            t if t < 3.6 => [0.0, 0.0, -0.05],
+            t if t < 5.1 => [0.0; 3],
+            _ => [0.0, 0.0, -0.03],
+        },
+        |t| {
+            if (3.6..5.1).contains(&t) {
+                60f64.to_radians()
+            } else {
+                0.0
+            }
+        },
+    );
+    let s = segment(&d, &SegmentationParams::default());
+    let zvc = survivors(&s, BoundarySource::Zvc);
+    assert_eq!(zvc.len(), 3, "{:?}", s.boundaries);
+    for (got, want) in zvc.iter().zip([3.0, 3.6, 5.1]) {
+        assert!((got - want).abs() < 0.06, "{zvc:?}");
+    }
+    assert_eq!(s.segments.len(), 4);
+}
+
+#[test]
+fn a_hesitation_on_the_way_is_not_a_boundary() {
+    // A push down at 2 cm/s that slows to a tenth for 0.3 s and goes on: one motion.
+    let d = flowing(
+        3.3,
+        |t| {
+            let v = if (1.5..1.8).contains(&t) { 0.002 } else { 0.02 };
+            [0.0, 0.0, -v]
+        },
+        |_| 0.0,
+    );
+    let s = segment(&d, &SegmentationParams::default());
+    assert!(
+        survivors(&s, BoundarySource::Zvc).is_empty(),
+        "{:?}",
+        s.boundaries
+    );
+    assert_eq!(s.segments.len(), 1);
+}
+
+#[test]
+fn a_curved_path_is_one_motion() {
+    // The hand on an arc of 0.3 m radius at 5 cm/s, through 90° (a door's handle).
+    let r = 0.3;
+    let w = 0.05 / r;
+    let d = flowing(
+        std::f64::consts::FRAC_PI_2 / w,
+        move |t| [-0.05 * (w * t).sin(), 0.05 * (w * t).cos(), 0.0],
+        |_| 0.0,
+    );
+    let s = segment(&d, &SegmentationParams::default());
+    assert!(
+        survivors(&s, BoundarySource::Zvc).is_empty(),
+        "{:?}",
+        s.boundaries
+    );
+    assert_eq!(s.segments.len(), 1);
+}

@@ -31,14 +31,16 @@ fn taught(t: &Task) -> PolicyGraph {
 
 #[test]
 fn a_missed_insertion_and_a_lost_grasp_each_ask_for_a_correction_from_a_safe_hold() {
-    // The puzzle board 6 cm away from where it was demonstrated: the plane primitive replays
-    // the slide and searches a 3 cm spiral without finding the hole.
+    // The puzzle board 3 cm along x and 5 cm along y from where it was demonstrated (the hole
+    // 6 cm from where the slide ends, the board still under the whole slide): the plane
+    // primitive replays the slide and searches a 3 cm spiral without finding the hole. (A shift
+    // along x alone moves the hole under the point where the part lands.)
     let puzzle = task("insertion_puzzle");
     let policy = taught(&puzzle);
     let dir = tempfile::tempdir().expect("temp dir");
     let recording = dir.path().join("missed.mcap");
     let opts = TrialOptions {
-        fixture_shift: Some([0.06, 0.0, 0.0]),
+        fixture_shift: Some([0.03, -0.05, 0.0]),
         record: Some(recording.clone()),
         ..TrialOptions::default()
     };

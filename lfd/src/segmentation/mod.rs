@@ -2,11 +2,14 @@
 //!
 //! 1. Gripper state changes give boundaries (grasp, release).
 //! 2. The force norm, denoised by Total Variation Denoising ([`tvd`]), gives rising and
-//!    falling edges at `edge_threshold_n` (10 N).
+//!    falling edges at `edge_threshold_n` (10 N), falling ones `edge_hysteresis_n` (3 N) below
+//!    it, so that a press hovering about 10 N is one contact.
 //! 3. Segments whose mean force is below `free_space_mean_force_n` (2 N) are free-space; the
 //!    others are in-contact.
 //! 4. In-contact segments are refined at zero-velocity crossings ([`zero_velocity_crossings`]) of the
-//!    end-effector velocity.
+//!    end-effector velocity: where the velocity along the current motion's direction comes to
+//!    zero — the hand stopped, or another motion took over without a rest — hesitations
+//!    excepted (the rule and why: `zvc.rs`).
 //! 5. Segments that move less than `min_motion_m` (2 cm) are merged into a neighbour.
 //!
 //! The result keeps everything the paper's Fig. 3 plots — the denoised force, the gripper

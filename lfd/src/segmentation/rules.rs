@@ -16,6 +16,9 @@ pub struct SegmentationParams {
     pub tvd_lambda_n_s: f64,
     /// Force threshold of rising and falling edges, N (paper: 10 N).
     pub edge_threshold_n: f64,
+    /// A falling edge needs the force this far below the threshold (hysteresis), N: a press
+    /// that hovers about 10 N while the hand turns is one contact, not a flicker of edges.
+    pub edge_hysteresis_n: f64,
     /// Segments whose mean force is below this are free-space, N (paper: 2 N).
     pub free_space_mean_force_n: f64,
     /// Segments that move less than this are merged away, m (paper: 2 cm).
@@ -34,6 +37,7 @@ impl Default for SegmentationParams {
         SegmentationParams {
             tvd_lambda_n_s: 1.0,
             edge_threshold_n: 10.0,
+            edge_hysteresis_n: 1.5,
             free_space_mean_force_n: 2.0,
             min_motion_m: 0.02,
             rotation_length_m: 0.1,
@@ -205,11 +209,18 @@ pub fn segment(demo: &Demonstration, params: &SegmentationParams) -> Segmentatio
     for i in gripper_changes(&out.gripper_g, params.gripper_change) {
         cands.push((i, BoundarySource::Gripper));
     }
+    let (high, low) = (
+        params.edge_threshold_n,
+        params.edge_threshold_n - params.edge_hysteresis_n.max(0.0),
+    );
+    let mut in_contact = out.denoised_force_n[0] >= high;
     for i in 1..n {
-        let (a, b) = (out.denoised_force_n[i - 1], out.denoised_force_n[i]);
-        if a < params.edge_threshold_n && b >= params.edge_threshold_n {
+        let b = out.denoised_force_n[i];
+        if !in_contact && b >= high {
+            in_contact = true;
             cands.push((i, BoundarySource::ForceRising));
-        } else if a >= params.edge_threshold_n && b < params.edge_threshold_n {
+        } else if in_contact && b < low {
+            in_contact = false;
             cands.push((i, BoundarySource::ForceFalling));
         }
     }

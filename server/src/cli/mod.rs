@@ -8,6 +8,7 @@ mod bench;
 mod demo;
 mod eval;
 mod experiment;
+mod generate;
 mod policy;
 mod record;
 mod run;
@@ -42,6 +43,11 @@ enum Cmd {
         what: experiment::Args,
     },
     Tasks(tasks::Args),
+    /// Generate task variants from a family's numbers (puzzle gaps and ledges, drawer latch).
+    Generate {
+        #[command(subcommand)]
+        what: generate::Args,
+    },
     Demo(demo::Args),
     Segment(segment::Args),
     /// The policy graph format.
@@ -62,6 +68,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Cmd::Bench { what } => bench::run(what),
         Cmd::Experiment { what } => experiment::run(what),
         Cmd::Tasks(a) => tasks::run(a),
+        Cmd::Generate { what } => generate::run(what),
         Cmd::Demo(a) => demo::run(a),
         Cmd::Segment(a) => segment::run(a),
         Cmd::Policy { what } => policy::run(what),

@@ -7,11 +7,12 @@
 //!
 //! - `file`: the format and its loader; `script`: the scripted demonstration's steps;
 //!   `style`: how a person plays them (rests, speeds, ramps, hesitations, overshoots, tremor);
-//! - `success`: the ground-truth success stages;
+//! - `success`: the ground-truth success stages; `generate`: the task families' scenes;
 //! - `episode`: a variant's cell staged for an episode, with the seeded perturbations.
 
 mod episode;
 mod file;
+pub mod generate;
 mod script;
 mod style;
 mod success;
@@ -25,5 +26,5 @@ pub use file::{
     find_task, load_task, load_tasks,
 };
 pub use script::{Step, TurnAxis};
-pub use style::{Hesitation, STYLE_PRESETS, Span, Style, StyleRanges};
+pub use style::{Hesitation, STYLE_PRESETS, Span, Style, StyleRanges, parse_span};
 pub use success::{Axis, SuccessStage};

@@ -138,11 +138,11 @@ impl StyleRanges {
         tremor_m: None,
     };
 
-    /// A person at their own pace: short rests or none, pushes at 3–5 cm/s where the program
-    /// says 2, turns at 36–60°/s, ramps, an occasional hesitation, small overshoots.
+    /// A person at their own pace: short rests or none, pushes at 2.4–3.6 cm/s where the
+    /// program says 2, turns at 36–54°/s, ramps, an occasional hesitation, small overshoots.
     pub const NATURAL: StyleRanges = StyleRanges {
         rest_secs: Some(Span::new(0.0, 0.2)),
-        speed_scale: Span::new(1.2, 2.0),
+        speed_scale: Span::new(1.2, 1.8),
         ramp_secs: Span::new(0.15, 0.4),
         hesitation_chance: 0.3,
         hesitation_secs: Span::new(0.1, 0.3),
@@ -150,10 +150,13 @@ impl StyleRanges {
         tremor_m: Some(Span::new(0.0002, 0.0005)),
     };
 
-    /// A person in a hurry: almost no rests, twice the program's speeds and more.
+    /// A person in a hurry: almost no rests, 1.5–1.75 times the program's speeds, short ramps,
+    /// larger overshoots. (From about 1.8 times on, the drawer's pull comes so hard that the
+    /// bolt jams against the catch before the handle has cleared it, and the drawer stays shut:
+    /// `studio demo --task drawer --style hurried,speed_scale=1.95` shows it.)
     pub const HURRIED: StyleRanges = StyleRanges {
         rest_secs: Some(Span::new(0.0, 0.05)),
-        speed_scale: Span::new(2.0, 2.6),
+        speed_scale: Span::new(1.5, 1.75),
         ramp_secs: Span::new(0.05, 0.15),
         hesitation_chance: 0.1,
         hesitation_secs: Span::new(0.05, 0.15),
@@ -250,7 +253,8 @@ impl StyleRanges {
     }
 }
 
-fn parse_span(v: &str) -> Result<Span, String> {
+/// Parses `lo..hi` or one number into a [`Span`].
+pub fn parse_span(v: &str) -> Result<Span, String> {
     let num = |s: &str| {
         s.trim()
             .parse::<f64>()
@@ -402,7 +406,7 @@ mod tests {
         assert_eq!(a.rest(0.4), b.rest(0.4));
         for seed in 0..50 {
             let mut s = r.draw(seed);
-            assert!((1.2..=2.0).contains(&s.speed_scale));
+            assert!((1.2..=1.8).contains(&s.speed_scale));
             assert!((0.0..=0.2).contains(&s.rest(0.4)));
             assert!((0.0..=0.003).contains(&s.overshoot()));
         }

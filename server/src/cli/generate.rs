@@ -1,0 +1,140 @@
+//! `studio generate`: task variants generated from a family's numbers (a puzzle's gaps and
+//! ledges, a drawer's latch angle), written as a task folder that `--tasks-dir` reads, or the
+//! repository's own scenes rewritten (`--repo`).
+
+use std::path::PathBuf;
+
+use crate::paths;
+use crate::tasks::generate::{
+    DRAWER_VARIANTS, PUZZLE_VARIANTS, PuzzleFamily, drawer_scene, puzzle_scene, write_drawer,
+    write_files, write_puzzle_family,
+};
+use crate::tasks::{Span, parse_span};
+
+/// Generate task variants.
+#[derive(clap::Subcommand, Debug)]
+pub enum Args {
+    /// Insertion puzzles: `--count` drawn from the family's ranges from `--seed`, written as a
+    /// task folder with the orange variant (for the demonstration) beside them.
+    Puzzle {
+        /// The task folder to write (created). Without it, `--repo` must be given.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Rewrite the repository's orange, green and blue scenes instead.
+        #[arg(long)]
+        repo: bool,
+        #[arg(long, default_value_t = 2)]
+        count: usize,
+        /// Seed of the first variant (the next ones count up).
+        #[arg(long, default_value_t = 1000)]
+        seed: u64,
+        /// Angle of ledge 1's gap from the entry key, degrees (range low..high).
+        #[arg(long, default_value = "60..210")]
+        gap1_deg: String,
+        /// Turn from gap 1 to gap 2, degrees.
+        #[arg(long, default_value = "60..210")]
+        second_turn_deg: String,
+        /// Depth of ledge 1 below the board top, m.
+        #[arg(long, default_value = "0.025..0.045")]
+        ledge1_depth_m: String,
+        /// From ledge 1 to ledge 2, m.
+        #[arg(long, default_value = "0.025..0.035")]
+        ledge_spacing_m: String,
+    },
+    /// A drawer whose latch clears at `--latch-deg` of handle travel, written as a task folder
+    /// with the silver variant (for the demonstration) beside it.
+    Drawer {
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Rewrite the repository's silver and black scenes instead.
+        #[arg(long)]
+        repo: bool,
+        #[arg(long, default_value_t = 17.0)]
+        latch_deg: f64,
+    },
+}
+
+/// Runs the subcommand.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    match args {
+        Args::Puzzle {
+            out,
+            repo,
+            count,
+            seed,
+            gap1_deg,
+            second_turn_deg,
+            ledge1_depth_m,
+            ledge_spacing_m,
+        } => {
+            let task_dir = paths::tasks_dir().join("insertion_puzzle");
+            if repo {
+                let files = PUZZLE_VARIANTS
+                    .iter()
+                    .map(|(n, p)| {
+                        (
+                            format!("scene_{n}.xml"),
+                            puzzle_scene(n, p, "../../robot/panda.xml"),
+                        )
+                    })
+                    .collect::<Vec<_>>();
+                return report(&write_files(&task_dir, &files)?);
+            }
+            let out = out.ok_or_else(|| {
+                anyhow::anyhow!("--out: give the task folder to write (or --repo)")
+            })?;
+            let span = |flag: &str, v: &str| -> anyhow::Result<Span> {
+                parse_span(v).map_err(|e| anyhow::anyhow!("--{flag}: {e}"))
+            };
+            let family = PuzzleFamily {
+                gap1_deg: span("gap1-deg", &gap1_deg)?,
+                second_turn_deg: span("second-turn-deg", &second_turn_deg)?,
+                ledge1_depth_m: span("ledge1-depth-m", &ledge1_depth_m)?,
+                ledge_spacing_m: span("ledge-spacing-m", &ledge_spacing_m)?,
+            };
+            let (drawn, written) = write_puzzle_family(&out, &family, seed, count)?;
+            for (n, p) in &drawn {
+                println!(
+                    "{n}: gaps at {:.0}° and {:.0}°, ledges {:.3} m and {:.3} m deep",
+                    p.gap1_deg,
+                    p.gap2_deg,
+                    p.ledge1_depth_m,
+                    p.last_ledge_m()
+                );
+            }
+            report(&written)
+        }
+        Args::Drawer {
+            out,
+            repo,
+            latch_deg,
+        } => {
+            let task_dir = paths::tasks_dir().join("drawer");
+            if repo {
+                let files = DRAWER_VARIANTS
+                    .iter()
+                    .map(|(n, a)| {
+                        (
+                            format!("scene_{n}.xml"),
+                            drawer_scene(n, *a, "../../robot/panda.xml", "cabinet.xml"),
+                        )
+                    })
+                    .collect::<Vec<_>>();
+                return report(&write_files(&task_dir, &files)?);
+            }
+            let out = out.ok_or_else(|| {
+                anyhow::anyhow!("--out: give the task folder to write (or --repo)")
+            })?;
+            let (name, written) = write_drawer(&out, latch_deg)?;
+            println!("{name}: unlatches at {latch_deg}° of handle travel");
+            report(&written)
+        }
+    }
+}
+
+fn report(written: &[PathBuf]) -> anyhow::Result<()> {
+    for p in written {
+        eprintln!("wrote {}", p.display());
+    }
+    Ok(())
+}
