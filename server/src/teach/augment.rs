@@ -87,7 +87,22 @@ pub fn teach(
         Some(p) => p.to_path_buf(),
         None => {
             std::fs::create_dir_all(work_dir)?;
-            let out = work_dir.join(format!("demo_{}_{}_{seed}.mcap", task.file.name, v.name));
+            // Named by everything that makes it: two teachings with another style or sensor in
+            // one folder do not write over each other's demonstration.
+            let style = opts.style.unwrap_or(task.file.demo.style);
+            let style = crate::tasks::STYLE_PRESETS
+                .iter()
+                .find(|p| crate::tasks::StyleRanges::preset(p) == Some(style))
+                .copied()
+                .unwrap_or("custom");
+            let sensor = match opts.sensor {
+                crate::tasks::Sensor::Wrist => "wrist",
+                crate::tasks::Sensor::Ideal => "ideal",
+            };
+            let out = work_dir.join(format!(
+                "demo_{}_{}_{style}_{sensor}_{seed}.mcap",
+                task.file.name, v.name
+            ));
             let summary = record_demo(task, &v.name, opts, &out)?;
             if let Some(p) = summary.problem.or(summary.stop) {
                 anyhow::bail!("the demonstration went wrong: {p}");
