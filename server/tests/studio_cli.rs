@@ -328,3 +328,46 @@ fn segment_says_when_a_recording_is_cut_short() {
         "{said}"
     );
 }
+
+#[test]
+fn bad_styles_and_generator_ranges_are_refused_by_name_and_write_nothing() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let demo = dir.path().join("demo.mcap");
+    for (style, named) in [
+        ("natural,speed_scale=2..1", "style.speed_scale"),
+        ("rest_secs=-0.1..0.2", "style.rest_secs"),
+        ("lazy", "no preset 'lazy'"),
+    ] {
+        let out = studio()
+            .args(["demo", "--task", "drawer", "--style", style, "--out"])
+            .arg(&demo)
+            .output()
+            .expect("studio runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{style}: accepted");
+        assert!(stderr.contains(named), "{style}: {stderr}");
+        assert!(!demo.exists(), "{style}: a recording was written");
+    }
+    let gen_dir = dir.path().join("gen");
+    for args in [
+        vec!["puzzle", "--gap1-deg", "250..260"],
+        vec!["puzzle", "--ledge1-depth-m", "0.04..0.03"],
+        vec!["drawer", "--latch-deg", "60"],
+    ] {
+        let out = studio()
+            .arg("generate")
+            .args(&args)
+            .arg("--out")
+            .arg(&gen_dir)
+            .output()
+            .expect("studio runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?}: accepted");
+        let field = args[1].trim_start_matches("--").replace('-', "_");
+        assert!(
+            stderr.contains(&field) || stderr.contains("no valid puzzle"),
+            "{args:?}: {stderr}"
+        );
+        assert!(!gen_dir.exists(), "{args:?}: something was written");
+    }
+}
