@@ -178,19 +178,7 @@ impl Command {
                 field: "g",
                 reason: format!("{g} is outside [0, 1]"),
             }),
-            Command::Tare { window_secs }
-                if !(window_secs.is_finite()
-                    && *window_secs > 0.0
-                    && *window_secs <= crate::sim::MAX_TARE_WINDOW_SECS) =>
-            {
-                Err(Error::InvalidCommand {
-                    field: "window_secs",
-                    reason: format!(
-                        "{window_secs} s is outside (0, {}] s",
-                        crate::sim::MAX_TARE_WINDOW_SECS
-                    ),
-                })
-            }
+            Command::Tare { window_secs } => crate::sim::check_tare_window(*window_secs),
             _ => Ok(()),
         }
     }

@@ -126,6 +126,17 @@ impl SensorModel {
     }
 }
 
+/// Refuses a tare window outside (0, [`MAX_TARE_WINDOW_SECS`]] s, naming the field.
+pub(crate) fn check_tare_window(window_secs: f64) -> Result<()> {
+    if window_secs.is_finite() && window_secs > 0.0 && window_secs <= MAX_TARE_WINDOW_SECS {
+        return Ok(());
+    }
+    Err(Error::InvalidCommand {
+        field: "window_secs",
+        reason: format!("{window_secs} s is outside (0, {MAX_TARE_WINDOW_SECS}] s"),
+    })
+}
+
 /// A tare in progress: the untared readings summed over the window so far.
 #[derive(Debug, Clone, Copy)]
 struct TareWindow {
@@ -205,12 +216,7 @@ impl FtSensor {
 
     /// Starts a tare over the next `window_secs` of readings (at 1 kHz).
     pub(super) fn start_tare(&mut self, window_secs: f64) -> Result<()> {
-        if !(window_secs.is_finite() && window_secs > 0.0 && window_secs <= MAX_TARE_WINDOW_SECS) {
-            return Err(Error::InvalidCommand {
-                field: "window_secs",
-                reason: format!("{window_secs} s is outside (0, {MAX_TARE_WINDOW_SECS}] s"),
-            });
-        }
+        check_tare_window(window_secs)?;
         self.window = Some(TareWindow {
             ticks_left: (window_secs * 1000.0).round().max(1.0) as u32,
             sum: [0.0; 6],

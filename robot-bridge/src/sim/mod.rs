@@ -14,6 +14,7 @@ mod teaching_hand;
 mod tick;
 
 pub use cell::{CellConfig, EVENT_QUEUE_CAPACITY, HOME_Q, SimCell, SimFault};
+pub(crate) use ft_sensor::check_tare_window;
 pub use ft_sensor::{MAX_TARE_WINDOW_SECS, SensorModel};
 pub use scene::{CellLayout, SceneNames, inspect_scene, load_scene};
 pub use teaching_hand::HandSpring;

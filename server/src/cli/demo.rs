@@ -33,7 +33,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(p) = &summary.problem {
         anyhow::bail!("the demonstration did not go as scripted: {p}");
     }
-    if let Some((stage, _)) = summary.stages.iter().find(|(_, held)| !*held) {
+    if let Some(stage) = summary.unreached_stage() {
         anyhow::bail!(
             "the demonstration did not do the task (stage '{stage}' not reached); the recording \
              is kept in {}, but teach from another --seed",

@@ -27,6 +27,14 @@ pub enum Sensor {
 }
 
 impl Sensor {
+    /// Its name on the command line (`wrist`, `ideal`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Sensor::Wrist => "wrist",
+            Sensor::Ideal => "ideal",
+        }
+    }
+
     /// The model of an episode seeded by `seed`.
     pub fn model(self, seed: u64) -> SensorModel {
         match self {

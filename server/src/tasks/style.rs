@@ -174,6 +174,14 @@ impl StyleRanges {
         }
     }
 
+    /// The name of the preset these ranges are, if they are one.
+    pub fn preset_name(&self) -> Option<&'static str> {
+        STYLE_PRESETS
+            .iter()
+            .copied()
+            .find(|name| StyleRanges::preset(name).as_ref() == Some(self))
+    }
+
     /// Parses `--style`: a preset, then `name=lo..hi` (or `name=v`) overrides, comma
     /// separated; with no preset first, the overrides apply to `base`.
     pub fn parse(text: &str, base: &StyleRanges) -> Result<StyleRanges, String> {
@@ -268,14 +276,8 @@ pub fn parse_span(v: &str) -> Result<Span, String> {
 
 impl std::fmt::Display for StyleRanges {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        for (name, preset) in STYLE_PRESETS.iter().zip([
-            StyleRanges::SCRIPTED,
-            StyleRanges::NATURAL,
-            StyleRanges::HURRIED,
-        ]) {
-            if *self == preset {
-                return write!(f, "{name}");
-            }
+        if let Some(name) = self.preset_name() {
+            return write!(f, "{name}");
         }
         let opt = |s: Option<Span>| s.map_or("as written".to_string(), |s| s.to_string());
         write!(

@@ -12,14 +12,14 @@ use robot_bridge::Robot;
 use serde::Serialize;
 
 use super::demonstrate::{DemoOptions, record_demo};
-
-/// Mixed into the teaching seed for the augmentation's sensor episode (another power-up of the
-/// sensor than the demonstration's).
-const AUGMENT_SENSOR_SEED: u64 = 0xa6_3e47;
 use crate::drive::StepperSource;
 use crate::recording::read_recording;
 use crate::session::Session;
 use crate::tasks::{Task, task_cell};
+
+/// Mixed into the teaching seed for the augmentation's sensor episode (another power-up of the
+/// sensor than the demonstration's).
+const AUGMENT_SENSOR_SEED: u64 = 0xa6_3e47;
 
 /// The longest augmentation may run, simulated s.
 pub const MAX_AUGMENT_SECS: f64 = 300.0;
@@ -89,27 +89,24 @@ pub fn teach(
             std::fs::create_dir_all(work_dir)?;
             // Named by everything that makes it: two teachings with another style or sensor in
             // one folder do not write over each other's demonstration.
-            let style = opts.style.unwrap_or(task.file.demo.style);
-            let style = crate::tasks::STYLE_PRESETS
-                .iter()
-                .find(|p| crate::tasks::StyleRanges::preset(p) == Some(style))
-                .copied()
+            let style = opts
+                .style
+                .unwrap_or(task.file.demo.style)
+                .preset_name()
                 .unwrap_or("custom");
-            let sensor = match opts.sensor {
-                crate::tasks::Sensor::Wrist => "wrist",
-                crate::tasks::Sensor::Ideal => "ideal",
-            };
             let out = work_dir.join(format!(
-                "demo_{}_{}_{style}_{sensor}_{seed}.mcap",
-                task.file.name, v.name
+                "demo_{}_{}_{style}_{}_{seed}.mcap",
+                task.file.name,
+                v.name,
+                opts.sensor.name()
             ));
             let summary = record_demo(task, &v.name, opts, &out)?;
-            if let Some(p) = summary.problem.or(summary.stop) {
+            if let Some(p) = summary.problem.as_ref().or(summary.stop.as_ref()) {
                 anyhow::bail!("the demonstration went wrong: {p}");
             }
             // The person sees whether the part went in: a demonstration that did not do the
             // task is given again, not taught from.
-            if let Some((stage, _)) = summary.stages.iter().find(|(_, held)| !*held) {
+            if let Some(stage) = summary.unreached_stage() {
                 anyhow::bail!(
                     "the scripted demonstration (seed {seed}, {}) did not do the task: stage \
                      '{stage}' not reached; give it again with another --seed",

@@ -32,6 +32,17 @@ pub struct DemoSummary {
     pub stop: Option<String>,
 }
 
+impl DemoSummary {
+    /// The first success stage the demonstration did not reach, if any: a demonstration that
+    /// did not do the task.
+    pub fn unreached_stage(&self) -> Option<&str> {
+        self.stages
+            .iter()
+            .find(|(_, reached)| !*reached)
+            .map(|(stage, _)| stage.as_str())
+    }
+}
+
 /// How a scripted demonstration is given: the seed of the person's draws and the sensor the
 /// cell records with.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
