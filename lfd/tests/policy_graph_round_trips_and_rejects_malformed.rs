@@ -91,6 +91,7 @@ fn sample() -> PolicyGraph {
                 on: TransitionEvent::MakingContact,
             },
         ],
+        release_at_end: true,
     }
 }
 

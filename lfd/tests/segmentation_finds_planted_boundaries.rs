@@ -302,3 +302,53 @@ fn a_curved_path_is_one_motion() {
     );
     assert_eq!(s.segments.len(), 1);
 }
+
+#[test]
+fn letting_go_and_withdrawing_ends_the_demonstration_not_a_phase() {
+    // Grasp, pull in contact, let go, take the hand away — the way back pushed on by what was
+    // let go (a handle springing back) for its first part.
+    let d = demo(
+        &[
+            phase(1.0, [0.0, 0.0, -0.05], 0.0, 0.0, 1.0),
+            phase(0.3, [0.0; 3], 0.0, 0.0, 0.27),
+            phase(2.0, [-0.1, 0.0, 0.0], 0.0, 14.0, 0.27),
+            phase(0.5, [0.0; 3], 0.0, 12.0, 1.0),
+            phase(0.5, [0.0, 0.0, 0.03], 0.0, 8.0, 1.0),
+            phase(1.0, [0.0, 0.0, 0.05], 0.0, 0.0, 1.0),
+        ],
+        0.3,
+        5,
+    );
+    let s = segment(&d, &SegmentationParams::default());
+    let labels: Vec<_> = s.segments.iter().map(|x| x.label).collect();
+    assert_eq!(
+        labels,
+        [SegmentLabel::FreeSpace, SegmentLabel::InContact],
+        "{:?}",
+        s.segments
+    );
+    let w = s.withdrawal.as_ref().expect("the withdrawal is found");
+    assert!(
+        (w.start_secs - 3.3).abs() < 0.05,
+        "starts at {}",
+        w.start_secs
+    );
+    assert_eq!(w.end, d.len());
+    assert_eq!(s.segments.last().map(|x| x.end), Some(w.start));
+    // Releasing and staying in contact to the end is not a withdrawal.
+    let held = demo(
+        &[
+            phase(1.0, [0.0, 0.0, -0.05], 0.0, 0.0, 1.0),
+            phase(0.3, [0.0; 3], 0.0, 0.0, 0.27),
+            phase(2.0, [-0.1, 0.0, 0.0], 0.0, 14.0, 0.27),
+            phase(1.0, [0.0, 0.0, 0.05], 0.0, 12.0, 1.0),
+        ],
+        0.3,
+        5,
+    );
+    assert!(
+        segment(&held, &SegmentationParams::default())
+            .withdrawal
+            .is_none()
+    );
+}

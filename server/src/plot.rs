@@ -309,6 +309,21 @@ pub fn segmentation_png(
             )])
             .map_err(|e| err(path, e))?;
     }
+    if let Some(w) = &seg.withdrawal {
+        chart
+            .draw_series([Rectangle::new(
+                [(w.start as f64, 0.3), (w.end as f64, 0.7)],
+                RGBColor(0xe4, 0xe4, 0xe4).filled(),
+            )])
+            .map_err(|e| err(path, e))?;
+        chart
+            .draw_series([Text::new(
+                "let go, withdraw",
+                (w.start as f64 + 10.0, 0.6),
+                ("sans-serif", 15),
+            )])
+            .map_err(|e| err(path, e))?;
+    }
     root.present().map_err(|e| err(path, e))?;
     Ok(())
 }

@@ -272,3 +272,33 @@ fn bad_policies_and_plans_are_refused_before_anything_runs() {
     .expect_err("refused");
     assert!(e.to_string().contains("--trials"), "{e}");
 }
+
+#[test]
+fn a_drawer_opened_but_still_held_has_not_succeeded() {
+    // The demonstration lets go of the handle and takes the hand away: the taught policy does
+    // the same after its last node, and the trial succeeds with the handle let go. The same
+    // policy without the release opens the drawer and keeps holding the handle: not a
+    // success, with the stage it missed as the reason.
+    let drawer = task("drawer");
+    let mut policy = taught(&drawer);
+    assert!(policy.release_at_end, "the demonstration let go at its end");
+    let opts = || TrialOptions {
+        perturb_fixtures: false,
+        ..TrialOptions::default()
+    };
+    let o = run_trial(&drawer, "silver", &policy, Method::Ec, 2, opts()).expect("runs");
+    assert!(o.success, "{:?} {:?}", o.failure, o.stages);
+    assert!(
+        o.events
+            .iter()
+            .any(|e| matches!(e, lfd::executor::ExecEvent::Released { .. }))
+    );
+    policy.release_at_end = false;
+    let o = run_trial(&drawer, "silver", &policy, Method::Ec, 2, opts()).expect("runs");
+    let by_name = |n: &str| o.stages.iter().find(|s| s.stage == n).expect(n).reached;
+    assert!(by_name("opened"), "the drawer still opens: {:?}", o.stages);
+    assert!(!by_name("let go"), "{:?}", o.stages);
+    assert!(!o.success);
+    let why = o.failure.expect("a reason");
+    assert!(why.contains("let go"), "{why}");
+}

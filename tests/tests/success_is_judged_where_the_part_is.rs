@@ -46,6 +46,7 @@ fn a_part_on_the_table_on_the_board_or_half_in_is_not_completed() {
         frame: None,
         min_m: None,
         max_m: None,
+        let_go_of: None,
     };
     // On the table, 20 cm beside the board: the board's top is 0.12 m above the table.
     assert_eq!(stages_at(&t, &mut cell, [0.0, 0.2, -0.12]), (false, false));
@@ -105,4 +106,44 @@ fn a_malformed_box_stage_is_refused_naming_the_stage() {
     s.axis = Some(Axis::Z);
     let e = s.check_against(&names).expect_err("axis with a box");
     assert!(e.contains("box stage"), "{e}");
+}
+
+#[test]
+fn a_let_go_stage_holds_only_with_the_gripper_open_and_the_hand_clear() {
+    let t = load_task(&studio_tests::repo_root().join("assets/tasks/drawer")).expect("loads");
+    let v = t.variant("silver").expect("silver");
+    let stage = v
+        .success
+        .iter()
+        .find(|s| s.let_go_of.is_some())
+        .expect("the drawer has a let-go stage")
+        .clone();
+    // At the cell's home pose the hand is open and touches nothing.
+    let cell = SimCell::new(CellConfig {
+        initial_gripper_g: 1.0,
+        ..CellConfig::new(t.scene(v))
+    })
+    .expect("the scene loads");
+    assert!(stage.holds(&cell), "{:?}", stage.value(&cell));
+    // Closed, clear of the handle: not let go (it never held it open).
+    let closed = SimCell::new(CellConfig {
+        initial_gripper_g: 0.0,
+        ..CellConfig::new(t.scene(v))
+    })
+    .expect("the scene loads");
+    assert_eq!(stage.value(&closed), Some(0.5));
+    assert!(!stage.holds(&closed));
+    // (Holding the handle at the end of a trial is the executor test's case.) Malformed
+    // stages are refused by name.
+    let names = robot_bridge::sim::inspect_scene(&t.scene(v)).expect("inspects");
+    let mut bad = stage.clone();
+    bad.joint = Some("drawer_slide".into());
+    let e = bad
+        .check_against(&names)
+        .expect_err("a joint with let_go_of");
+    assert!(e.contains("let go") && e.contains("only the body"), "{e}");
+    let mut bad = stage.clone();
+    bad.let_go_of = Some("no_such_body".into());
+    let e = bad.check_against(&names).expect_err("an unknown body");
+    assert!(e.contains("no_such_body"), "{e}");
 }

@@ -1,6 +1,7 @@
 <!--
   A cabinet with one drawer: the drawer slides on a prismatic joint (drawer_slide, pulled
-  towards the robot = negative) with a preloaded spring and a stop at 25 cm. Its handle is a
+  towards the robot = negative) against friction, with a stop at 25 cm; it stays where it is
+  left, as a drawer without a soft-close does (so that "opened and let go" can be judged). Its handle is a
   lever on a hinge (handle_hinge, pushed down = negative) with a preloaded return spring. A
   bolt on the lever hooks behind a catch on the cabinet (the catch is in each variant's scene):
   the drawer opens only once the handle is turned far enough for the bolt to clear the catch.
@@ -26,8 +27,8 @@
       <geom class="world" type="box" size="0.15 0.02 0.24" pos="0 -0.18 0.24" rgba="0.55 0.42 0.3 1"/>
       <geom class="world" type="box" size="0.01 0.2 0.24" pos="0.14 0 0.24" rgba="0.5 0.38 0.27 1"/>
       <body name="drawer" pos="-0.15 0 0.25">
-        <joint name="drawer_slide" type="slide" axis="1 0 0" range="-0.25 0" stiffness="60"
-               springref="0.03" damping="15" armature="0.5" frictionloss="1"/>
+        <joint name="drawer_slide" type="slide" axis="1 0 0" range="-0.25 0"
+               damping="15" armature="0.5" frictionloss="1"/>
         <inertial pos="0.1 0 0" mass="1.5" diaginertia="0.02 0.02 0.02"/>
         <geom name="drawer_front" class="world" type="box" size="0.01 0.155 0.075" pos="0.0 0 0" rgba="0.8 0.78 0.72 1"/>
         <geom class="world" type="box" size="0.12 0.14 0.005" pos="0.13 0 -0.07" rgba="0.7 0.68 0.62 1"/>

@@ -44,6 +44,28 @@ enum After {
     Funnel(Funnel),
 }
 
+/// What the executor does after the last node of a policy that lets go at the end.
+#[derive(Debug, Clone, Copy)]
+enum Ending {
+    /// Opening the gripper, waiting for the fingers to settle.
+    Opening(GripperPhase),
+    /// Backing off along the tool axis from `from` by `by_m`, since robot time `since_secs`.
+    Retreating {
+        from: nalgebra::Isometry3<f64>,
+        by_m: f64,
+        since_secs: f64,
+    },
+}
+
+/// The farthest the hand backs off after letting go while it still feels contact (a handle
+/// springing back against the palm follows it), in steps of `release_retreat_m`, m.
+const RETREAT_MAX_M: f64 = 0.12;
+/// The longest one step of the back-off may take, s (free space at the twist limit: 3 cm take
+/// about a second).
+const RETREAT_TIMEOUT_SECS: f64 = 3.0;
+/// The back-off has arrived within this distance of its goal, m.
+const RETREAT_ARRIVED_M: f64 = 0.002;
+
 struct Active {
     index: usize,
     started_secs: f64,
@@ -64,6 +86,7 @@ pub struct Executor {
     /// The gripper opening while holding a part, once known.
     grasp_g: Option<f64>,
     gripper_cmd: Option<f64>,
+    ending: Option<Ending>,
 }
 
 impl std::fmt::Debug for Executor {
@@ -96,6 +119,7 @@ impl Executor {
             events: Vec::new(),
             grasp_g: None,
             gripper_cmd: None,
+            ending: None,
         }
     }
 
@@ -215,12 +239,12 @@ impl Executor {
                 position_m: [p.x, p.y, p.z],
             });
         }
-        if finished {
-            self.events.push(ExecEvent::Finished {
-                time_secs: obs.time_secs,
-            });
-            self.status = Status::Finished;
+        if finished && self.graph.release_at_end {
             self.active = None;
+            self.gripper_cmd = Some(1.0);
+            self.ending = Some(Ending::Opening(GripperPhase::new(1.0, obs)));
+        } else if finished {
+            self.finish(obs);
         } else if let Some(next) = next {
             let k = self
                 .graph
@@ -234,6 +258,69 @@ impl Executor {
         }
     }
 
+    fn finish(&mut self, obs: &Observation) {
+        self.events.push(ExecEvent::Finished {
+            time_secs: obs.time_secs,
+        });
+        self.status = Status::Finished;
+        self.active = None;
+        self.ending = None;
+    }
+
+    /// After the last node: open the gripper, then back off along the tool axis (the hand's
+    /// −z: the way it approached), then finish.
+    fn ending_step(&mut self, ending: Ending, obs: &Observation) -> Step {
+        let c = self.config;
+        match ending {
+            Ending::Opening(mut phase) => {
+                let mut s = Step::toward(obs, None, c.free_space.compliance, None);
+                s.setpoint.gripper_g = Some(1.0);
+                if phase.step(obs, c.free_space.gripper_settle_secs) == GripperOutcome::Opened {
+                    let p = obs.base_from_ee.translation.vector;
+                    self.events.push(ExecEvent::Released {
+                        time_secs: obs.time_secs,
+                        position_m: [p.x, p.y, p.z],
+                    });
+                    self.grasp_g = None;
+                    self.ending = Some(Ending::Retreating {
+                        from: obs.base_from_ee,
+                        by_m: c.release_retreat_m,
+                        since_secs: obs.time_secs,
+                    });
+                } else {
+                    self.ending = Some(Ending::Opening(phase));
+                }
+                s
+            }
+            Ending::Retreating {
+                from,
+                by_m,
+                since_secs,
+            } => {
+                let goal = from * nalgebra::Translation3::new(0.0, 0.0, -by_m);
+                let left = (goal.translation.vector - obs.base_from_ee.translation.vector).norm();
+                if left < RETREAT_ARRIVED_M || obs.time_secs - since_secs > RETREAT_TIMEOUT_SECS {
+                    let force = Vector3::from_column_slice(&obs.wrench_base[..3]).norm();
+                    let further = by_m + c.release_retreat_m;
+                    if force > c.contact_n && further <= RETREAT_MAX_M + 1e-9 {
+                        // Still touching what it let go of: back off another step.
+                        self.ending = Some(Ending::Retreating {
+                            from,
+                            by_m: further,
+                            since_secs: obs.time_secs,
+                        });
+                    } else {
+                        self.finish(obs);
+                        return self.hold_step(obs);
+                    }
+                }
+                let mut s = Step::toward(obs, Some(goal), c.free_space.compliance, None);
+                s.setpoint.gripper_g = Some(1.0);
+                s
+            }
+        }
+    }
+
     fn hold_step(&self, obs: &Observation) -> Step {
         let mut s = Step::toward(obs, None, self.config.free_space.compliance, None);
         s.setpoint.gripper_g = self.gripper_cmd;
@@ -244,6 +331,9 @@ impl Executor {
     pub fn step(&mut self, obs: &Observation) -> Step {
         if self.status != Status::Running {
             return self.hold_step(obs);
+        }
+        if let Some(ending) = self.ending {
+            return self.ending_step(ending, obs);
         }
         if self.active.is_none() {
             if obs.gripper_g > 0.03 && obs.gripper_g < 0.9 {

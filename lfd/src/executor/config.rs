@@ -31,6 +31,8 @@ pub struct ExecutorConfig {
     pub node_timeout_secs: f64,
     /// The grasp is lost when the opening falls below this fraction of the grasped width.
     pub lost_grasp_fraction: f64,
+    /// How far the hand backs off along the tool axis after letting go at the end, m.
+    pub release_retreat_m: f64,
     /// Seed of the trackers' sampling.
     pub seed: u64,
 }
@@ -49,6 +51,7 @@ impl Default for ExecutorConfig {
             hold_min_n: 3.0,
             node_timeout_secs: 60.0,
             lost_grasp_fraction: 0.5,
+            release_retreat_m: 0.03,
             seed: 0,
         }
     }

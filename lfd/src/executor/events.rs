@@ -27,6 +27,12 @@ pub enum ExecEvent {
         position_m: [f64; 3],
     },
     CorrectionRequested(CorrectionRequest),
+    /// The gripper opened after the last node (the policy lets go at the end).
+    Released {
+        time_secs: f64,
+        /// TCP position when it had opened, base frame, m.
+        position_m: [f64; 3],
+    },
     Finished {
         time_secs: f64,
     },

@@ -39,6 +39,7 @@ fn graph(nodes: Vec<Node>) -> PolicyGraph {
         start: nodes[0].id.clone(),
         nodes,
         edges,
+        release_at_end: false,
     }
 }
 
@@ -218,5 +219,72 @@ fn the_held_force_follows_a_constraint_that_gives_way_at_the_approach_speed() {
     assert!(
         v_next <= config.translation.speed_m_s + 1e-9,
         "the next translation moved at {v_next:.4} m/s"
+    );
+}
+
+#[test]
+fn a_policy_that_lets_go_at_the_end_opens_the_gripper_then_backs_off_along_the_tool() {
+    let start = Vector3::new(0.5, 0.0, 0.3);
+    let point = |t: f64, z: f64| TrajectoryPoint {
+        time_secs: t,
+        position_m: [start.x, start.y, z],
+        quaternion_xyzw: [0.0, 0.0, 0.0, 1.0],
+        gripper_g: 0.3,
+        force_n: [0.0; 3],
+    };
+    let mut g = graph(vec![node(
+        "p1",
+        PrimitiveKind::FreeSpace,
+        PrimitiveParams::FreeSpace {
+            waypoints: [0, 2],
+            trajectory: vec![point(0.0, 0.3), point(1.0, 0.29)],
+        },
+        TransitionEvent::Done,
+    )]);
+    let run_it = |g: PolicyGraph| {
+        let mut exec = Executor::new(g, ExecutorConfig::default());
+        let mut hand = Hand {
+            p: start,
+            t: 0.0,
+            floor_z: f64::NEG_INFINITY,
+            force_z: 0.0,
+            path: Vec::new(),
+        };
+        let mut gripper = Vec::new();
+        let mut events = Vec::new();
+        while hand.t < 20.0 && *exec.status() == Status::Running {
+            let step = exec.step(&hand.obs());
+            gripper.push(step.setpoint.gripper_g);
+            events.extend(exec.drain_events());
+            hand.follow(&step.setpoint);
+        }
+        (events, hand.p, gripper)
+    };
+    // Without it, the hand stays where the last node ended.
+    let (events, held, _) = run_it(g.clone());
+    assert!(
+        !events
+            .iter()
+            .any(|e| matches!(e, ExecEvent::Released { .. }))
+    );
+    assert!((held.z - 0.29).abs() < 1e-3, "ended at z {:.4}", held.z);
+    g.release_at_end = true;
+    let (events, end, gripper) = run_it(g);
+    let released = events
+        .iter()
+        .position(|e| matches!(e, ExecEvent::Released { .. }))
+        .expect("it let go");
+    let finished = events
+        .iter()
+        .position(|e| matches!(e, ExecEvent::Finished { .. }))
+        .expect("then finished");
+    assert!(released < finished, "{events:?}");
+    assert_eq!(gripper.last().copied().flatten(), Some(1.0));
+    // Backed off along the tool's −z (the base's −z for this hand's orientation).
+    let back = ExecutorConfig::default().release_retreat_m;
+    assert!(
+        (0.29 - end.z - back).abs() < 0.003,
+        "backed off {:.4} m, not {back} m",
+        0.29 - end.z
     );
 }

@@ -204,6 +204,11 @@ pub struct PolicyGraph {
     pub start: String,
     pub nodes: Vec<Node>,
     pub edges: Vec<Edge>,
+    /// The demonstration ended by letting go of what the hand held (its gripper opened after
+    /// the last phase): once the last node has run, the executor opens the gripper and backs
+    /// off along the tool axis, as a person takes their hand away.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub release_at_end: bool,
 }
 
 /// Where a policy's demonstration came from, as its recording's metadata says: for an

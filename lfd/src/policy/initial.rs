@@ -163,6 +163,7 @@ pub fn initial_policy(
         });
     }
     let edges = PolicyGraph::chain_edges(&nodes);
+    let release_at_end = released_at_end(demo, seg);
     Some(PolicyGraph {
         schema_version: SCHEMA_VERSION,
         version: 1,
@@ -172,5 +173,27 @@ pub fn initial_policy(
         start: nodes[0].id.clone(),
         nodes,
         edges,
+        release_at_end,
     })
+}
+
+/// How much further the gripper must open by the end of the demonstration than it was at the
+/// start of the last phase, for the demonstration to have let go (g, 0 closed to 1 open).
+const RELEASE_MIN_G: f64 = 0.3;
+
+/// Whether the demonstration ended by letting go: the hand withdrew after a release (the
+/// segmentation's withdrawal), or it held something during the last phase (the gripper not
+/// open at its start) and the gripper opened after it — a release without motion is too short
+/// to be a phase of its own (segmentation merges it into the last one).
+fn released_at_end(demo: &Demonstration, seg: &Segmentation) -> bool {
+    if seg.withdrawal.is_some() {
+        return true;
+    }
+    let (Some(last), Some(end)) = (seg.segments.last(), demo.waypoints.last()) else {
+        return false;
+    };
+    let Some(at_start) = demo.waypoints.get(last.start) else {
+        return false;
+    };
+    at_start.gripper_g < 1.0 - RELEASE_MIN_G && end.gripper_g - at_start.gripper_g > RELEASE_MIN_G
 }

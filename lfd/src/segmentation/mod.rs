@@ -11,6 +11,8 @@
 //!    zero — the hand stopped, or another motion took over without a rest — hesitations
 //!    excepted (the rule and why: `zvc.rs`).
 //! 5. Segments that move less than `min_motion_m` (2 cm) are merged into a neighbour.
+//! 6. A free-space segment after the last release (the gripper opening) is the hand's
+//!    withdrawal: the demonstration's end, kept apart from the phases.
 //!
 //! The result keeps everything the paper's Fig. 3 plots — the denoised force, the gripper
 //! state, the positions — and every candidate boundary with its source and whether it

@@ -101,6 +101,11 @@ pub struct Segment {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Segmentation {
     pub segments: Vec<Segment>,
+    /// The hand's withdrawal after it let go at the end: free-space motion after the last
+    /// release, the demonstration's end rather than a phase (a person takes their hand away
+    /// from the drawer's handle). Not in `segments`.
+    #[serde(default)]
+    pub withdrawal: Option<Segment>,
     pub boundaries: Vec<Boundary>,
     /// Time of each waypoint, s.
     pub time_secs: Vec<f64>,
@@ -206,9 +211,15 @@ pub fn segment(demo: &Demonstration, params: &SegmentationParams) -> Segmentatio
 
     // 1–2. Gripper and force boundaries.
     let mut cands: Vec<(usize, BoundarySource)> = Vec::new();
-    for i in gripper_changes(&out.gripper_g, params.gripper_change) {
+    let releases = gripper_changes(&out.gripper_g, params.gripper_change);
+    for &i in &releases {
         cands.push((i, BoundarySource::Gripper));
     }
+    // 6 (first, so that the phases end where it starts). What follows the last release, when
+    // the hand ends in free space, is the withdrawal — what it touches on the way is what it
+    // let go of, springing back after it.
+    out.withdrawal = withdrawal(&out, &releases, params);
+    let n = out.withdrawal.as_ref().map_or(n, |w| w.start);
     let (high, low) = (
         params.edge_threshold_n,
         params.edge_threshold_n - params.edge_hysteresis_n.max(0.0),
@@ -224,6 +235,7 @@ pub fn segment(demo: &Demonstration, params: &SegmentationParams) -> Segmentatio
             cands.push((i, BoundarySource::ForceFalling));
         }
     }
+    cands.retain(|c| c.0 < n);
     cands.sort_by_key(|c| c.0);
     cands.dedup_by_key(|c| c.0);
 
@@ -290,6 +302,14 @@ pub fn segment(demo: &Demonstration, params: &SegmentationParams) -> Segmentatio
             survived: kept.contains(&index),
         })
         .collect();
+    if let Some(w) = &out.withdrawal {
+        out.boundaries.push(Boundary {
+            index: w.start,
+            time_secs: w.start_secs,
+            source: BoundarySource::Gripper,
+            survived: true,
+        });
+    }
     for (s, e) in bounds(n, &kept) {
         let mean_force_n = mean(&out.denoised_force_n[s..e]);
         let label = if mean_force_n < params.free_space_mean_force_n {
@@ -312,6 +332,53 @@ pub fn segment(demo: &Demonstration, params: &SegmentationParams) -> Segmentatio
         });
     }
     out
+}
+
+/// The withdrawal after the last release: from the last gripper change (`releases`; none
+/// follows, so the gripper stays as it settled), when the gripper opened there by more than
+/// `gripper_change`, something came before it,
+/// and the hand ends in free space (the denoised force over the last 0.3 s below
+/// `free_space_mean_force_n`). One free-space segment from there to the end.
+fn withdrawal(
+    out: &Segmentation,
+    releases: &[usize],
+    params: &SegmentationParams,
+) -> Option<Segment> {
+    const END_WINDOW_SECS: f64 = 0.3;
+    let n = out.time_secs.len();
+    let s = *releases.last()?;
+    if s == 0 || s >= n {
+        return None;
+    }
+    let g = &out.gripper_g;
+    let before = g[..s]
+        .iter()
+        .rev()
+        .take(20)
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    let opened = g[n - 1] - before > params.gripper_change;
+    let t_end = out.time_secs[n - 1];
+    let tail: Vec<f64> = (s..n)
+        .filter(|&i| out.time_secs[i] >= t_end - END_WINDOW_SECS)
+        .map(|i| out.denoised_force_n[i])
+        .collect();
+    let ends_free = !tail.is_empty() && mean(&tail) < params.free_space_mean_force_n;
+    if !(opened && ends_free) {
+        return None;
+    }
+    let (p0, p1) = (out.positions_m[s], out.positions_m[n - 1]);
+    Some(Segment {
+        start: s,
+        end: n,
+        start_secs: out.time_secs[s],
+        end_secs: t_end,
+        label: SegmentLabel::FreeSpace,
+        mean_force_n: mean(&out.denoised_force_n[s..n]),
+        path_length_m: path_length(&out.positions_m[s..n]),
+        displacement_m: dist(&p0, &p1),
+        rotation_rad: 0.0,
+    })
 }
 
 /// Indices where the gripper changed state (grasp or release) by more than `min_change`:

@@ -36,6 +36,34 @@ impl SimCell {
             .collect()
     }
 
+    /// Ground truth for success checks, never for policies: whether the hand (its body or a
+    /// finger) touches `body` or a body attached below it. `None` when the scene has no such
+    /// body.
+    pub fn ground_truth_hand_touches(&self, body: &str) -> Option<bool> {
+        let body_obj = mujoco_rs::prelude::MjtObjBase::mjOBJ_BODY;
+        let m = self.data.model();
+        let target = m.name_to_id(body_obj, body)?;
+        let hand: Vec<usize> = ["hand", "finger_left", "finger_right"]
+            .iter()
+            .filter_map(|b| m.name_to_id(body_obj, b))
+            .collect();
+        let parents = m.body_parentid();
+        let below_target = |mut b: usize| loop {
+            if b == target {
+                return true;
+            }
+            if b == 0 {
+                return false;
+            }
+            b = parents[b].max(0) as usize;
+        };
+        let body_of = |g: i32| m.geom_bodyid()[g.max(0) as usize].max(0) as usize;
+        Some(self.data.contact().iter().any(|c| {
+            let (a, b) = (body_of(c.geom[0]), body_of(c.geom[1]));
+            (hand.contains(&a) && below_target(b)) || (hand.contains(&b) && below_target(a))
+        }))
+    }
+
     /// Ground truth for success checks, never for policies: a joint's position (rad or m, the
     /// first coordinate of its `qpos`).
     pub fn ground_truth_joint_position(&self, joint: &str) -> Option<f64> {

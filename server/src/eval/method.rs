@@ -60,6 +60,7 @@ pub fn baseline_policy(demo: &Demonstration, task: &str) -> PolicyGraph {
         start: node.id.clone(),
         nodes: vec![node],
         edges: Vec::new(),
+        release_at_end: false,
     }
 }
 

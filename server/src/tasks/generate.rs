@@ -453,7 +453,7 @@ pub fn drawer_variant_toml(name: &str, latch_deg: f64) -> String {
         "[[variants]]\nname = \"{name}\"\nscene = \"scene_{name}.xml\"\ndescription = \"unlatches at \
          about {latch_deg:.0}° of handle travel\"\nsuccess = [\n    {{ stage = \"unlatched\", joint \
          = \"drawer_slide\", max = -0.01 }},\n    {{ stage = \"opened\", joint = \"drawer_slide\", \
-         max = -0.10 }},\n]\n"
+         max = -0.10 }},\n    {{ stage = \"let go\", let_go_of = \"handle\" }},\n]\n"
     )
 }
 

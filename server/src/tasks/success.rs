@@ -5,11 +5,13 @@
 //! - a body's position along a base axis within `[min, max]` (`body`, `axis`);
 //! - a body's origin inside a box of another body's frame (`body`, `frame`, `min_m`, `max_m`):
 //!   the puzzle's part within the bore's footprint and below its last ledge, wherever the board
-//!   stands — a part dropped on the table beside the board is not inserted.
+//!   stands — a part dropped on the table beside the board is not inserted;
+//! - the hand having let go of a body (`let_go_of`): the gripper open and neither the hand nor
+//!   a finger touching the body or anything attached below it — the drawer's handle let go.
 
 use nalgebra::Point3;
-use robot_bridge::SimCell;
 use robot_bridge::sim::SceneNames;
+use robot_bridge::{Robot, SimCell};
 use serde::{Deserialize, Serialize};
 
 /// A base-frame axis.
@@ -46,13 +48,36 @@ pub struct SuccessStage {
     /// The box's upper corner in `frame`, m.
     #[serde(default)]
     pub max_m: Option<[f64; 3]>,
+    /// The body the hand must have let go of.
+    #[serde(default)]
+    pub let_go_of: Option<String>,
 }
+
+/// The gripper counts as open for `let_go_of` from this opening on (g, 0 closed to 1 open).
+pub const LET_GO_MIN_G: f64 = 0.9;
 
 impl SuccessStage {
     /// Checks the stage is well formed and names things that exist in `model`.
     pub fn check_against(&self, model: &SceneNames) -> Result<(), String> {
         let name = &self.stage;
         let has_box = self.frame.is_some() || self.min_m.is_some() || self.max_m.is_some();
+        if let Some(b) = &self.let_go_of {
+            if self.joint.is_some()
+                || self.body.is_some()
+                || self.axis.is_some()
+                || self.min.is_some()
+                || self.max.is_some()
+                || has_box
+            {
+                return Err(format!(
+                    "stage '{name}': a let_go_of stage takes only the body let go of"
+                ));
+            }
+            if !model.has_body(b) {
+                return Err(format!("stage '{name}': the scene has no body '{b}'"));
+            }
+            return Ok(());
+        }
         match (&self.joint, &self.body) {
             (Some(j), None) => {
                 if self.axis.is_some() || has_box {
@@ -121,6 +146,9 @@ impl SuccessStage {
 
     /// Whether the stage holds in the cell's ground truth.
     pub fn holds(&self, cell: &SimCell) -> bool {
+        if self.let_go_of.is_some() {
+            return self.value(cell) == Some(0.0);
+        }
         if self.frame.is_some() {
             return self.distance_outside_m(cell).is_some_and(|d| d <= 0.0);
         }
@@ -129,9 +157,20 @@ impl SuccessStage {
     }
 
     /// The ground-truth value the stage is judged on, for reports (never for policies): the
-    /// joint's position (rad or m), the body's coordinate (m), or for a box how far the body's
-    /// origin lies outside it (m, 0 inside).
+    /// joint's position (rad or m), the body's coordinate (m), for a box how far the body's
+    /// origin lies outside it (m, 0 inside), for `let_go_of` 0 when let go, else 1 while the
+    /// hand touches it or 0.5 while the gripper is closed but the hand clear of it.
     pub fn value(&self, cell: &SimCell) -> Option<f64> {
+        if let Some(b) = &self.let_go_of {
+            let open = cell.state().gripper.g >= LET_GO_MIN_G;
+            return cell
+                .ground_truth_hand_touches(b)
+                .map(|touching| match (touching, open) {
+                    (true, _) => 1.0,
+                    (false, false) => 0.5,
+                    (false, true) => 0.0,
+                });
+        }
         if self.frame.is_some() {
             return self.distance_outside_m(cell);
         }
