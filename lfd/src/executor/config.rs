@@ -59,16 +59,23 @@ impl Default for ExecutorConfig {
 
 impl ExecutorConfig {
     /// The executor under a parameter profile: every primitive with the profile's gains (the
-    /// translation primitive with its `K_p,trans`), the trackers seeded with `seed`. The event
-    /// thresholds stay Table I's (the primitives' defaults): the profiles' Table V columns
-    /// (`Profile::thresholds`) are not applied yet, because the drawers' 2 cm BCE is more than
-    /// the translation primitive's motion-across accumulation reaches at the approach speed.
+    /// translation primitive with its `K_p,trans`) and its event thresholds (Table I, or the
+    /// profile's Table V column: the plane's `MCE^p`, every primitive's `BCE`, the attempts
+    /// `MCE^t`/`MCE^r`, the spiral's radius), the trackers seeded with `seed`.
     pub fn for_profile(profile: &Profile, seed: u64) -> Self {
         let mut c = ExecutorConfig::default();
         c.free_space.compliance = profile.gains;
         c.plane.compliance = profile.gains;
         c.rotation.compliance = profile.gains;
         c.translation.compliance = profile.translation_gains();
+        let t = profile.thresholds;
+        c.plane.mce_tangential_n = t.plane_mce_n;
+        c.plane.bce_m = t.bce_m;
+        c.plane.spiral_radius_m = t.spiral_radius_m;
+        c.translation.bce_m = t.bce_m;
+        c.translation.mce_attempts = t.mce_attempts;
+        c.rotation.bce_m = t.bce_m;
+        c.rotation.mce_attempts = t.mce_attempts;
         // The translation primitive's goal runs ahead by F_m / K: it pushes along the
         // constraint with up to the wrench limit (Table I: 5 N / 500 N/m = 1 cm).
         let k = profile.translation_stiffness[0].max(1.0);

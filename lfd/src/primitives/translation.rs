@@ -72,9 +72,26 @@ struct Running {
     goal: Isometry3<f64>,
     last_secs: f64,
     started_secs: f64,
-    /// Motion across the tracked direction, accumulated over recent samples with a decay of
-    /// 0.7 per sample, m (at [`SAMPLE_TRAVEL_M`] per sample it adds up to 2 cm at most).
+    /// Motion across the tracked direction, accumulated over recent samples with the decay of
+    /// [`across_decay`] per sample, m.
     across_m: f64,
+    /// The direction motion across is measured from: the tracker's estimate, frozen while
+    /// motion across accumulates (a quarter of `bce_m` or more) — else the tracker, following
+    /// the hand into the new motion, would absorb the very motion that breaks the contact (a
+    /// drawer unlatching: 11 mm across in the first sample, 1 mm in the third).
+    reference: Vector3<f64>,
+}
+
+/// The least decay per sample of the motion across the tracked direction: the last ~3 samples
+/// count (slow drift while the tracker converges stays under a BCE of 0.8 cm).
+const ACROSS_DECAY_MIN: f64 = 0.7;
+
+/// The decay per sample of the accumulated motion across: at least [`ACROSS_DECAY_MIN`], more
+/// where `bce_m` needs it — a constraint giving way moves the hand across by about one sample's
+/// travel ([`SAMPLE_TRAVEL_M`]) per sample, which adds up to `travel / (1 − decay)`; that must
+/// reach 1.5 × `bce_m` (Table V's 2 cm of the drawers: 0.8; Table I's 0.8 cm: 0.7).
+pub fn across_decay(bce_m: f64) -> f64 {
+    (1.0 - SAMPLE_TRAVEL_M / (1.5 * bce_m.max(1e-6))).clamp(ACROSS_DECAY_MIN, 0.95)
 }
 
 /// The translation primitive's state.
@@ -127,6 +144,7 @@ impl Primitive for TranslationPrimitive {
                 last_secs: obs.time_secs,
                 started_secs: obs.time_secs,
                 across_m: 0.0,
+                reference: self.initial_direction.normalize(),
             });
         }
         let period = self.config.sample_period_secs;
@@ -137,7 +155,7 @@ impl Primitive for TranslationPrimitive {
             && obs.time_secs - r.sample_started_secs >= period
         {
             let m = p - r.sample_from;
-            let u = r.tracker.estimate();
+            let u = r.reference;
             if obs.time_secs - r.started_secs > self.config.settle_secs {
                 // A constraint giving way lets the hand move where it was pushing (against the
                 // contact force); being pushed along by the environment (a sprung handle
@@ -153,9 +171,12 @@ impl Primitive for TranslationPrimitive {
                     }
                     _ => across.norm(),
                 };
-                r.across_m = 0.7 * r.across_m + counted;
+                r.across_m = across_decay(bce) * r.across_m + counted;
             }
             r.tracker.update(&m);
+            if r.across_m < 0.25 * bce {
+                r.reference = r.tracker.estimate();
+            }
             if r.across_m > bce {
                 self.ended = Some(TransitionEvent::BreakingContact);
             } else if r.tracker.attempts_without_update >= mce {
@@ -287,5 +308,52 @@ mod tests {
         let (e, t) = ended.expect("ended");
         assert_eq!(e, TransitionEvent::BreakingContact);
         assert!(t > 1.3 && t < 2.0, "at {t}");
+    }
+
+    /// When a hand that gives way across the line at `speed` (m/s) after 1 s ends the
+    /// primitive with breaking-contact under `bce_m`, s; `None` if not within 10 s.
+    fn gives_way(bce_m: f64, speed: f64) -> Option<f64> {
+        let config = TranslationConfig {
+            settle_secs: 0.0,
+            bce_m,
+            ..TranslationConfig::default()
+        };
+        let mut prim = TranslationPrimitive::new(config, Vector3::x(), 1);
+        for k in 0..1000 {
+            let t = k as f64 * 0.01;
+            let p = if t < 1.0 {
+                Vector3::new(0.01 * t, 0.0, 0.0)
+            } else {
+                Vector3::new(0.01, 0.0, -speed * (t - 1.0))
+            };
+            let obs = Observation {
+                time_secs: t,
+                base_from_ee: Isometry3::from_parts(
+                    Translation3::from(p),
+                    UnitQuaternion::identity(),
+                ),
+                wrench_ee: [0.0; 6],
+                wrench_base: [0.0; 6],
+                gripper_g: 0.0,
+            };
+            if let Some(e) = prim.step(&obs).event {
+                return (e == TransitionEvent::BreakingContact).then_some(t);
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn table_vs_largest_bce_is_reached_when_the_hand_gives_way_and_drift_is_not() {
+        // The drawers' 2 cm: the hand giving way at the 2 cm/s approach speed ends it, though
+        // the tracker turns to follow the new motion within two samples (the direction motion
+        // across is measured from stays where it was).
+        let t = gives_way(0.02, 0.02).expect("breaking-contact under a 2 cm BCE");
+        assert!(t < 4.0, "only at {t:.2} s");
+        assert!((across_decay(0.008) - 0.7).abs() < 1e-12);
+        assert!(gives_way(0.008, 0.02).expect("under Table I's 0.8 cm") < t);
+        // Slow drift across (2 mm/s, what a converging tracker shows) ends neither.
+        assert_eq!(gives_way(0.02, 0.002), None);
+        assert_eq!(gives_way(0.008, 0.002), None);
     }
 }
