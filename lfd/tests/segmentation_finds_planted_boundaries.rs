@@ -303,22 +303,26 @@ fn a_curved_path_is_one_motion() {
     assert_eq!(s.segments.len(), 1);
 }
 
+/// Grasp, then pull 10 cm in contact with the gripper closed; then `tail`.
+fn grasp_pull_then(tail: &[Phase]) -> Demonstration {
+    let mut phases = vec![
+        phase(1.0, [0.0, 0.0, -0.05], 0.0, 0.0, 1.0),
+        phase(0.3, [0.0; 3], 0.0, 0.0, 0.27),
+        phase(2.0, [-0.1, 0.0, 0.0], 0.0, 14.0, 0.27),
+    ];
+    phases.extend_from_slice(tail);
+    demo(&phases, 0.3, 5)
+}
+
 #[test]
 fn letting_go_and_withdrawing_ends_the_demonstration_not_a_phase() {
-    // Grasp, pull in contact, let go, take the hand away — the way back pushed on by what was
-    // let go (a handle springing back) for its first part.
-    let d = demo(
-        &[
-            phase(1.0, [0.0, 0.0, -0.05], 0.0, 0.0, 1.0),
-            phase(0.3, [0.0; 3], 0.0, 0.0, 0.27),
-            phase(2.0, [-0.1, 0.0, 0.0], 0.0, 14.0, 0.27),
-            phase(0.5, [0.0; 3], 0.0, 12.0, 1.0),
-            phase(0.5, [0.0, 0.0, 0.03], 0.0, 8.0, 1.0),
-            phase(1.0, [0.0, 0.0, 0.05], 0.0, 0.0, 1.0),
-        ],
-        0.3,
-        5,
-    );
+    // Let go, take the hand away — the way back pushed on by what was let go (a handle
+    // springing back) for its first part.
+    let d = grasp_pull_then(&[
+        phase(0.5, [0.0; 3], 0.0, 12.0, 1.0),
+        phase(0.5, [0.0, 0.0, 0.03], 0.0, 8.0, 1.0),
+        phase(1.0, [0.0, 0.0, 0.05], 0.0, 0.0, 1.0),
+    ]);
     let s = segment(&d, &SegmentationParams::default());
     let labels: Vec<_> = s.segments.iter().map(|x| x.label).collect();
     assert_eq!(
@@ -336,16 +340,7 @@ fn letting_go_and_withdrawing_ends_the_demonstration_not_a_phase() {
     assert_eq!(w.end, d.len());
     assert_eq!(s.segments.last().map(|x| x.end), Some(w.start));
     // Releasing and staying in contact to the end is not a withdrawal.
-    let held = demo(
-        &[
-            phase(1.0, [0.0, 0.0, -0.05], 0.0, 0.0, 1.0),
-            phase(0.3, [0.0; 3], 0.0, 0.0, 0.27),
-            phase(2.0, [-0.1, 0.0, 0.0], 0.0, 14.0, 0.27),
-            phase(1.0, [0.0, 0.0, 0.05], 0.0, 12.0, 1.0),
-        ],
-        0.3,
-        5,
-    );
+    let held = grasp_pull_then(&[phase(1.0, [0.0, 0.0, 0.05], 0.0, 12.0, 1.0)]);
     assert!(
         segment(&held, &SegmentationParams::default())
             .withdrawal

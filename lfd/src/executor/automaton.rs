@@ -273,8 +273,8 @@ impl Executor {
         let c = self.config;
         match ending {
             Ending::Opening(mut phase) => {
-                let mut s = Step::toward(obs, None, c.free_space.compliance, None);
-                s.setpoint.gripper_g = Some(1.0);
+                // Holding where it is, the gripper commanded open (`gripper_cmd`).
+                let s = self.hold_step(obs);
                 if phase.step(obs, c.free_space.gripper_settle_secs) == GripperOutcome::Opened {
                     let p = obs.base_from_ee.translation.vector;
                     self.events.push(ExecEvent::Released {

@@ -21,6 +21,17 @@ fn node(id: &str, kind: PrimitiveKind, params: PrimitiveParams, e: TransitionEve
     }
 }
 
+/// A demonstrated sample straight above or below `start`, at height `z`, the hand level.
+fn vertical_point(start: &Vector3<f64>, t: f64, z: f64, gripper_g: f64) -> TrajectoryPoint {
+    TrajectoryPoint {
+        time_secs: t,
+        position_m: [start.x, start.y, z],
+        quaternion_xyzw: [0.0, 0.0, 0.0, 1.0],
+        gripper_g,
+        force_n: [0.0; 3],
+    }
+}
+
 fn graph(nodes: Vec<Node>) -> PolicyGraph {
     let edges = nodes
         .windows(2)
@@ -119,13 +130,7 @@ fn started(events: &[ExecEvent], id: &str) -> Option<f64> {
 #[test]
 fn the_funnel_approaches_the_next_plane_at_the_approach_speed_and_makes_contact() {
     let start = Vector3::new(0.5, 0.0, 0.3);
-    let point = |t: f64, z: f64| TrajectoryPoint {
-        time_secs: t,
-        position_m: [start.x, start.y, z],
-        quaternion_xyzw: [0.0, 0.0, 0.0, 1.0],
-        gripper_g: 1.0,
-        force_n: [0.0; 3],
-    };
+    let point = |t: f64, z: f64| vertical_point(&start, t, z, 1.0);
     let g = graph(vec![
         node(
             "p1",
@@ -225,13 +230,7 @@ fn the_held_force_follows_a_constraint_that_gives_way_at_the_approach_speed() {
 #[test]
 fn a_policy_that_lets_go_at_the_end_opens_the_gripper_then_backs_off_along_the_tool() {
     let start = Vector3::new(0.5, 0.0, 0.3);
-    let point = |t: f64, z: f64| TrajectoryPoint {
-        time_secs: t,
-        position_m: [start.x, start.y, z],
-        quaternion_xyzw: [0.0, 0.0, 0.0, 1.0],
-        gripper_g: 0.3,
-        force_n: [0.0; 3],
-    };
+    let point = |t: f64, z: f64| vertical_point(&start, t, z, 0.3);
     let mut g = graph(vec![node(
         "p1",
         PrimitiveKind::FreeSpace,

@@ -274,42 +274,6 @@ mod tests {
         assert!(err < 5.0, "direction still {err:.1}° off");
     }
 
-    #[test]
-    fn a_motion_across_the_line_ends_with_breaking_contact() {
-        let config = TranslationConfig {
-            settle_secs: 0.0,
-            ..TranslationConfig::default()
-        };
-        let mut prim = TranslationPrimitive::new(config, Vector3::x(), 1);
-        let mut ended = None;
-        for k in 0..400 {
-            // The hand first slides along x, then the constraint gives way and it drops in z.
-            let t = k as f64 * 0.01;
-            let p = if t < 1.0 {
-                Vector3::new(0.01 * t, 0.0, 0.0)
-            } else {
-                Vector3::new(0.01, 0.0, -0.02 * (t - 1.0))
-            };
-            let obs = Observation {
-                time_secs: t,
-                base_from_ee: Isometry3::from_parts(
-                    Translation3::from(p),
-                    UnitQuaternion::identity(),
-                ),
-                wrench_ee: [0.0; 6],
-                wrench_base: [0.0; 6],
-                gripper_g: 0.0,
-            };
-            if let Some(e) = prim.step(&obs).event {
-                ended = Some((e, t));
-                break;
-            }
-        }
-        let (e, t) = ended.expect("ended");
-        assert_eq!(e, TransitionEvent::BreakingContact);
-        assert!(t > 1.3 && t < 2.0, "at {t}");
-    }
-
     /// When a hand that gives way across the line at `speed` (m/s) after 1 s ends the
     /// primitive with breaking-contact under `bce_m`, s; `None` if not within 10 s.
     fn gives_way(bce_m: f64, speed: f64) -> Option<f64> {
@@ -341,6 +305,13 @@ mod tests {
             }
         }
         None
+    }
+
+    #[test]
+    fn a_motion_across_the_line_ends_with_breaking_contact() {
+        // The hand first slides along x, then the constraint gives way and it drops in z.
+        let t = gives_way(Thresholds::TABLE_I.bce_m, 0.02).expect("breaking-contact");
+        assert!(t > 1.3 && t < 2.0, "at {t}");
     }
 
     #[test]

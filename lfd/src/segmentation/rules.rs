@@ -101,9 +101,10 @@ pub struct Segment {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Segmentation {
     pub segments: Vec<Segment>,
-    /// The hand's withdrawal after it let go at the end: free-space motion after the last
-    /// release, the demonstration's end rather than a phase (a person takes their hand away
-    /// from the drawer's handle). Not in `segments`.
+    /// The hand's withdrawal after it let go at the end: the motion after the last release,
+    /// ending in free space — the demonstration's end rather than a phase (a person takes their
+    /// hand away from the drawer's handle, which springs back against it on the way; labelled
+    /// by its mean force like any segment). Not in `segments`.
     #[serde(default)]
     pub withdrawal: Option<Segment>,
     pub boundaries: Vec<Boundary>,
@@ -218,8 +219,9 @@ pub fn segment(demo: &Demonstration, params: &SegmentationParams) -> Segmentatio
     // 6 (first, so that the phases end where it starts). What follows the last release, when
     // the hand ends in free space, is the withdrawal — what it touches on the way is what it
     // let go of, springing back after it.
-    out.withdrawal = withdrawal(&out, &releases, params);
-    let n = out.withdrawal.as_ref().map_or(n, |w| w.start);
+    let withdrawal_from = withdrawal_start(&out, &releases, params);
+    let n_all = n;
+    let n = withdrawal_from.unwrap_or(n);
     let (high, low) = (
         params.edge_threshold_n,
         params.edge_threshold_n - params.edge_hysteresis_n.max(0.0),
@@ -302,48 +304,58 @@ pub fn segment(demo: &Demonstration, params: &SegmentationParams) -> Segmentatio
             survived: kept.contains(&index),
         })
         .collect();
-    if let Some(w) = &out.withdrawal {
+    for (s, e) in bounds(n, &kept) {
+        let seg = segment_of(&out, &rotations, s, e, params);
+        out.segments.push(seg);
+    }
+    if let Some(s) = withdrawal_from {
         out.boundaries.push(Boundary {
-            index: w.start,
-            time_secs: w.start_secs,
+            index: s,
+            time_secs: out.time_secs[s],
             source: BoundarySource::Gripper,
             survived: true,
         });
-    }
-    for (s, e) in bounds(n, &kept) {
-        let mean_force_n = mean(&out.denoised_force_n[s..e]);
-        let label = if mean_force_n < params.free_space_mean_force_n {
-            SegmentLabel::FreeSpace
-        } else {
-            SegmentLabel::InContact
-        };
-        let p0 = out.positions_m[s];
-        let p1 = out.positions_m[e - 1];
-        out.segments.push(Segment {
-            start: s,
-            end: e,
-            start_secs: out.time_secs[s],
-            end_secs: out.time_secs[e - 1],
-            label,
-            mean_force_n,
-            path_length_m: path_length(&out.positions_m[s..e]),
-            displacement_m: dist(&p0, &p1),
-            rotation_rad: rotation_path(&rotations[s..e]),
-        });
+        out.withdrawal = Some(segment_of(&out, &rotations, s, n_all, params));
     }
     out
 }
 
-/// The withdrawal after the last release: from the last gripper change (`releases`; none
-/// follows, so the gripper stays as it settled), when the gripper opened there by more than
-/// `gripper_change`, something came before it,
-/// and the hand ends in free space (the denoised force over the last 0.3 s below
-/// `free_space_mean_force_n`). One free-space segment from there to the end.
-fn withdrawal(
+/// The segment of waypoints `[s, e)`, labelled by its mean denoised force.
+fn segment_of(
+    out: &Segmentation,
+    rotations: &[nalgebra::UnitQuaternion<f64>],
+    s: usize,
+    e: usize,
+    params: &SegmentationParams,
+) -> Segment {
+    let mean_force_n = mean(&out.denoised_force_n[s..e]);
+    let label = if mean_force_n < params.free_space_mean_force_n {
+        SegmentLabel::FreeSpace
+    } else {
+        SegmentLabel::InContact
+    };
+    Segment {
+        start: s,
+        end: e,
+        start_secs: out.time_secs[s],
+        end_secs: out.time_secs[e - 1],
+        label,
+        mean_force_n,
+        path_length_m: path_length(&out.positions_m[s..e]),
+        displacement_m: dist(&out.positions_m[s], &out.positions_m[e - 1]),
+        rotation_rad: rotation_path(&rotations[s..e]),
+    }
+}
+
+/// Where the withdrawal after the last release starts: the last gripper change (`releases`;
+/// none follows, so the gripper stays as it settled), when the gripper opened there by more
+/// than `gripper_change`, something came before it, and the hand ends in free space (the
+/// denoised force over the last 0.3 s below `free_space_mean_force_n`).
+fn withdrawal_start(
     out: &Segmentation,
     releases: &[usize],
     params: &SegmentationParams,
-) -> Option<Segment> {
+) -> Option<usize> {
     const END_WINDOW_SECS: f64 = 0.3;
     let n = out.time_secs.len();
     let s = *releases.last()?;
@@ -364,21 +376,7 @@ fn withdrawal(
         .map(|i| out.denoised_force_n[i])
         .collect();
     let ends_free = !tail.is_empty() && mean(&tail) < params.free_space_mean_force_n;
-    if !(opened && ends_free) {
-        return None;
-    }
-    let (p0, p1) = (out.positions_m[s], out.positions_m[n - 1]);
-    Some(Segment {
-        start: s,
-        end: n,
-        start_secs: out.time_secs[s],
-        end_secs: t_end,
-        label: SegmentLabel::FreeSpace,
-        mean_force_n: mean(&out.denoised_force_n[s..n]),
-        path_length_m: path_length(&out.positions_m[s..n]),
-        displacement_m: dist(&p0, &p1),
-        rotation_rad: 0.0,
-    })
+    (opened && ends_free).then_some(s)
 }
 
 /// Indices where the gripper changed state (grasp or release) by more than `min_change`:
