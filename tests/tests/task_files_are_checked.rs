@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use studio_server::tasks::{load_task, load_tasks};
+use studio_server::tasks::{find_task, load_task, load_tasks};
 
 fn write_task(dir: &Path, name: &str, toml: &str) -> std::path::PathBuf {
     let d = dir.join(name);
@@ -158,6 +158,37 @@ fn one_bad_task_does_not_stop_the_others_from_loading() {
             .err()
             .is_some_and(|e| e.to_string().contains("b_bad"))
     );
+}
+
+/// What `run`, `eval` and `teach` say when the task asked for is not there to run: the
+/// loader's own error for a folder of that name that does not load, else the tasks that did
+/// load and a line for each folder that did not; a folder that does not exist says so.
+#[test]
+fn a_task_that_does_not_load_is_reported_with_the_loaders_error() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    write_task(dir.path(), "a_good", GOOD);
+    let bad = GOOD
+        .replace("name = \"reach\"", "name = \"b_bad\"")
+        .replace("[initial]", "[initial]\nbogus = 1");
+    write_task(dir.path(), "b_bad", &bad);
+    let e = find_task(dir.path(), "b_bad")
+        .expect_err("does not load")
+        .to_string();
+    assert!(e.starts_with("task 'b_bad' does not load"), "{e}");
+    assert!(e.contains("bogus") && e.contains("line"), "{e}");
+    assert!(find_task(dir.path(), "reach").is_ok());
+    let e = find_task(dir.path(), "nosuch")
+        .expect_err("no such task")
+        .to_string();
+    assert!(e.contains("(tasks: reach)"), "{e}");
+    assert!(
+        e.contains("\n  did not load:") && e.contains("b_bad"),
+        "{e}"
+    );
+    let e = find_task(&dir.path().join("missing"), "reach")
+        .expect_err("no folder")
+        .to_string();
+    assert!(e.contains("no such folder"), "{e}");
 }
 
 #[test]

@@ -17,13 +17,18 @@ pub enum TaskError {
     /// TOML syntax or an unknown/missing/mistyped field (the message has line and column).
     #[error("{path}: {reason}")]
     Invalid { path: String, reason: String },
-    /// No task of that name loaded from the folder.
-    #[error("no task '{name}' in {root} (tasks: {known})")]
+    /// No task of that name loaded from the folder: `known` lists the tasks that did, and
+    /// `failed` the loader's error for each folder that did not (one per line).
+    #[error("no task '{name}' in {root} (tasks: {known}){failed}")]
     NoSuchTask {
         root: String,
         name: String,
         known: String,
+        failed: String,
     },
+    /// The folder named like the task asked for holds a task file that does not load.
+    #[error("task '{name}' does not load: {error}")]
+    DoesNotLoad { name: String, error: Box<TaskError> },
     /// A field that parses but makes no sense; `field` is its path in the file.
     #[error("{path}: {field}: {reason}")]
     Field {
@@ -285,9 +290,8 @@ pub fn load_task(dir: &Path) -> Result<Task, TaskError> {
     })
 }
 
-/// Loads every task folder under `root` (sorted by name). One bad task is an error naming it;
-/// the caller decides whether to go on without it.
-pub fn load_tasks(root: &Path) -> Vec<Result<Task, TaskError>> {
+/// The folders under `root` that hold a `task.toml`, sorted by name.
+fn task_dirs(root: &Path) -> Vec<PathBuf> {
     let mut dirs: Vec<PathBuf> = std::fs::read_dir(root)
         .into_iter()
         .flatten()
@@ -296,6 +300,13 @@ pub fn load_tasks(root: &Path) -> Vec<Result<Task, TaskError>> {
         .filter(|p| p.join("task.toml").is_file())
         .collect();
     dirs.sort();
+    dirs
+}
+
+/// Loads every task folder under `root` (sorted by name). One bad task is an error naming it;
+/// the caller decides whether to go on without it.
+pub fn load_tasks(root: &Path) -> Vec<Result<Task, TaskError>> {
+    let dirs = task_dirs(root);
     if dirs.is_empty() {
         return vec![Err(TaskError::Unreadable {
             path: root.display().to_string(),
@@ -305,9 +316,10 @@ pub fn load_tasks(root: &Path) -> Vec<Result<Task, TaskError>> {
     dirs.iter().map(|d| load_task(d)).collect()
 }
 
-/// The task named `name` among the task folders under `root`. The error says when the folder
-/// does not exist, lists the tasks that loaded, and gives the loader's error for each that did
-/// not (the one asked for may be among them).
+/// The task named `name` among the task folders under `root`. When the folder does not
+/// exist, it says so; when the folder named `name` holds a task file that does not load, the
+/// error is that loader's error; otherwise it lists the tasks that loaded and, a line each,
+/// the folders that did not.
 pub fn find_task(root: &Path, name: &str) -> Result<Task, TaskError> {
     if !root.is_dir() {
         return Err(TaskError::Unreadable {
@@ -317,25 +329,30 @@ pub fn find_task(root: &Path, name: &str) -> Result<Task, TaskError> {
     }
     let mut names = Vec::new();
     let mut failed = Vec::new();
-    for r in load_tasks(root) {
-        match r {
+    for dir in task_dirs(root) {
+        match load_task(&dir) {
             Ok(t) if t.file.name == name => return Ok(t),
             Ok(t) => names.push(t.file.name),
+            Err(e) if dir.file_name().is_some_and(|d| d == name) => {
+                return Err(TaskError::DoesNotLoad {
+                    name: name.to_string(),
+                    error: Box::new(e),
+                });
+            }
             Err(e) => failed.push(e.to_string()),
         }
     }
-    let known = if names.is_empty() {
-        "none".to_string()
-    } else {
-        names.join(", ")
-    };
     Err(TaskError::NoSuchTask {
         root: root.display().to_string(),
         name: name.to_string(),
-        known: if failed.is_empty() {
-            known
+        known: if names.is_empty() {
+            "none".to_string()
         } else {
-            format!("{known}; did not load: {}", failed.join("; "))
+            names.join(", ")
         },
+        failed: failed
+            .iter()
+            .map(|e| format!("\n  did not load: {e}"))
+            .collect(),
     })
 }
