@@ -27,8 +27,9 @@ pub use robot::{
     GripperState, Robot, RobotState, Setpoint,
 };
 pub use runtime::{
-    CellEvent, CellEventKind, CellHandle, Flow, LoopConfig, LoopIo, LoopReport, LoopStats, Pacing,
-    Sample, SetpointSource, TelemetryRing,
+    CellEvent, CellEventKind, CellHandle, Flow, LatenessHistogram, LatenessSummary, LoopConfig,
+    LoopIo, LoopReport, LoopStats, Pacing, RealTimeGrant, RealTimeOptions, Sample, SetpointSource,
+    TelemetryRing, prepare_thread, unlock_memory,
 };
 pub use sim::{CellConfig, SensorModel, SimCell, SimFault};
 pub use stop::{NonFiniteSource, StopReason};

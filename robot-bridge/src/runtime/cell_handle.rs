@@ -6,7 +6,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 
 use super::commands::{CommandProducer, command_queue};
-use super::control_loop::{LoopConfig, LoopIo, LoopStats, SetpointSource, run};
+use super::control_loop::{LoopConfig, LoopIo, LoopStats, Pacing, SetpointSource, run};
+use super::realtime::prepare_thread;
 use super::telemetry::TelemetryRing;
 use crate::error::{Error, Result};
 use crate::robot::{Command, Robot};
@@ -43,11 +44,16 @@ impl CellHandle {
         let thread = std::thread::Builder::new()
             .name("control-1khz".into())
             .spawn(move || {
+                if cfg.pacing == Pacing::RealTime {
+                    let grant = prepare_thread(&cfg.realtime);
+                    tracing::info!(?grant, "control loop: real-time measures");
+                }
                 let io = LoopIo {
                     commands: Some(&mut consumer),
                     telemetry: Some(&t),
                     stats: Some(&s),
                     shutdown: Some(&d),
+                    ..LoopIo::default()
                 };
                 run(&mut robot, source.as_deref_mut(), &cfg, io);
             })

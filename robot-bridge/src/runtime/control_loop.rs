@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 use serde::{Deserialize, Serialize};
 
 use super::commands::CommandConsumer;
+use super::realtime::{LatenessHistogram, RealTimeOptions};
 use super::telemetry::{Sample, TelemetryRing};
 use crate::error::Result;
 use crate::robot::{Command, Robot, RobotState};
@@ -58,6 +59,9 @@ pub struct LoopConfig {
     pub supervisory_period_ticks: u32,
     /// End after this many ticks (None: until the source finishes or shutdown).
     pub max_ticks: Option<u64>,
+    /// How a paced loop waits and what its thread asks of the system (paced only; the thread
+    /// that runs the loop applies it, see [`super::prepare_thread`]).
+    pub realtime: RealTimeOptions,
 }
 
 impl Default for LoopConfig {
@@ -66,6 +70,7 @@ impl Default for LoopConfig {
             pacing: Pacing::FreeRun,
             supervisory_period_ticks: 10,
             max_ticks: None,
+            realtime: RealTimeOptions::default(),
         }
     }
 }
@@ -122,6 +127,8 @@ pub struct LoopIo<'a> {
     pub stats: Option<&'a LoopStats>,
     /// Set from another thread to end the loop.
     pub shutdown: Option<&'a AtomicBool>,
+    /// How late each paced tick started (paced only).
+    pub lateness: Option<&'a LatenessHistogram>,
 }
 
 /// Runs the loop on the calling thread until the source finishes, `max_ticks` pass, or
@@ -150,6 +157,12 @@ pub fn run<R: Robot + ?Sized, S: SetpointSource + ?Sized>(
             break;
         }
         let t0 = Instant::now();
+        if cfg.pacing == Pacing::RealTime
+            && let Some(h) = io.lateness
+        {
+            // This tick was due one period before the deadline it must finish by.
+            h.record(t0.saturating_duration_since(deadline - period).as_nanos() as u64);
+        }
         if let Some(q) = commands.as_deref_mut() {
             while let Ok(cmd) = q.pop() {
                 // Commands were validated when queued (CellHandle::send).
@@ -198,7 +211,7 @@ pub fn run<R: Robot + ?Sized, S: SetpointSource + ?Sized>(
             break;
         }
         if cfg.pacing == Pacing::RealTime {
-            wait_until(deadline);
+            wait_until(deadline, Duration::from_micros(cfg.realtime.spin_us));
             deadline += period;
             let now = Instant::now();
             if now > deadline + 10 * period {
@@ -210,18 +223,17 @@ pub fn run<R: Robot + ?Sized, S: SetpointSource + ?Sized>(
     stats.report()
 }
 
-/// Sleeps most of the way, then spins the last stretch: a thread sleep wakes up late by a
-/// scheduler tick, which would cost the deadline.
-fn wait_until(deadline: Instant) {
-    const SPIN: Duration = Duration::from_micros(150);
+/// Sleeps most of the way, then spins the last `spin`: a thread sleep wakes up late by the
+/// timer slack and the scheduler's latency, which would cost the deadline.
+fn wait_until(deadline: Instant, spin: Duration) {
     loop {
         let now = Instant::now();
         if now >= deadline {
             return;
         }
         let left = deadline - now;
-        if left > SPIN {
-            std::thread::sleep(left - SPIN);
+        if left > spin {
+            std::thread::sleep(left - spin);
         } else {
             std::hint::spin_loop();
         }

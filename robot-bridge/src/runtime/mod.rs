@@ -6,6 +6,7 @@ mod cell_handle;
 mod commands;
 mod control_loop;
 mod events;
+mod realtime;
 mod telemetry;
 
 pub use cell_handle::CellHandle;
@@ -14,4 +15,8 @@ pub use control_loop::{
     Flow, LoopConfig, LoopIo, LoopReport, LoopStats, Pacing, SetpointSource, run,
 };
 pub use events::{CellEvent, CellEventKind};
+pub use realtime::{
+    LatenessHistogram, LatenessSummary, RealTimeGrant, RealTimeOptions, prepare_thread,
+    unlock_memory,
+};
 pub use telemetry::{Sample, TelemetryRing};

@@ -2,8 +2,10 @@
 //! in tests).
 
 mod control;
+mod pacing;
 mod stats;
 mod tvd;
 
 pub use control::{ControlBench, control};
+pub use pacing::{PacingBench, PacingRun, pacing};
 pub use tvd::{TvdBench, demonstration_60s, tvd};

@@ -1,5 +1,5 @@
-//! `studio bench`: the controller's compute per tick and the loop's real-time factor; our TVD
-//! against the `tv1d` crate.
+//! `studio bench`: the controller's compute per tick and the loop's real-time factor; the
+//! paced loop's lateness; our TVD against the `tv1d` crate.
 
 use crate::bench;
 
@@ -17,6 +17,21 @@ pub enum Args {
         /// Repetitions (medians are reported).
         #[arg(long, default_value_t = 5)]
         repetitions: usize,
+    },
+    /// How late the paced 1 kHz loop starts its ticks and how many overrun, with the loop's
+    /// real-time measures off and on, idle and with the other cores busy.
+    Pacing {
+        #[arg(long)]
+        json: bool,
+        /// Wall-clock seconds per run (four runs).
+        #[arg(long, default_value_t = 60.0)]
+        secs: f64,
+        /// Busy threads beside the loop in the loaded runs (default: one per core).
+        #[arg(long)]
+        load: Option<usize>,
+        /// The studio options' spin window, µs (default: the studio's own).
+        #[arg(long)]
+        spin_us: Option<u64>,
     },
     /// Condat TVD ns/sample against the tv1d crate, and a 60 s segmentation.
     Tvd {
@@ -51,6 +66,65 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     b.raw_mujoco_rtf,
                     100.0 * b.full_over_raw
                 );
+            }
+        }
+        Args::Pacing {
+            json,
+            secs,
+            load,
+            spin_us,
+        } => {
+            if !(secs.is_finite() && secs > 0.0 && secs <= 3600.0) {
+                anyhow::bail!("--secs: {secs} is not a duration in (0, 3600] s");
+            }
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let load = load.unwrap_or(cores);
+            if load > 64 {
+                anyhow::bail!("--load: {load} busy threads is more than 64");
+            }
+            eprintln!(
+                "pacing: 4 runs of {secs} s (plain and studio options, idle and with {load} busy threads)"
+            );
+            let mut studio = robot_bridge::RealTimeOptions::STUDIO;
+            if let Some(s) = spin_us {
+                if s > 1000 {
+                    anyhow::bail!("--spin-us: {s} µs is longer than the 1000 µs period");
+                }
+                studio.spin_us = s;
+            }
+            let b = bench::pacing(secs, load, studio)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&b)?);
+            } else {
+                println!(
+                    "{:<7} {:>4} {:>8} {:>9} {:>8} {:>8} {:>8} {:>8}  refused",
+                    "options",
+                    "load",
+                    "ticks",
+                    "overruns",
+                    "p50 µs",
+                    "p99 µs",
+                    "p99.9 µs",
+                    "max µs"
+                );
+                for r in &b.runs {
+                    println!(
+                        "{:<7} {:>4} {:>8} {:>9} {:>8.0} {:>8.0} {:>8.0} {:>8.0}  {}",
+                        r.options,
+                        r.load_threads,
+                        r.ticks,
+                        r.overruns,
+                        r.lateness.p50_us,
+                        r.lateness.p99_us,
+                        r.lateness.p999_us,
+                        r.lateness.max_us,
+                        if r.grant.refused.is_empty() {
+                            "-".to_string()
+                        } else {
+                            r.grant.refused.join("; ")
+                        }
+                    );
+                }
             }
         }
         Args::Tvd {
