@@ -188,9 +188,9 @@ fn a_broken_task_file_is_named_by_run_eval_and_teach() {
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{cmd:?} was accepted");
         assert!(
-            stderr.contains("no task 'drawer'")
-                && stderr.contains("did not load")
+            stderr.contains("task 'drawer' does not load")
                 && stderr.contains("task.toml")
+                && stderr.contains("line 8")
                 && stderr.contains("speed"),
             "{cmd:?}: {stderr}"
         );
