@@ -7,8 +7,10 @@ use std::time::Duration;
 use axum::body::Body;
 use axum::http::{Request, StatusCode};
 use http_body_util::BodyExt;
-use studio_server::http::{AppState, router, start_cell};
+use studio_server::http::{Access, AppState, router, start_cell};
 use tower::ServiceExt;
+
+const TOKEN: &str = "test-token";
 
 async fn call(
     app: &axum::Router,
@@ -16,8 +18,12 @@ async fn call(
     uri: &str,
     body: Option<&str>,
 ) -> (StatusCode, serde_json::Value) {
-    let mut req = Request::builder().method(method).uri(uri);
-    if body.is_some() {
+    let mut req = Request::builder()
+        .method(method)
+        .uri(uri)
+        .header("authorization", format!("Bearer {TOKEN}"));
+    if body.is_some() || method != "GET" {
+        // As the status page sends every POST.
         req = req.header("content-type", "application/json");
     }
     let req = req
@@ -55,6 +61,7 @@ async fn status_commands_estop_recover_and_recordings() {
     let app = router(AppState {
         cell: Arc::clone(&cell),
         recordings_dir: dir.path().to_path_buf(),
+        access: Arc::new(Access::new(TOKEN, "127.0.0.1:8080".parse().expect("addr"))),
     });
 
     let (code, page) = call(&app, "GET", "/", None).await;

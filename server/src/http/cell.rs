@@ -11,8 +11,7 @@ pub(super) async fn command(
     State(s): State<AppState>,
     body: Result<Json<Command>, axum::extract::rejection::JsonRejection>,
 ) -> Result<Json<serde_json::Value>, ApiError> {
-    let Json(cmd) =
-        body.map_err(|e| ApiError::BadRequest(format!("command: {}", e.body_text())))?;
+    let Json(cmd) = body.map_err(|e| ApiError::from_json("command", &e))?;
     s.cell.send(cmd)?;
     Ok(Json(serde_json::json!({ "queued": true })))
 }

@@ -16,9 +16,26 @@ pub enum ApiError {
     /// The request conflicts with the current state (a recording already running…).
     #[error("{0}")]
     Conflict(String),
+    /// The body is larger than the server reads.
+    #[error("{0}")]
+    TooLarge(String),
     /// The cell or the disk failed.
     #[error("{0}")]
     Internal(String),
+}
+
+impl ApiError {
+    /// A JSON body that could not be read as `what`: too large (413) or malformed (400).
+    pub fn from_json(what: &str, e: &axum::extract::rejection::JsonRejection) -> Self {
+        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            ApiError::TooLarge(format!(
+                "{what}: the body is larger than {} bytes",
+                super::access::BODY_LIMIT_BYTES
+            ))
+        } else {
+            ApiError::BadRequest(format!("{what}: {}", e.body_text()))
+        }
+    }
 }
 
 impl From<robot_bridge::Error> for ApiError {
@@ -47,6 +64,7 @@ impl IntoResponse for ApiError {
             ApiError::BadRequest(_) => StatusCode::BAD_REQUEST,
             ApiError::NotFound(_) => StatusCode::NOT_FOUND,
             ApiError::Conflict(_) => StatusCode::CONFLICT,
+            ApiError::TooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         };
         if status.is_server_error() {

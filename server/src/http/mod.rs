@@ -2,8 +2,9 @@
 //!
 //! `/` is a status page of the live cell; everything it shows and does is also JSON under
 //! `/api`. A file per resource; `state` is what the handlers share, `error` the one error type
-//! at the boundary.
+//! at the boundary, `access` who may call it (the token, the host, the origin).
 
+mod access;
 mod cell;
 mod error;
 mod events;
@@ -12,7 +13,8 @@ mod router;
 mod state;
 mod status;
 
+pub use access::{Access, BODY_LIMIT_BYTES, TOKEN_COOKIE};
 pub use error::ApiError;
-pub use router::{router, serve, start_cell};
+pub use router::{ROUTES, router, serve, start_cell};
 pub use state::AppState;
 pub use status::Status;

@@ -27,8 +27,7 @@ pub(super) async fn start_recording(
     State(s): State<AppState>,
     body: Result<Json<StartRecording>, axum::extract::rejection::JsonRejection>,
 ) -> Result<Json<serde_json::Value>, ApiError> {
-    let Json(req) =
-        body.map_err(|e| ApiError::BadRequest(format!("recording: {}", e.body_text())))?;
+    let Json(req) = body.map_err(|e| ApiError::from_json("recording", &e))?;
     if !valid_name(&req.name) {
         return Err(ApiError::BadRequest(format!(
             "recording name '{}' must be 1–100 letters, digits, '-' or '_'",

@@ -5,14 +5,31 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use axum::Router;
+use axum::extract::DefaultBodyLimit;
 use axum::routing::{get, post};
 use robot_bridge::{CellConfig, Pacing};
 
+use super::access::{self, Access, BODY_LIMIT_BYTES};
 use super::state::AppState;
 use super::{cell, events, recordings, status};
 use crate::session::{Live, Session};
 
-/// The app's routes.
+/// Every route, as `(method, path)`: what the access tests walk (each must refuse a request
+/// without the token). A route added to [`router`] is added here.
+pub const ROUTES: &[(&str, &str)] = &[
+    ("GET", "/"),
+    ("GET", "/api/health"),
+    ("GET", "/api/status"),
+    ("GET", "/api/events"),
+    ("POST", "/api/cell/command"),
+    ("POST", "/api/cell/estop"),
+    ("POST", "/api/cell/recover"),
+    ("GET", "/api/recordings"),
+    ("POST", "/api/recordings"),
+    ("POST", "/api/recordings/stop"),
+];
+
+/// The app's routes, every one behind [`access::guard`] and a body limit.
 pub fn router(state: AppState) -> Router {
     Router::new()
         .route("/", get(status::index))
@@ -27,23 +44,31 @@ pub fn router(state: AppState) -> Router {
             get(recordings::list_recordings).post(recordings::start_recording),
         )
         .route("/api/recordings/stop", post(recordings::stop_recording))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            access::guard,
+        ))
+        .layer(DefaultBodyLimit::max(BODY_LIMIT_BYTES))
         .with_state(state)
 }
 
-/// Starts the cell on `scene`, paced to the wall clock, and serves the app on `addr`.
+/// Starts the cell on `scene`, paced to the wall clock, and serves the app on `addr`; prints
+/// the URL to open, with a token made for this start.
 pub async fn serve(
     addr: SocketAddr,
     scene: PathBuf,
     recordings_dir: PathBuf,
 ) -> anyhow::Result<()> {
     let cell = start_cell(&scene)?;
+    let listener = tokio::net::TcpListener::bind(addr).await?;
+    let local = listener.local_addr()?;
+    let access = Arc::new(Access::random(local));
     let state = AppState {
         cell: Arc::clone(&cell),
         recordings_dir,
+        access: Arc::clone(&access),
     };
-    let listener = tokio::net::TcpListener::bind(addr).await?;
-    let local = listener.local_addr()?;
-    println!("EC Studio is running: open http://{local}/");
+    println!("EC Studio is running: open {}", access.url(local));
     axum::serve(listener, router(state))
         .with_graceful_shutdown(async {
             let _ = tokio::signal::ctrl_c().await;

@@ -1,0 +1,200 @@
+//! Who may use the server, and from where.
+//!
+//! Every request must carry the server's token: `Authorization: Bearer <token>` (API clients),
+//! or the cookie set when a browser first opens the URL printed at start (`/?token=<token>`,
+//! answered with the cookie and a redirect to the same page without the token, as Jupyter
+//! does). A request that changes state (anything but GET, HEAD and OPTIONS) must also say
+//! `Content-Type: application/json`, and its `Origin`, when the browser sends one, must be this
+//! server — so a page on another site cannot press *recover* through a form, even in a browser
+//! that holds the cookie. The `Host` header must name this server (a DNS-rebinding page names
+//! its own). Bodies are limited to [`BODY_LIMIT_BYTES`].
+
+use std::net::SocketAddr;
+
+use axum::body::Body;
+use axum::extract::{Request, State};
+use axum::http::{HeaderMap, Method, StatusCode, header};
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+use rand::RngCore;
+
+use super::state::AppState;
+
+/// The largest request body a route reads, bytes.
+pub const BODY_LIMIT_BYTES: usize = 64 * 1024;
+
+/// The cookie that carries the token for a browser.
+pub const TOKEN_COOKIE: &str = "ec_studio_token";
+
+/// The token and the host names this server answers to.
+#[derive(Clone)]
+pub struct Access {
+    token: String,
+    hosts: Vec<String>,
+}
+
+impl std::fmt::Debug for Access {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Access")
+            .field("token", &"…")
+            .field("hosts", &self.hosts)
+            .finish()
+    }
+}
+
+impl Access {
+    /// Access with `token`, for a server listening on `addr`: the `Host` it accepts is the
+    /// address itself, and `localhost` / `127.0.0.1` / `[::1]` with its port when it listens on
+    /// a loopback or unspecified address.
+    pub fn new(token: impl Into<String>, addr: SocketAddr) -> Self {
+        let port = addr.port();
+        let mut hosts = vec![addr.to_string()];
+        if addr.ip().is_loopback() || addr.ip().is_unspecified() {
+            for h in ["localhost", "127.0.0.1", "[::1]"] {
+                hosts.push(format!("{h}:{port}"));
+            }
+        }
+        Access {
+            token: token.into(),
+            hosts,
+        }
+    }
+
+    /// Access with a fresh random token (128 bits, hex).
+    pub fn random(addr: SocketAddr) -> Self {
+        let mut bytes = [0u8; 16];
+        rand::rng().fill_bytes(&mut bytes);
+        let token: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
+        Access::new(token, addr)
+    }
+
+    /// The token.
+    pub fn token(&self) -> &str {
+        &self.token
+    }
+
+    /// The URL to open, with the one-time token: `http://<addr>/?token=…`.
+    pub fn url(&self, addr: SocketAddr) -> String {
+        format!("http://{addr}/?token={}", self.token)
+    }
+
+    fn is_token(&self, candidate: &str) -> bool {
+        // Compared in time independent of where they differ.
+        let (a, b) = (self.token.as_bytes(), candidate.as_bytes());
+        a.len() == b.len() && a.iter().zip(b).fold(0u8, |d, (x, y)| d | (x ^ y)) == 0
+    }
+}
+
+fn refuse(status: StatusCode, message: String) -> Response {
+    let mut r = (status, axum::Json(serde_json::json!({ "error": message }))).into_response();
+    if status == StatusCode::UNAUTHORIZED {
+        r.headers_mut().insert(
+            header::WWW_AUTHENTICATE,
+            header::HeaderValue::from_static("Bearer"),
+        );
+    }
+    r
+}
+
+fn header_str(headers: &HeaderMap, name: header::HeaderName) -> Option<&str> {
+    headers.get(name).and_then(|v| v.to_str().ok())
+}
+
+fn bearer(headers: &HeaderMap) -> Option<&str> {
+    header_str(headers, header::AUTHORIZATION).and_then(|v| v.strip_prefix("Bearer "))
+}
+
+fn cookie(headers: &HeaderMap) -> Option<&str> {
+    headers
+        .get_all(header::COOKIE)
+        .iter()
+        .filter_map(|v| v.to_str().ok())
+        .flat_map(|v| v.split(';'))
+        .filter_map(|kv| kv.trim().split_once('='))
+        .find(|(k, _)| *k == TOKEN_COOKIE)
+        .map(|(_, v)| v)
+}
+
+fn query_token(query: Option<&str>) -> Option<&str> {
+    query?
+        .split('&')
+        .filter_map(|kv| kv.split_once('='))
+        .find(|(k, _)| *k == "token")
+        .map(|(_, v)| v)
+}
+
+/// The middleware: checks the host, the token, and for state-changing requests the content
+/// type and the origin; answers 403, 401 or 415 with `{"error": …}` naming what is wrong.
+pub(super) async fn guard(State(s): State<AppState>, req: Request, next: Next) -> Response {
+    let access = &s.access;
+    let headers = req.headers();
+    let host = header_str(headers, header::HOST);
+    if let Some(h) = host
+        && !access.hosts.iter().any(|a| a.eq_ignore_ascii_case(h))
+    {
+        return refuse(
+            StatusCode::FORBIDDEN,
+            format!(
+                "Host '{h}' is not this server ({})",
+                access.hosts.join(", ")
+            ),
+        );
+    }
+    let authenticated = bearer(headers).is_some_and(|t| access.is_token(t))
+        || cookie(headers).is_some_and(|t| access.is_token(t));
+    if !authenticated {
+        // The first visit: the token in the query becomes a cookie, and the address bar loses
+        // it (the redirect), so it is not left in the history or in a shared screenshot.
+        if req.method() == Method::GET
+            && query_token(req.uri().query()).is_some_and(|t| access.is_token(t))
+        {
+            let path = req.uri().path().to_string();
+            return Response::builder()
+                .status(StatusCode::SEE_OTHER)
+                .header(header::LOCATION, path)
+                .header(
+                    header::SET_COOKIE,
+                    format!(
+                        "{TOKEN_COOKIE}={}; HttpOnly; SameSite=Strict; Path=/",
+                        access.token
+                    ),
+                )
+                .body(Body::empty())
+                .unwrap_or_else(|_| StatusCode::INTERNAL_SERVER_ERROR.into_response());
+        }
+        return refuse(
+            StatusCode::UNAUTHORIZED,
+            "this server needs its token: open the URL it printed at start, or send \
+             'Authorization: Bearer <token>'"
+                .into(),
+        );
+    }
+    let safe = matches!(*req.method(), Method::GET | Method::HEAD | Method::OPTIONS);
+    if !safe {
+        let json = header_str(headers, header::CONTENT_TYPE).is_some_and(|c| {
+            c.split(';')
+                .next()
+                .is_some_and(|m| m.trim().eq_ignore_ascii_case("application/json"))
+        });
+        if !json {
+            return refuse(
+                StatusCode::UNSUPPORTED_MEDIA_TYPE,
+                format!(
+                    "{} {}: a request that changes state must be 'Content-Type: application/json'",
+                    req.method(),
+                    req.uri().path()
+                ),
+            );
+        }
+        if let Some(origin) = header_str(headers, header::ORIGIN) {
+            let own = host.is_some_and(|h| origin.eq_ignore_ascii_case(&format!("http://{h}")));
+            if !own {
+                return refuse(
+                    StatusCode::FORBIDDEN,
+                    format!("Origin '{origin}' is not this server: refused"),
+                );
+            }
+        }
+    }
+    next.run(req).await
+}

@@ -1,0 +1,230 @@
+//! Who may call the server: every route wants the token; a browser gets it as a cookie from
+//! the URL printed at start; a state-changing request must be JSON from this server's own
+//! origin and host — so a page on another site cannot undo an e-stop with a form.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::body::Body;
+use axum::http::{Request, StatusCode, header};
+use http_body_util::BodyExt;
+use studio_server::http::{
+    Access, AppState, BODY_LIMIT_BYTES, ROUTES, TOKEN_COOKIE, router, start_cell,
+};
+use tower::ServiceExt;
+
+const TOKEN: &str = "0123456789abcdef0123456789abcdef";
+const HOST: &str = "127.0.0.1:8080";
+
+async fn send(
+    app: &axum::Router,
+    req: Request<Body>,
+) -> (StatusCode, axum::http::HeaderMap, String) {
+    let resp = app.clone().oneshot(req).await.expect("the router answers");
+    let (status, headers) = (resp.status(), resp.headers().clone());
+    let bytes = resp.into_body().collect().await.expect("body").to_bytes();
+    (
+        status,
+        headers,
+        String::from_utf8_lossy(&bytes).into_owned(),
+    )
+}
+
+fn request(method: &str, uri: &str) -> axum::http::request::Builder {
+    Request::builder()
+        .method(method)
+        .uri(uri)
+        .header(header::HOST, HOST)
+}
+
+async fn mode(app: &axum::Router) -> String {
+    let (_, _, body) = send(
+        app,
+        request("GET", "/api/status")
+            .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
+            .body(Body::empty())
+            .expect("request"),
+    )
+    .await;
+    let v: serde_json::Value = serde_json::from_str(&body).expect("status is JSON");
+    v["mode"].as_str().unwrap_or("").to_string()
+}
+
+async fn wait_mode(app: &axum::Router, want: &str) {
+    for _ in 0..300 {
+        if mode(app).await == want {
+            return;
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    panic!(
+        "the cell never reached mode {want} (now {})",
+        mode(app).await
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_route_wants_the_token_and_a_cross_site_form_cannot_recover() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let cell = start_cell(&studio_tests::scene("cell.xml")).expect("the cell starts");
+    let app = router(AppState {
+        cell: Arc::clone(&cell),
+        recordings_dir: dir.path().to_path_buf(),
+        access: Arc::new(Access::new(TOKEN, HOST.parse().expect("addr"))),
+    });
+
+    // Without the token, or with a wrong one, every route answers 401 and names what to do.
+    for (method, path) in ROUTES {
+        for auth in [
+            None,
+            Some("Bearer nope"),
+            Some("Bearer 0123456789abcdef0123456789abcdeg"),
+        ] {
+            let mut r = request(method, path).header(header::CONTENT_TYPE, "application/json");
+            if let Some(a) = auth {
+                r = r.header(header::AUTHORIZATION, a);
+            }
+            let (code, headers, body) = send(&app, r.body(Body::empty()).expect("request")).await;
+            assert_eq!(
+                code,
+                StatusCode::UNAUTHORIZED,
+                "{method} {path} {auth:?}: {body}"
+            );
+            assert!(body.contains("token"), "{body}");
+            assert_eq!(headers[header::WWW_AUTHENTICATE], "Bearer");
+        }
+    }
+
+    // The first visit: the token in the URL becomes a cookie and leaves the address bar.
+    let (code, headers, _) = send(
+        &app,
+        request("GET", &format!("/?token={TOKEN}"))
+            .body(Body::empty())
+            .expect("request"),
+    )
+    .await;
+    assert_eq!(code, StatusCode::SEE_OTHER);
+    assert_eq!(headers[header::LOCATION], "/");
+    let set = headers[header::SET_COOKIE].to_str().expect("ascii");
+    assert!(
+        set.starts_with(&format!("{TOKEN_COOKIE}={TOKEN};")),
+        "{set}"
+    );
+    assert!(
+        set.contains("HttpOnly") && set.contains("SameSite=Strict"),
+        "{set}"
+    );
+    let cookie = format!("{TOKEN_COOKIE}={TOKEN}");
+    let (code, _, page) = send(
+        &app,
+        request("GET", "/")
+            .header(header::COOKIE, &cookie)
+            .body(Body::empty())
+            .expect("request"),
+    )
+    .await;
+    assert_eq!(code, StatusCode::OK);
+    assert!(page.contains("E-STOP"));
+    // A wrong token in the URL is no way in.
+    let (code, _, _) = send(
+        &app,
+        request("GET", "/?token=wrong")
+            .body(Body::empty())
+            .expect("request"),
+    )
+    .await;
+    assert_eq!(code, StatusCode::UNAUTHORIZED);
+
+    // The page's own e-stop (JSON, same origin, the cookie) stops the robot.
+    wait_mode(&app, "hold").await;
+    let (code, _, body) = send(
+        &app,
+        request("POST", "/api/cell/estop")
+            .header(header::COOKIE, &cookie)
+            .header(header::CONTENT_TYPE, "application/json")
+            .header(header::ORIGIN, format!("http://{HOST}"))
+            .body(Body::empty())
+            .expect("request"),
+    )
+    .await;
+    assert_eq!(code, StatusCode::OK, "{body}");
+    wait_mode(&app, "stopped").await;
+
+    // A form on another site, in a browser that holds the cookie, cannot press recover: a form
+    // cannot send JSON (415), and a script there that sends JSON has the other origin (403).
+    let (code, _, body) = send(
+        &app,
+        request("POST", "/api/cell/recover")
+            .header(header::COOKIE, &cookie)
+            .header(header::CONTENT_TYPE, "application/x-www-form-urlencoded")
+            .header(header::ORIGIN, "http://evil.example")
+            .body(Body::from("x=1"))
+            .expect("request"),
+    )
+    .await;
+    assert_eq!(code, StatusCode::UNSUPPORTED_MEDIA_TYPE, "{body}");
+    assert!(body.contains("application/json"), "{body}");
+    let (code, _, body) = send(
+        &app,
+        request("POST", "/api/cell/recover")
+            .header(header::COOKIE, &cookie)
+            .header(header::CONTENT_TYPE, "application/json")
+            .header(header::ORIGIN, "http://evil.example")
+            .body(Body::empty())
+            .expect("request"),
+    )
+    .await;
+    assert_eq!(code, StatusCode::FORBIDDEN, "{body}");
+    assert!(body.contains("evil.example"), "{body}");
+    // A page that rebinds its own name to 127.0.0.1 sends its own Host.
+    let (code, _, body) = send(
+        &app,
+        Request::builder()
+            .method("POST")
+            .uri("/api/cell/recover")
+            .header(header::HOST, "evil.example:8080")
+            .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
+            .header(header::CONTENT_TYPE, "application/json")
+            .body(Body::empty())
+            .expect("request"),
+    )
+    .await;
+    assert_eq!(code, StatusCode::FORBIDDEN, "{body}");
+    assert!(body.contains("evil.example:8080"), "{body}");
+    tokio::time::sleep(Duration::from_millis(50)).await;
+    assert_eq!(
+        mode(&app).await,
+        "stopped",
+        "a refused request changed nothing"
+    );
+
+    // A body past the limit is refused before it is parsed; the cell is still stopped.
+    let big = format!(
+        r#"{{"type":"gripper","g":0.5,"pad":"{}"}}"#,
+        "x".repeat(BODY_LIMIT_BYTES)
+    );
+    let (code, _, _) = send(
+        &app,
+        request("POST", "/api/cell/command")
+            .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
+            .header(header::CONTENT_TYPE, "application/json")
+            .body(Body::from(big))
+            .expect("request"),
+    )
+    .await;
+    assert_eq!(code, StatusCode::PAYLOAD_TOO_LARGE);
+
+    // The API client with the bearer token recovers.
+    let (code, _, body) = send(
+        &app,
+        request("POST", "/api/cell/recover")
+            .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
+            .header(header::CONTENT_TYPE, "application/json")
+            .body(Body::empty())
+            .expect("request"),
+    )
+    .await;
+    assert_eq!(code, StatusCode::OK, "{body}");
+    wait_mode(&app, "hold").await;
+    cell.shutdown();
+}
