@@ -97,6 +97,7 @@ pub struct RobotState {
 
 /// A compliant-controller setpoint: where to go and how compliantly.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Setpoint {
     /// Goal pose `T_BG` of the end-effector, base frame.
     pub base_from_goal: Isometry3<f64>,
@@ -143,7 +144,7 @@ fn check_reach(field: &'static str, pose: &Isometry3<f64>) -> Result<()> {
 
 /// Anything that may be sent to a robot.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case", tag = "type")]
+#[serde(rename_all = "snake_case", tag = "type", deny_unknown_fields)]
 pub enum Command {
     /// Follow this setpoint (enters `Track`).
     Setpoint(Setpoint),

@@ -11,6 +11,7 @@ fn main() -> anyhow::Result<()> {
                 .unwrap_or_else(|_| "info,mujoco=warn".into()),
         )
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
     run(Cli::parse())
 }

@@ -91,6 +91,33 @@ async fn status_commands_estop_recover_and_recordings() {
             .is_some_and(|m| m.contains("g") && m.contains("outside [0, 1]")),
         "{e}"
     );
+    // Unknown fields are refused by name, not ignored: in a command, in a recording's request;
+    // a malformed query answers JSON too.
+    for (uri, body, field) in [
+        (
+            "/api/cell/command",
+            r#"{"type":"gripper","g":0.5,"speed":2}"#,
+            "speed",
+        ),
+        (
+            "/api/recordings",
+            r#"{"name":"x","format":"bag"}"#,
+            "format",
+        ),
+    ] {
+        let (code, e) = call(&app, "POST", uri, Some(body)).await;
+        assert_eq!(code, StatusCode::BAD_REQUEST, "{uri} {body}: {e}");
+        assert!(
+            e["error"].as_str().is_some_and(|m| m.contains(field)),
+            "{uri}: {e}"
+        );
+    }
+    let (code, e) = call(&app, "GET", "/api/events?since=abc", None).await;
+    assert_eq!(code, StatusCode::BAD_REQUEST, "{e}");
+    assert!(
+        e["error"].as_str().is_some_and(|m| m.contains("since")),
+        "{e}"
+    );
     let (code, e) = call(
         &app,
         "POST",
@@ -164,6 +191,21 @@ async fn status_commands_estop_recover_and_recordings() {
         "{ev}"
     );
     let last_id = evs.last().and_then(|e| e["id"].as_u64()).unwrap_or(0);
+    // While stopped, a command the robot would ignore is not queued, and the answer says so.
+    let (code, e) = call(
+        &app,
+        "POST",
+        "/api/cell/command",
+        Some(r#"{"type":"gripper","g":0.5}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::CONFLICT, "{e}");
+    assert!(
+        e["error"]
+            .as_str()
+            .is_some_and(|m| m.contains("stopped") && m.contains("not queued")),
+        "{e}"
+    );
 
     let (code, _) = call(&app, "POST", "/api/cell/recover", None).await;
     assert_eq!(code, StatusCode::OK);
@@ -204,5 +246,70 @@ async fn status_commands_estop_recover_and_recordings() {
 
     let (code, _) = call(&app, "GET", "/api/health", None).await;
     assert_eq!(code, StatusCode::OK);
+    cell.shutdown();
+}
+
+/// Eight clients start a recording at once, under one name: exactly one starts it, the others
+/// get 409 naming why, and the one file reads back whole after the stop. A second name while
+/// it runs is refused too, and a name that exists is never overwritten.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn parallel_recording_starts_give_one_recording() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let cell = start_cell(&studio_tests::scene("cell.xml")).expect("the cell starts");
+    let app = router(AppState {
+        cell: Arc::clone(&cell),
+        recordings_dir: dir.path().to_path_buf(),
+        access: Arc::new(Access::new(TOKEN, "127.0.0.1:8080".parse().expect("addr"))),
+    });
+    let starts: Vec<_> = (0..8)
+        .map(|_| {
+            let app = app.clone();
+            tokio::spawn(async move {
+                call(&app, "POST", "/api/recordings", Some(r#"{"name":"race"}"#)).await
+            })
+        })
+        .collect();
+    let mut ok = 0;
+    for s in starts {
+        let (code, body) = s.await.expect("the request ran");
+        match code {
+            StatusCode::OK => ok += 1,
+            StatusCode::CONFLICT => {
+                let e = body["error"].as_str().unwrap_or("");
+                assert!(
+                    e.contains("already running") || e.contains("exists"),
+                    "{body}"
+                );
+            }
+            other => panic!("{other}: {body}"),
+        }
+    }
+    assert_eq!(ok, 1, "exactly one start wins");
+    let (code, body) = call(&app, "POST", "/api/recordings", Some(r#"{"name":"other"}"#)).await;
+    assert_eq!(code, StatusCode::CONFLICT, "{body}");
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let (code, fin) = call(&app, "POST", "/api/recordings/stop", None).await;
+    assert_eq!(code, StatusCode::OK, "{fin}");
+    let readout =
+        studio_server::recording::read_recording(&dir.path().join("race.mcap")).expect("reads");
+    assert_eq!(
+        readout.demonstration.len() as u64,
+        fin["samples"].as_u64().unwrap_or(0)
+    );
+    assert!(readout.demonstration.len() > 50, "{fin}");
+    // The name is taken now: a new start under it is refused and the file is left as it was.
+    let before = std::fs::read(dir.path().join("race.mcap")).expect("readable");
+    let (code, body) = call(&app, "POST", "/api/recordings", Some(r#"{"name":"race"}"#)).await;
+    assert_eq!(code, StatusCode::CONFLICT, "{body}");
+    assert!(
+        body["error"].as_str().is_some_and(|e| e.contains("exists")),
+        "{body}"
+    );
+    assert_eq!(
+        std::fs::read(dir.path().join("race.mcap")).expect("readable"),
+        before
+    );
+    let (_, list) = call(&app, "GET", "/api/recordings", None).await;
+    assert_eq!(list, serde_json::json!(["race.mcap"]));
     cell.shutdown();
 }

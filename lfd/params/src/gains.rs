@@ -14,6 +14,7 @@ pub const AXES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
 /// stiffness, N·s/m and N·m·s/rad for damping, m/s and rad/s for the twist limit, N and N·m for
 /// the wrench limit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Gains {
     /// Stiffness `K_p` (diagonal), EE frame.
     pub stiffness: [f64; 6],

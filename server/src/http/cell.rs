@@ -2,7 +2,7 @@
 
 use axum::Json;
 use axum::extract::State;
-use robot_bridge::Command;
+use robot_bridge::{Command, ControlMode};
 
 use super::error::ApiError;
 use super::state::AppState;
@@ -12,8 +12,24 @@ pub(super) async fn command(
     body: Result<Json<Command>, axum::extract::rejection::JsonRejection>,
 ) -> Result<Json<serde_json::Value>, ApiError> {
     let Json(cmd) = body.map_err(|e| ApiError::from_json("command", &e))?;
+    refuse_while_stopped(&s, &cmd)?;
     s.cell.send(cmd)?;
     Ok(Json(serde_json::json!({ "queued": true })))
+}
+
+/// A stopped robot ignores everything but `recover` and the e-stop: say so instead of
+/// queueing a command it would drop (the tick would ignore it too, with an event).
+fn refuse_while_stopped(s: &AppState, cmd: &Command) -> Result<(), ApiError> {
+    let stopped = s
+        .cell
+        .latest()
+        .is_some_and(|x| x.state.mode == ControlMode::Stopped);
+    if stopped && !matches!(cmd, Command::Recover | Command::EStop) {
+        return Err(ApiError::Conflict(
+            "the robot is stopped: the command was not queued; recover first".into(),
+        ));
+    }
+    Ok(())
 }
 
 pub(super) async fn estop(State(s): State<AppState>) -> Result<Json<serde_json::Value>, ApiError> {

@@ -54,7 +54,11 @@ impl From<robot_bridge::Error> for ApiError {
 
 impl From<crate::recording::RecordingError> for ApiError {
     fn from(e: crate::recording::RecordingError) -> Self {
-        ApiError::Internal(e.to_string())
+        use crate::recording::RecordingError as R;
+        match e {
+            R::Exists { .. } | R::AlreadyRunning { .. } => ApiError::Conflict(e.to_string()),
+            other => ApiError::Internal(other.to_string()),
+        }
     }
 }
 

@@ -5,9 +5,11 @@ use axum::Json;
 use axum::extract::{Query, State};
 use serde::{Deserialize, Serialize};
 
+use super::error::ApiError;
 use super::state::AppState;
 
 #[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub(super) struct EventsQuery {
     #[serde(default)]
     since: u64,
@@ -24,9 +26,10 @@ pub(super) struct EventOut {
 
 pub(super) async fn events(
     State(s): State<AppState>,
-    Query(q): Query<EventsQuery>,
-) -> Json<Vec<EventOut>> {
-    Json(
+    q: Result<Query<EventsQuery>, axum::extract::rejection::QueryRejection>,
+) -> Result<Json<Vec<EventOut>>, ApiError> {
+    let Query(q) = q.map_err(|e| ApiError::BadRequest(format!("events: {}", e.body_text())))?;
+    Ok(Json(
         s.cell
             .events_since(q.since)
             .into_iter()
@@ -36,5 +39,5 @@ pub(super) async fn events(
                 event,
             })
             .collect(),
-    )
+    ))
 }

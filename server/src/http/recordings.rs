@@ -10,6 +10,7 @@ use crate::recording::RecorderOptions;
 use crate::session::FinishedRecording;
 
 #[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub(super) struct StartRecording {
     /// File name (letters, digits, '-', '_'); `.mcap` is added.
     name: String,
@@ -34,22 +35,15 @@ pub(super) async fn start_recording(
             req.name
         )));
     }
-    if let Some(p) = s.cell.recording_path() {
-        return Err(ApiError::Conflict(format!(
-            "a recording is already running: {}",
-            p.display()
-        )));
-    }
     let path = s.recordings_dir.join(format!("{}.mcap", req.name));
-    if path.exists() {
-        return Err(ApiError::Conflict(format!(
-            "recording {} exists; choose another name",
-            path.display()
-        )));
-    }
     std::fs::create_dir_all(&s.recordings_dir)
         .map_err(|e| ApiError::Internal(format!("creating {}: {e}", s.recordings_dir.display())))?;
-    let mut options = RecorderOptions::default();
+    // One at a time, and never over an existing file: both checked by the session as it
+    // creates the file (409 for either), so parallel starts cannot race.
+    let mut options = RecorderOptions {
+        overwrite: false,
+        ..RecorderOptions::default()
+    };
     options
         .metadata
         .insert("scene".into(), s.cell.scene().display().to_string());

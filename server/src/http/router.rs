@@ -4,6 +4,7 @@ use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use anyhow::Context;
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
 use axum::routing::{get, post};
@@ -59,8 +60,16 @@ pub async fn serve(
     scene: PathBuf,
     recordings_dir: PathBuf,
 ) -> anyhow::Result<()> {
+    if recordings_dir.exists() && !recordings_dir.is_dir() {
+        anyhow::bail!(
+            "--recordings: {} is a file, not a folder",
+            recordings_dir.display()
+        );
+    }
+    let listener = tokio::net::TcpListener::bind(addr)
+        .await
+        .with_context(|| format!("--addr: listening on {addr}"))?;
     let cell = start_cell(&scene)?;
-    let listener = tokio::net::TcpListener::bind(addr).await?;
     let local = listener.local_addr()?;
     let access = Arc::new(Access::random(local));
     let state = AppState {
@@ -70,12 +79,34 @@ pub async fn serve(
     };
     println!("EC Studio is running: open {}", access.url(local));
     axum::serve(listener, router(state))
-        .with_graceful_shutdown(async {
-            let _ = tokio::signal::ctrl_c().await;
-        })
+        .with_graceful_shutdown(shutdown_signal())
         .await?;
+    // Stops the loop and closes a running recording with its footer.
     cell.shutdown();
     Ok(())
+}
+
+/// Ctrl-C, or SIGTERM (what systemd and docker send to stop a service).
+async fn shutdown_signal() {
+    #[cfg(unix)]
+    {
+        let mut term =
+            tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => {}
+            _ = async {
+                match term.as_mut() {
+                    Some(t) => { t.recv().await; }
+                    None => std::future::pending::<()>().await,
+                }
+            } => {}
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = tokio::signal::ctrl_c().await;
+    }
+    println!("EC Studio: stopping (the robot holds, a running recording is closed)");
 }
 
 /// The live cell on `scene`, paced to the wall clock.

@@ -9,6 +9,12 @@ pub enum RecordingError {
         path: String,
         source: std::io::Error,
     },
+    /// A new recording was asked not to replace a file, and the file exists.
+    #[error("recording {path} exists; choose another name")]
+    Exists { path: String },
+    /// A recording is already running in this session (one at a time).
+    #[error("a recording is already running: {path}")]
+    AlreadyRunning { path: String },
     /// The MCAP library refused (malformed file, writer misuse).
     #[error("recording {path}: not a readable MCAP file: {reason}")]
     Mcap { path: String, reason: String },

@@ -22,6 +22,9 @@ pub struct RecorderOptions {
     pub flush_every_ticks: Option<u64>,
     /// Free-form metadata stored in the file (scene, profile, task, kind of recording).
     pub metadata: BTreeMap<String, String>,
+    /// Replace a file that exists (the CLI's `--record`); false: refuse it, atomically with
+    /// the file's creation (two starts under one name cannot both write it).
+    pub overwrite: bool,
 }
 
 impl Default for RecorderOptions {
@@ -30,6 +33,7 @@ impl Default for RecorderOptions {
             flush_interval: Duration::from_secs(1),
             flush_every_ticks: None,
             metadata: BTreeMap::new(),
+            overwrite: true,
         }
     }
 }
@@ -93,9 +97,19 @@ fn ns(time_secs: f64) -> u64 {
 impl Recorder {
     /// Creates the file and writes the header, schemas and channels.
     pub fn create(path: &Path, options: RecorderOptions) -> Result<Self, RecordingError> {
-        let file = File::create(path).map_err(|source| RecordingError::Io {
-            path: path.display().to_string(),
-            source,
+        let file = if options.overwrite {
+            File::create(path)
+        } else {
+            File::options().write(true).create_new(true).open(path)
+        }
+        .map_err(|source| match source.kind() {
+            std::io::ErrorKind::AlreadyExists => RecordingError::Exists {
+                path: path.display().to_string(),
+            },
+            _ => RecordingError::Io {
+                path: path.display().to_string(),
+                source,
+            },
         })?;
         let mut writer = mcap::WriteOptions::new()
             .profile("")

@@ -86,6 +86,13 @@ impl Taps {
         path: &Path,
         options: RecorderOptions,
     ) -> Result<(), RecordingError> {
+        // Checked under the taps' lock, with the file created in the same critical section:
+        // two starts cannot both succeed, and a running recording is never replaced.
+        if let Some(r) = &self.recording {
+            return Err(RecordingError::AlreadyRunning {
+                path: r.path().display().to_string(),
+            });
+        }
         let rec = Recorder::create(path, options)?;
         self.recording_error = None;
         self.recording = Some(rec);

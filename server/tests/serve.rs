@@ -1,0 +1,162 @@
+//! `studio serve` as a service manager runs it: it prints the URL with its token, answers on
+//! the address it names, refuses a second start on a taken address and a recordings path that
+//! is a file (naming each), and on SIGTERM stops cleanly — the robot held, a running recording
+//! closed with its footer.
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn studio() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_studio"));
+    c.current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .env("RUST_BACKTRACE", "0");
+    c
+}
+
+/// One HTTP/1.1 request over a fresh connection; (status, body).
+fn http(addr: &str, method: &str, path: &str, token: &str, body: Option<&str>) -> (u16, String) {
+    let mut s = TcpStream::connect(addr).expect("connects");
+    s.set_read_timeout(Some(Duration::from_secs(10)))
+        .expect("timeout");
+    let body = body.unwrap_or("");
+    write!(
+        s,
+        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nAuthorization: Bearer {token}\r\n\
+         Content-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        body.len()
+    )
+    .expect("writes");
+    let mut out = String::new();
+    s.read_to_string(&mut out).expect("reads");
+    let status = out
+        .split_whitespace()
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(0);
+    let body = out
+        .split_once("\r\n\r\n")
+        .map(|(_, b)| b.to_string())
+        .unwrap_or_default();
+    (status, body)
+}
+
+/// Starts `studio serve` and reads the address and token from the line it prints.
+fn serve(recordings: &std::path::Path, log: &std::path::Path) -> (Child, String, String) {
+    let mut child = studio()
+        .args(["serve", "--addr", "127.0.0.1:0", "--recordings"])
+        .arg(recordings)
+        .stdout(Stdio::piped())
+        .stderr(std::fs::File::create(log).expect("log file"))
+        .spawn()
+        .expect("studio serve starts");
+    let mut lines = BufReader::new(child.stdout.take().expect("stdout"));
+    let mut line = String::new();
+    lines.read_line(&mut line).expect("the start line");
+    let url = line
+        .split_whitespace()
+        .find(|w| w.starts_with("http://"))
+        .unwrap_or_else(|| panic!("no URL in {line:?}"))
+        .to_string();
+    let rest = url.trim_start_matches("http://");
+    let (addr, query) = rest
+        .split_once("/?token=")
+        .expect("the URL carries the token");
+    // Keep reading stdout so that the server never blocks on a full pipe.
+    std::thread::spawn(move || for _ in lines.lines() {});
+    (child, addr.to_string(), query.to_string())
+}
+
+fn wait_exit(child: &mut Child, within: Duration) -> std::process::ExitStatus {
+    let t0 = Instant::now();
+    loop {
+        if let Some(s) = child.try_wait().expect("waits") {
+            return s;
+        }
+        if t0.elapsed() > within {
+            let _ = child.kill();
+            panic!("studio serve did not stop within {within:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn serve_refuses_a_taken_address_and_stops_cleanly_on_sigterm() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let recordings = dir.path().join("recordings");
+    let log = dir.path().join("serve.log");
+    let (mut child, addr, token) = serve(&recordings, &log);
+
+    let (code, body) = http(&addr, "GET", "/api/health", &token, None);
+    assert_eq!((code, body.as_str()), (200, "ok"));
+    let (code, _) = http(&addr, "GET", "/api/health", "wrong", None);
+    assert_eq!(code, 401);
+
+    // A second server on the same address says which address is taken.
+    let out = studio()
+        .args(["serve", "--addr", &addr])
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err.contains(&addr) && err.contains("--addr"), "{err}");
+
+    // A recording runs when SIGTERM comes: the file is closed with its footer.
+    let (code, body) = http(
+        &addr,
+        "POST",
+        "/api/recordings",
+        &token,
+        Some(r#"{"name":"t1"}"#),
+    );
+    assert_eq!(code, 200, "{body}");
+    std::thread::sleep(Duration::from_millis(1500));
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(killed.success());
+    let status = wait_exit(&mut child, Duration::from_secs(15));
+    assert!(status.success(), "SIGTERM is a clean stop: {status:?}");
+    let file = recordings.join("t1.mcap");
+    let bytes = std::fs::read(&file).expect("the recording exists");
+    assert!(
+        bytes.ends_with(b"\x89MCAP0\r\n"),
+        "the recording ends with MCAP's closing magic (its footer was written)"
+    );
+    let readout = studio_server::recording::read_recording(&file).expect("reads back");
+    assert!(
+        readout.demonstration.len() > 1000,
+        "{} samples",
+        readout.demonstration.len()
+    );
+    // Its log, written to a file, has no colour codes, and says what the loop was granted.
+    let log = std::fs::read_to_string(&log).expect("the log");
+    assert!(log.contains("real-time measures"), "{log}");
+    assert!(!log.contains('\u{1b}'), "colour codes in a log file: {log}");
+}
+
+#[test]
+fn serve_refuses_a_recordings_path_that_is_a_file() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let file = dir.path().join("not-a-folder");
+    std::fs::write(&file, "x").expect("writable");
+    let out = studio()
+        .args(["serve", "--addr", "127.0.0.1:0", "--recordings"])
+        .arg(&file)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("--recordings") && err.contains("not-a-folder") && err.contains("is a file"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(&file).expect("readable"),
+        "x",
+        "left as it was"
+    );
+}
