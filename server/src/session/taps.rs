@@ -12,6 +12,18 @@ use crate::recording::{Recorder, RecorderOptions, RecordingError};
 /// Events kept for the UI.
 const RECENT_EVENTS: usize = 500;
 
+/// Stops and recoveries kept for the session beside the recent events, never pushed out by a
+/// burst of others (a bound only against a runaway: a stop a millisecond for half a minute).
+const SAFETY_EVENTS: usize = 30_000;
+
+/// Whether an event is a stop or a recovery: what a person must be able to see afterwards.
+fn is_safety(e: &CellEvent) -> bool {
+    matches!(
+        e.kind,
+        robot_bridge::CellEventKind::Stopped { .. } | robot_bridge::CellEventKind::Recovered
+    )
+}
+
 /// How the loop is doing.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct LoopStatus {
@@ -36,6 +48,8 @@ pub struct FinishedRecording {
 pub(super) struct Taps {
     pub(super) latest: Option<Sample>,
     events: VecDeque<(u64, CellEvent)>,
+    /// Stops and recoveries, also when `events` no longer has them.
+    safety_events: VecDeque<(u64, CellEvent)>,
     next_event_id: u64,
     recording: Option<Recorder>,
     /// The first write error of the recording in progress, when the writer cannot return it
@@ -65,6 +79,12 @@ impl Taps {
         if self.events.len() > RECENT_EVENTS {
             self.events.pop_front();
         }
+        if is_safety(event) {
+            self.safety_events.push_back((id, *event));
+            if self.safety_events.len() > SAFETY_EVENTS {
+                self.safety_events.pop_front();
+            }
+        }
         written
     }
 
@@ -73,10 +93,14 @@ impl Taps {
         self.recording_error.get_or_insert(e.to_string());
     }
 
+    /// The events from id `since` on, in id order: the recent ones, and every stop and
+    /// recovery before them.
     pub(super) fn events_since(&self, since: u64) -> Vec<(u64, CellEvent)> {
-        self.events
+        let recent_from = self.events.front().map_or(u64::MAX, |(id, _)| *id);
+        self.safety_events
             .iter()
-            .filter(|(id, _)| *id >= since)
+            .filter(|(id, _)| *id >= since && *id < recent_from)
+            .chain(self.events.iter().filter(|(id, _)| *id >= since))
             .copied()
             .collect()
     }
@@ -149,4 +173,45 @@ pub(super) fn finish(
         samples,
         events,
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use robot_bridge::{CellEventKind, StopReason};
+
+    #[test]
+    fn a_burst_of_events_does_not_push_out_a_stop_or_a_recovery() {
+        let mut taps = Taps::default();
+        let ev = |t: f64, kind| CellEvent { time_secs: t, kind };
+        taps.event(&ev(
+            0.0,
+            CellEventKind::Stopped {
+                stop: StopReason::EStop,
+            },
+        ))
+        .expect("no recording");
+        taps.event(&ev(0.1, CellEventKind::Recovered))
+            .expect("no recording");
+        for k in 0..2000 {
+            taps.event(&ev(
+                0.2 + k as f64 * 1e-3,
+                CellEventKind::GripperCommanded { g: 0.5 },
+            ))
+            .expect("no recording");
+        }
+        let all = taps.events_since(0);
+        assert_eq!(all.len(), 2 + RECENT_EVENTS);
+        assert!(matches!(all[0].1.kind, CellEventKind::Stopped { .. }));
+        assert!(matches!(all[1].1.kind, CellEventKind::Recovered));
+        let ids: Vec<u64> = all.iter().map(|(id, _)| *id).collect();
+        assert!(ids.windows(2).all(|w| w[0] < w[1]), "in id order");
+        assert_eq!(ids[2], 2002 - RECENT_EVENTS as u64);
+        // Asking from after the stop leaves it out; from the newest, only the newest.
+        assert!(matches!(
+            taps.events_since(1)[0].1.kind,
+            CellEventKind::Recovered
+        ));
+        assert_eq!(taps.events_since(2001).len(), 1);
+    }
 }
