@@ -31,6 +31,9 @@ pub const TOKEN_COOKIE: &str = "ec_studio_token";
 pub struct Access {
     token: String,
     hosts: Vec<String>,
+    /// Listening on every interface: any IP address with this port is this server too (a
+    /// DNS-rebinding page names a host, not an address).
+    any_address_port: Option<u16>,
 }
 
 impl std::fmt::Debug for Access {
@@ -38,6 +41,7 @@ impl std::fmt::Debug for Access {
         f.debug_struct("Access")
             .field("token", &"…")
             .field("hosts", &self.hosts)
+            .field("any_address_port", &self.any_address_port)
             .finish()
     }
 }
@@ -45,7 +49,8 @@ impl std::fmt::Debug for Access {
 impl Access {
     /// Access with `token`, for a server listening on `addr`: the `Host` it accepts is the
     /// address itself, and `localhost` / `127.0.0.1` / `[::1]` with its port when it listens on
-    /// a loopback or unspecified address.
+    /// a loopback or unspecified address; on an unspecified address (`0.0.0.0`), also any IP
+    /// address with its port (the machine's LAN address).
     pub fn new(token: impl Into<String>, addr: SocketAddr) -> Self {
         let port = addr.port();
         let mut hosts = vec![addr.to_string()];
@@ -57,6 +62,7 @@ impl Access {
         Access {
             token: token.into(),
             hosts,
+            any_address_port: addr.ip().is_unspecified().then_some(port),
         }
     }
 
@@ -76,6 +82,13 @@ impl Access {
     /// The URL to open, with the one-time token: `http://<addr>/?token=…`.
     pub fn url(&self, addr: SocketAddr) -> String {
         format!("http://{addr}/?token={}", self.token)
+    }
+
+    fn is_this_host(&self, host: &str) -> bool {
+        self.hosts.iter().any(|a| a.eq_ignore_ascii_case(host))
+            || self
+                .any_address_port
+                .is_some_and(|port| host.parse::<SocketAddr>().is_ok_and(|a| a.port() == port))
     }
 
     fn is_token(&self, candidate: &str) -> bool {
@@ -130,7 +143,7 @@ pub(super) async fn guard(State(s): State<AppState>, req: Request, next: Next) -
     let headers = req.headers();
     let host = header_str(headers, header::HOST);
     if let Some(h) = host
-        && !access.hosts.iter().any(|a| a.eq_ignore_ascii_case(h))
+        && !access.is_this_host(h)
     {
         return refuse(
             StatusCode::FORBIDDEN,
@@ -197,4 +210,36 @@ pub(super) async fn guard(State(s): State<AppState>, req: Request, next: Next) -
         }
     }
     next.run(req).await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_hosts_a_server_answers_to_follow_the_address_it_listens_on() {
+        let local = Access::new("t", "127.0.0.1:8080".parse().expect("addr"));
+        for h in [
+            "127.0.0.1:8080",
+            "localhost:8080",
+            "LOCALHOST:8080",
+            "[::1]:8080",
+        ] {
+            assert!(local.is_this_host(h), "{h}");
+        }
+        for h in [
+            "evil.example:8080",
+            "127.0.0.1:9090",
+            "192.168.1.5:8080",
+            "localhost",
+        ] {
+            assert!(!local.is_this_host(h), "{h}");
+        }
+        let every = Access::new("t", "0.0.0.0:8080".parse().expect("addr"));
+        assert!(every.is_this_host("192.168.1.5:8080") && every.is_this_host("localhost:8080"));
+        assert!(!every.is_this_host("evil.example:8080") && !every.is_this_host("192.168.1.5:81"));
+        let lan = Access::new("t", "192.168.1.5:8080".parse().expect("addr"));
+        assert!(lan.is_this_host("192.168.1.5:8080") && !lan.is_this_host("localhost:8080"));
+        assert!(local.is_token("t") && !local.is_token("T") && !local.is_token("tt"));
+    }
 }
