@@ -1,11 +1,12 @@
 //! A task variant's cell staged for an episode: its scene, profile and initial conditions, the
 //! start pose rotated and the fixtures moved as the task file declares, drawn from the seed.
 
-use robot_bridge::{CellConfig, Command, SensorModel, SimCell};
+use robot_bridge::{
+    CellConfig, Command, LoopConfig, LoopIo, Robot, SensorModel, SetpointSource, SimCell, runtime,
+};
 use serde::Serialize;
 
 use super::file::{Task, Variant};
-use crate::session::Session;
 
 /// Ticks the fingers get to settle on a part put in the hand before the episode starts.
 const GRASP_SETTLE_TICKS: u64 = 300;
@@ -183,13 +184,22 @@ pub fn task_cell_at(
     } else {
         0
     };
-    let mut session = Session::headless(cell);
-    session.run(None, settle)?;
-    session.send(&Command::Tare {
+    // Staging runs the cell's own loop, free-running and without a source: no session, no
+    // taps. What the cell reported while it was staged (the tare) is not the episode's.
+    let run_for = |cell: &mut SimCell, ticks: u64| {
+        let cfg = LoopConfig {
+            max_ticks: Some(ticks),
+            ..LoopConfig::default()
+        };
+        runtime::run::<_, dyn SetpointSource>(cell, None, &cfg, LoopIo::default());
+    };
+    run_for(&mut cell, settle);
+    cell.command(&Command::Tare {
         window_secs: TARE_WINDOW_SECS,
     })?;
-    session.run(None, (TARE_WINDOW_SECS * 1000.0).round() as u64 + 1)?;
-    let cell = session.into_cell();
+    run_for(&mut cell, (TARE_WINDOW_SECS * 1000.0).round() as u64 + 1);
     anyhow::ensure!(!cell.taring(), "the F/T tare did not finish");
+    let events = cell.events();
+    while events.pop().is_some() {}
     Ok(cell)
 }
