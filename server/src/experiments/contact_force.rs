@@ -5,7 +5,7 @@
 use nalgebra::Translation3;
 use robot_bridge::{
     CellConfig, Command, Flow, ForceMonitor, Gains, LoopConfig, LoopIo, Robot, RobotState,
-    Setpoint, SetpointSource, SimCell, TelemetryRing, runtime,
+    Setpoint, SetpointSource, SimCell, runtime,
 };
 use serde::Serialize;
 
@@ -59,8 +59,16 @@ impl Default for ContactForceSettings {
     }
 }
 
+/// Sends the one setpoint and reads the contact force every tick (the `observe` hook): the
+/// Fig. 8 trace at 100 Hz, its first contact, raw peak and the force record.
 struct Approach {
     setpoint: Setpoint,
+    ticks: u64,
+    sample_every: u64,
+    force: Vec<f64>,
+    peak: f64,
+    contact_time: Option<f64>,
+    monitor: ForceMonitor,
 }
 
 impl SetpointSource for Approach {
@@ -73,6 +81,20 @@ impl SetpointSource for Approach {
             Ok(()) => Flow::Continue,
             Err(_) => Flow::Finished,
         }
+    }
+
+    fn observe(&mut self, state: &RobotState) {
+        self.monitor.observe(state);
+        // Contact force on the surface normal: the environment pushes the EE up (+z base).
+        let f = state.wrench_base[2];
+        self.peak = self.peak.max(f);
+        if self.contact_time.is_none() && f > 0.5 {
+            self.contact_time = Some(state.time_secs);
+        }
+        if self.ticks.is_multiple_of(self.sample_every) {
+            self.force.push(f);
+        }
+        self.ticks += 1;
     }
 }
 
@@ -91,45 +113,38 @@ pub fn run_case(
     gains.validate()?;
     // The EE z axis points down: the goal lies `goal_depth_m` below the start.
     let goal = start * Translation3::new(0.0, 0.0, settings.goal_depth_m);
-    let mut source = Approach {
-        setpoint: Setpoint {
-            base_from_goal: goal,
-            gains,
-        },
-    };
     let ticks = (settings.duration_secs * 1000.0).round() as u64;
-    let ring = TelemetryRing::new(ticks as usize);
-    let cfg = LoopConfig {
-        max_ticks: Some(ticks),
-        ..LoopConfig::default()
-    };
-    let io = LoopIo {
-        telemetry: Some(&ring),
-        ..LoopIo::default()
-    };
-    runtime::run(&mut cell, Some(&mut source), &cfg, io);
     let sample_every = 10;
-    let mut force = Vec::with_capacity((ticks / sample_every) as usize + 1);
-    let mut peak = 0.0f64;
-    let mut contact_time = None;
     let mut monitor = ForceMonitor::counting_from(0.0);
     monitor.set_limit([
         gains.wrench_limit[0],
         gains.wrench_limit[1],
         gains.wrench_limit[2],
     ]);
-    while let Some(sample) = ring.pop() {
-        monitor.observe(&sample.state);
-        // Contact force on the surface normal: the environment pushes the EE up (+z base).
-        let f = sample.state.wrench_base[2];
-        peak = peak.max(f);
-        if contact_time.is_none() && f > 0.5 {
-            contact_time = Some(sample.state.time_secs);
-        }
-        if sample.tick % sample_every == 0 {
-            force.push(f);
-        }
-    }
+    let mut source = Approach {
+        setpoint: Setpoint {
+            base_from_goal: goal,
+            gains,
+        },
+        ticks: 0,
+        sample_every,
+        force: Vec::with_capacity((ticks / sample_every) as usize + 1),
+        peak: 0.0,
+        contact_time: None,
+        monitor,
+    };
+    let cfg = LoopConfig {
+        max_ticks: Some(ticks),
+        ..LoopConfig::default()
+    };
+    runtime::run(&mut cell, Some(&mut source), &cfg, LoopIo::default());
+    let Approach {
+        force,
+        peak,
+        contact_time,
+        monitor,
+        ..
+    } = source;
     let last = (1000 / sample_every) as usize;
     let tail = &force[force.len().saturating_sub(last)..];
     let steady = tail.iter().sum::<f64>() / tail.len().max(1) as f64;
