@@ -95,10 +95,15 @@ pub struct LoopStats {
 /// A snapshot of [`LoopStats`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LoopReport {
+    /// Ticks run.
     pub ticks: u64,
+    /// Ticks whose work ended after their deadline (paced only).
     pub overruns: u64,
+    /// The longest tick's own work, ns.
     pub max_compute_ns: u64,
+    /// The mean tick's own work, ns.
     pub mean_compute_ns: u64,
+    /// Commands from the in-loop source or the queue that the robot rejected.
     pub rejected_commands: u64,
 }
 

@@ -68,7 +68,9 @@ impl Default for RealTimeOptions {
 pub struct RealTimeGrant {
     /// The `SCHED_FIFO` priority the thread runs at (None: the normal scheduler).
     pub fifo_priority: Option<i32>,
+    /// The memory mapped at the loop's start is locked.
     pub memory_locked: bool,
+    /// The thread's timer slack is 1 ns.
     pub tight_timer_slack: bool,
     /// One line per measure that was asked for and refused.
     pub refused: Vec<String>,
@@ -193,10 +195,15 @@ impl Default for LatenessHistogram {
 /// Order statistics of a [`LatenessHistogram`], µs (each the upper edge of its bucket).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct LatenessSummary {
+    /// Ticks counted.
     pub ticks: u64,
+    /// Median lateness.
     pub p50_us: f64,
+    /// 99th percentile.
     pub p99_us: f64,
+    /// 99.9th percentile.
     pub p999_us: f64,
+    /// The latest a tick started (exact, not bucketed).
     pub max_us: f64,
 }
 
