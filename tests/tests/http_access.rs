@@ -95,6 +95,26 @@ async fn every_route_wants_the_token_and_a_cross_site_form_cannot_recover() {
         }
     }
 
+    // A browser without the token gets a page that says what to do.
+    let (code, headers, page) = send(
+        &app,
+        request("GET", "/")
+            .header(header::ACCEPT, "text/html,application/xhtml+xml")
+            .body(Body::empty())
+            .expect("request"),
+    )
+    .await;
+    assert_eq!(code, StatusCode::UNAUTHORIZED);
+    assert!(
+        headers[header::CONTENT_TYPE]
+            .to_str()
+            .is_ok_and(|c| c.starts_with("text/html"))
+    );
+    assert!(
+        page.contains("/?token=") && page.contains("studio serve"),
+        "{page}"
+    );
+
     // The first visit: the token in the URL becomes a cookie and leaves the address bar.
     let (code, headers, _) = send(
         &app,
