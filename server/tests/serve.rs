@@ -160,3 +160,41 @@ fn serve_refuses_a_recordings_path_that_is_a_file() {
         "left as it was"
     );
 }
+
+#[test]
+fn a_recording_killed_with_sigkill_reads_back_to_its_last_flush() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let recordings = dir.path().join("recordings");
+    let (mut child, addr, token) = serve(&recordings, &dir.path().join("serve.log"));
+    let (code, body) = http(
+        &addr,
+        "POST",
+        "/api/recordings",
+        &token,
+        Some(r#"{"name":"k"}"#),
+    );
+    assert_eq!(code, 200, "{body}");
+    std::thread::sleep(Duration::from_millis(2500));
+    child.kill().expect("SIGKILL");
+    let _ = child.wait();
+    let file = recordings.join("k.mcap");
+    let bytes = std::fs::read(&file).expect("the recording exists");
+    assert!(
+        bytes.ends_with(b"\x89MCAP0\r\n"),
+        "a killed recording still ends as an MCAP file ends"
+    );
+    let r = studio_server::recording::read_recording(&file).expect("reads back");
+    // Flushed every second: at most the last second is lost of the 2.5 s.
+    assert!(
+        r.demonstration.len() >= 1000,
+        "{} samples",
+        r.demonstration.len()
+    );
+    assert!(
+        r.truncated
+            .as_deref()
+            .is_some_and(|t| t.contains("interrupted")),
+        "{:?}",
+        r.truncated
+    );
+}

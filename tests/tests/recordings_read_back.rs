@@ -143,6 +143,29 @@ fn an_open_recording_is_readable_up_to_its_last_flush() {
     session.run(None, 900).expect("records");
     let r = read_recording(&path).expect("readable while open");
     assert_eq!(r.demonstration.len(), 900);
+    assert!(
+        r.truncated
+            .as_deref()
+            .is_some_and(|t| t.contains("interrupted")),
+        "an unfinished recording says so: {:?}",
+        r.truncated
+    );
+    // The official reader opens it too: it ends in a provisional footer after each flush.
+    let out = Process::new(python())
+        .arg(studio_tests::repo_root().join("tests/python/read_mcap.py"))
+        .arg(&path)
+        .output()
+        .expect("python runs");
+    assert!(
+        out.status.success(),
+        "PyPI mcap reader failed on an unfinished recording: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON from the script");
+    for t in TOPICS_PER_TICK {
+        assert_eq!(v["counts"][t], 900, "{t}: {v}");
+    }
+    assert_eq!(v["has_summary"], false, "{v}");
     std::mem::forget(session); // as if the process died here: nothing more reaches the disk
 }
 

@@ -20,6 +20,7 @@
 mod error;
 pub mod reader;
 pub mod schemas;
+mod tail;
 pub mod writer;
 
 pub use error::RecordingError;

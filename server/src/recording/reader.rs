@@ -169,6 +169,13 @@ pub fn read_recording(path: &Path) -> Result<Readout, RecordingError> {
             topic: topic::EE_POSE,
         });
     }
+    if truncated.is_none() && bytes.ends_with(&super::tail::PROVISIONAL_END) {
+        // Complete up to a flush, but the writer never finished it (killed, or the machine
+        // went down): say so, as for a file cut short.
+        truncated = Some(
+            "the recording was interrupted: it ends at its last flush, without its summary".into(),
+        );
+    }
     let metadata = read_metadata(&bytes);
     Ok(Readout {
         demonstration: Demonstration { waypoints, events },

@@ -2,7 +2,6 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -12,6 +11,7 @@ use serde::Serialize;
 
 use super::error::RecordingError;
 use super::schemas::{self, topic};
+use super::tail::TailWriter;
 
 /// How a recording is written.
 #[derive(Debug, Clone)]
@@ -63,7 +63,7 @@ struct Channels {
 /// telemetry ring.
 pub struct Recorder {
     path: PathBuf,
-    writer: mcap::Writer<BufWriter<File>>,
+    writer: mcap::Writer<TailWriter>,
     channels: Channels,
     options: RecorderOptions,
     last_flush: Instant,
@@ -115,7 +115,7 @@ impl Recorder {
             .profile("")
             .library(concat!("ec-studio ", env!("CARGO_PKG_VERSION")))
             .chunk_size(Some(4 * 1024 * 1024))
-            .create(BufWriter::new(file))
+            .create(TailWriter::new(file))
             .map_err(|e| mcap_err(path, e))?;
         let mut chan = |topic: &str, schema: &str| -> Result<u16, RecordingError> {
             let sid = writer
@@ -338,10 +338,20 @@ impl Recorder {
         Ok(())
     }
 
-    /// Writes the summary and footer and closes the file.
-    pub fn finish(mut self) -> Result<PathBuf, RecordingError> {
-        self.writer.finish().map_err(|e| mcap_err(&self.path, e))?;
-        Ok(self.path)
+    /// Writes the summary and footer (over the provisional end) and closes the file.
+    pub fn finish(self) -> Result<PathBuf, RecordingError> {
+        let Recorder {
+            mut writer, path, ..
+        } = self;
+        writer.finish().map_err(|e| mcap_err(&path, e))?;
+        writer
+            .into_inner()
+            .close()
+            .map_err(|source| RecordingError::Io {
+                path: path.display().to_string(),
+                source,
+            })?;
+        Ok(path)
     }
 }
 
