@@ -113,11 +113,10 @@ fn serve_refuses_a_taken_address_and_stops_cleanly_on_sigterm() {
     );
     assert_eq!(code, 200, "{body}");
     std::thread::sleep(Duration::from_millis(1500));
-    let killed = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .expect("kill runs");
-    assert!(killed.success());
+    let pid = libc::pid_t::try_from(child.id()).expect("a pid");
+    // SAFETY: kill takes a pid and a signal number; the child is ours and still running.
+    let sent = unsafe { libc::kill(pid, libc::SIGTERM) };
+    assert_eq!(sent, 0, "SIGTERM sent");
     let status = wait_exit(&mut child, Duration::from_secs(15));
     assert!(status.success(), "SIGTERM is a clean stop: {status:?}");
     let file = recordings.join("t1.mcap");
