@@ -112,6 +112,15 @@ async fn status_commands_estop_recover_and_recordings() {
             "{uri}: {e}"
         );
     }
+    // A value of the wrong type is named by its path where the body's shape allows it.
+    let (code, e) = call(&app, "POST", "/api/recordings", Some(r#"{"name":5}"#)).await;
+    assert_eq!(code, StatusCode::BAD_REQUEST, "{e}");
+    assert!(
+        e["error"]
+            .as_str()
+            .is_some_and(|m| m.starts_with("recording: name: invalid type")),
+        "{e}"
+    );
     let (code, e) = call(&app, "GET", "/api/events?since=abc", None).await;
     assert_eq!(code, StatusCode::BAD_REQUEST, "{e}");
     assert!(

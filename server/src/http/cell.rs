@@ -4,14 +4,14 @@ use axum::Json;
 use axum::extract::State;
 use robot_bridge::{Command, ControlMode};
 
-use super::error::ApiError;
+use super::error::{ApiError, parse_json};
 use super::state::AppState;
 
 pub(super) async fn command(
     State(s): State<AppState>,
-    body: Result<Json<Command>, axum::extract::rejection::JsonRejection>,
+    body: Result<axum::body::Bytes, axum::extract::rejection::BytesRejection>,
 ) -> Result<Json<serde_json::Value>, ApiError> {
-    let Json(cmd) = body.map_err(|e| ApiError::from_json("command", &e))?;
+    let cmd: Command = parse_json("command", body)?;
     refuse_while_stopped(&s, &cmd)?;
     s.cell.send(cmd)?;
     Ok(Json(serde_json::json!({ "queued": true })))

@@ -25,8 +25,8 @@ pub enum ApiError {
 }
 
 impl ApiError {
-    /// A JSON body that could not be read as `what`: too large (413) or malformed (400).
-    pub fn from_json(what: &str, e: &axum::extract::rejection::JsonRejection) -> Self {
+    /// A body that could not be read: too large (413) or unreadable (400).
+    pub fn from_body(what: &str, e: &axum::extract::rejection::BytesRejection) -> Self {
         if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
             ApiError::TooLarge(format!(
                 "{what}: the body is larger than {} bytes",
@@ -36,6 +36,26 @@ impl ApiError {
             ApiError::BadRequest(format!("{what}: {}", e.body_text()))
         }
     }
+}
+
+/// Reads a JSON body as `T`; a malformed one is a 400 that names the field by its path
+/// (`command: g: invalid type: string "x", expected f64 at line 1 column 25`) and an oversize
+/// one a 413.
+pub fn parse_json<T: serde::de::DeserializeOwned>(
+    what: &str,
+    body: Result<axum::body::Bytes, axum::extract::rejection::BytesRejection>,
+) -> Result<T, ApiError> {
+    let bytes = body.map_err(|e| ApiError::from_body(what, &e))?;
+    let de = &mut serde_json::Deserializer::from_slice(&bytes);
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        if path.is_empty() || path == "." {
+            ApiError::BadRequest(format!("{what}: {inner}"))
+        } else {
+            ApiError::BadRequest(format!("{what}: {path}: {inner}"))
+        }
+    })
 }
 
 impl From<robot_bridge::Error> for ApiError {

@@ -4,7 +4,7 @@ use axum::Json;
 use axum::extract::State;
 use serde::Deserialize;
 
-use super::error::ApiError;
+use super::error::{ApiError, parse_json};
 use super::state::AppState;
 use crate::recording::RecorderOptions;
 use crate::session::FinishedRecording;
@@ -26,9 +26,9 @@ fn valid_name(name: &str) -> bool {
 
 pub(super) async fn start_recording(
     State(s): State<AppState>,
-    body: Result<Json<StartRecording>, axum::extract::rejection::JsonRejection>,
+    body: Result<axum::body::Bytes, axum::extract::rejection::BytesRejection>,
 ) -> Result<Json<serde_json::Value>, ApiError> {
-    let Json(req) = body.map_err(|e| ApiError::from_json("recording", &e))?;
+    let req: StartRecording = parse_json("recording", body)?;
     if !valid_name(&req.name) {
         return Err(ApiError::BadRequest(format!(
             "recording name '{}' must be 1–100 letters, digits, '-' or '_'",
