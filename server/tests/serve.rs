@@ -42,6 +42,13 @@ fn http(addr: &str, method: &str, path: &str, token: &str, body: Option<&str>) -
     (status, body)
 }
 
+/// Starts a recording named `name` over HTTP.
+fn start_recording(addr: &str, token: &str, name: &str) {
+    let body = format!(r#"{{"name":"{name}"}}"#);
+    let (code, answer) = http(addr, "POST", "/api/recordings", token, Some(&body));
+    assert_eq!(code, 200, "{answer}");
+}
+
 /// Starts `studio serve` and reads the address and token from the line it prints.
 fn serve(recordings: &std::path::Path, log: &std::path::Path) -> (Child, String, String) {
     let mut child = studio()
@@ -104,14 +111,7 @@ fn serve_refuses_a_taken_address_and_stops_cleanly_on_sigterm() {
     assert!(err.contains(&addr) && err.contains("--addr"), "{err}");
 
     // A recording runs when SIGTERM comes: the file is closed with its footer.
-    let (code, body) = http(
-        &addr,
-        "POST",
-        "/api/recordings",
-        &token,
-        Some(r#"{"name":"t1"}"#),
-    );
-    assert_eq!(code, 200, "{body}");
+    start_recording(&addr, &token, "t1");
     std::thread::sleep(Duration::from_millis(1500));
     let pid = libc::pid_t::try_from(child.id()).expect("a pid");
     // SAFETY: kill takes a pid and a signal number; the child is ours and still running.
@@ -165,14 +165,7 @@ fn a_recording_killed_with_sigkill_reads_back_to_its_last_flush() {
     let dir = tempfile::tempdir().expect("temp dir");
     let recordings = dir.path().join("recordings");
     let (mut child, addr, token) = serve(&recordings, &dir.path().join("serve.log"));
-    let (code, body) = http(
-        &addr,
-        "POST",
-        "/api/recordings",
-        &token,
-        Some(r#"{"name":"k"}"#),
-    );
-    assert_eq!(code, 200, "{body}");
+    start_recording(&addr, &token, "k");
     std::thread::sleep(Duration::from_millis(2500));
     child.kill().expect("SIGKILL");
     let _ = child.wait();

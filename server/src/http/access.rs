@@ -74,11 +74,6 @@ impl Access {
         Access::new(token, addr)
     }
 
-    /// The token.
-    pub fn token(&self) -> &str {
-        &self.token
-    }
-
     /// The URL to open, with the one-time token: `http://<addr>/?token=…`.
     pub fn url(&self, addr: SocketAddr) -> String {
         format!("http://{addr}/?token={}", self.token)
@@ -99,13 +94,16 @@ impl Access {
 }
 
 fn refuse(status: StatusCode, message: String) -> Response {
-    let mut r = (status, axum::Json(serde_json::json!({ "error": message }))).into_response();
-    if status == StatusCode::UNAUTHORIZED {
-        r.headers_mut().insert(
-            header::WWW_AUTHENTICATE,
-            header::HeaderValue::from_static("Bearer"),
-        );
-    }
+    (status, axum::Json(serde_json::json!({ "error": message }))).into_response()
+}
+
+/// A 401: `body` with the challenge that names the scheme.
+fn unauthorized(body: impl IntoResponse) -> Response {
+    let mut r = (StatusCode::UNAUTHORIZED, body).into_response();
+    r.headers_mut().insert(
+        header::WWW_AUTHENTICATE,
+        header::HeaderValue::from_static("Bearer"),
+    );
     r
 }
 
@@ -175,31 +173,25 @@ pub(super) async fn guard(State(s): State<AppState>, req: Request, next: Next) -
                 .body(Body::empty())
                 .unwrap_or_else(|_| StatusCode::INTERNAL_SERVER_ERROR.into_response());
         }
-        let message = "this server needs its token: open the URL it printed at start, or send \
-                       'Authorization: Bearer <token>'";
         let wants_page =
             header_str(headers, header::ACCEPT).is_some_and(|a| a.contains("text/html"));
-        if wants_page {
+        return if wants_page {
             // A person at a browser (a bookmark, or a token from an earlier start): a page
             // that says what to do, not JSON.
-            let mut r = (
-                StatusCode::UNAUTHORIZED,
-                axum::response::Html(
-                    "<!doctype html><meta charset=utf-8><title>EC Studio: token needed</title>\
-                     <body style=\"font-family:sans-serif;margin:3em\"><h1>EC Studio</h1>\
-                     <p>This server needs its token: open the URL that <code>studio serve</code> \
-                     printed when it started (it ends in <code>/?token=…</code>). A token from an \
-                     earlier start no longer works. API clients send <code>Authorization: Bearer &lt;token&gt;</code>.</p>",
-                ),
-            )
-                .into_response();
-            r.headers_mut().insert(
-                header::WWW_AUTHENTICATE,
-                header::HeaderValue::from_static("Bearer"),
-            );
-            return r;
-        }
-        return refuse(StatusCode::UNAUTHORIZED, message.into());
+            unauthorized(axum::response::Html(
+                "<!doctype html><meta charset=utf-8><title>EC Studio: token needed</title>\
+                 <body style=\"font-family:sans-serif;margin:3em\"><h1>EC Studio</h1>\
+                 <p>This server needs its token: open the URL that <code>studio serve</code> \
+                 printed when it started (it ends in <code>/?token=…</code>). A token from an \
+                 earlier start no longer works. API clients send <code>Authorization: Bearer \
+                 &lt;token&gt;</code>.</p>",
+            ))
+        } else {
+            unauthorized(axum::Json(serde_json::json!({
+                "error": "this server needs its token: open the URL it printed at start, or \
+                          send 'Authorization: Bearer <token>'"
+            })))
+        };
     }
     let safe = matches!(*req.method(), Method::GET | Method::HEAD | Method::OPTIONS);
     if !safe {

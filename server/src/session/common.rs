@@ -38,7 +38,8 @@ impl<M> Session<M> {
         lock(&self.taps).events_since(since)
     }
 
-    /// Starts recording into `path`; the caller checks that none is running.
+    /// Starts recording into `path`; refused while one runs (`AlreadyRunning`), and over an
+    /// existing file when `options.overwrite` is false (`Exists`), both atomically.
     pub fn start_recording(
         &self,
         path: &Path,
