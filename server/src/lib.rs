@@ -13,5 +13,6 @@ pub mod paths;
 pub mod plot;
 pub mod recording;
 pub mod session;
+pub mod store;
 pub mod tasks;
 pub mod teach;

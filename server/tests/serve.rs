@@ -49,18 +49,31 @@ fn start_recording(addr: &str, token: &str, name: &str) {
     assert_eq!(code, 200, "{answer}");
 }
 
-/// Starts `studio serve` and reads the address and token from the line it prints.
-fn serve(recordings: &std::path::Path, log: &std::path::Path) -> (Child, String, String) {
+/// Starts `studio serve` on the data folder `data` and reads the address and token from the
+/// line it prints; returns the lines before it too (what the start found).
+fn serve(data: &std::path::Path, log: &std::path::Path) -> (Child, String, String, Vec<String>) {
     let mut child = studio()
-        .args(["serve", "--addr", "127.0.0.1:0", "--recordings"])
-        .arg(recordings)
+        .args(["serve", "--addr", "127.0.0.1:0", "--data-dir"])
+        .arg(data)
         .stdout(Stdio::piped())
         .stderr(std::fs::File::create(log).expect("log file"))
         .spawn()
         .expect("studio serve starts");
     let mut lines = BufReader::new(child.stdout.take().expect("stdout"));
+    let mut before = Vec::new();
     let mut line = String::new();
-    lines.read_line(&mut line).expect("the start line");
+    loop {
+        line.clear();
+        let n = lines.read_line(&mut line).expect("reads stdout");
+        assert!(
+            n > 0,
+            "studio serve exited before printing its URL: {before:?}"
+        );
+        if line.contains("http://") {
+            break;
+        }
+        before.push(line.trim_end().to_string());
+    }
     let url = line
         .split_whitespace()
         .find(|w| w.starts_with("http://"))
@@ -72,7 +85,7 @@ fn serve(recordings: &std::path::Path, log: &std::path::Path) -> (Child, String,
         .expect("the URL carries the token");
     // Keep reading stdout so that the server never blocks on a full pipe.
     std::thread::spawn(move || for _ in lines.lines() {});
-    (child, addr.to_string(), query.to_string())
+    (child, addr.to_string(), query.to_string(), before)
 }
 
 fn wait_exit(child: &mut Child, within: Duration) -> std::process::ExitStatus {
@@ -94,7 +107,7 @@ fn serve_refuses_a_taken_address_and_stops_cleanly_on_sigterm() {
     let dir = tempfile::tempdir().expect("temp dir");
     let recordings = dir.path().join("recordings");
     let log = dir.path().join("serve.log");
-    let (mut child, addr, token) = serve(&recordings, &log);
+    let (mut child, addr, token, _) = serve(dir.path(), &log);
 
     let (code, body) = http(&addr, "GET", "/api/health", &token, None);
     assert_eq!((code, body.as_str()), (200, "ok"));
@@ -102,13 +115,27 @@ fn serve_refuses_a_taken_address_and_stops_cleanly_on_sigterm() {
     assert_eq!(code, 401);
 
     // A second server on the same address says which address is taken.
+    let other = tempfile::tempdir().expect("temp dir");
     let out = studio()
-        .args(["serve", "--addr", &addr])
+        .args(["serve", "--addr", &addr, "--data-dir"])
+        .arg(other.path())
         .output()
         .expect("runs");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
     assert!(err.contains(&addr) && err.contains("--addr"), "{err}");
+    // A second server on the same data folder is refused before it binds.
+    let out = studio()
+        .args(["serve", "--addr", "127.0.0.1:0", "--data-dir"])
+        .arg(dir.path())
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("--data-dir") && err.contains("in use"),
+        "{err}"
+    );
 
     // A recording runs when SIGTERM comes: the file is closed with its footer.
     start_recording(&addr, &token, "t1");
@@ -131,6 +158,12 @@ fn serve_refuses_a_taken_address_and_stops_cleanly_on_sigterm() {
         "{} samples",
         readout.demonstration.len()
     );
+    // And the catalogue lists it complete, with what the file holds.
+    let (data, recovered) = studio_server::store::DataDir::open(dir.path()).expect("opens");
+    assert!(recovered.interrupted.is_empty() && recovered.adopted.is_empty());
+    let t1 = data.catalogue().recording("t1").expect("listed");
+    assert_eq!(t1.status, studio_server::store::RecordingStatus::Complete);
+    assert_eq!(t1.samples, Some(readout.demonstration.len() as u64));
     // Its log, written to a file, has no colour codes, and says what the loop was granted.
     let log = std::fs::read_to_string(&log).expect("the log");
     assert!(log.contains("real-time measures"), "{log}");
@@ -138,19 +171,19 @@ fn serve_refuses_a_taken_address_and_stops_cleanly_on_sigterm() {
 }
 
 #[test]
-fn serve_refuses_a_recordings_path_that_is_a_file() {
+fn serve_refuses_a_data_folder_that_is_a_file() {
     let dir = tempfile::tempdir().expect("temp dir");
     let file = dir.path().join("not-a-folder");
     std::fs::write(&file, "x").expect("writable");
     let out = studio()
-        .args(["serve", "--addr", "127.0.0.1:0", "--recordings"])
+        .args(["serve", "--addr", "127.0.0.1:0", "--data-dir"])
         .arg(&file)
         .output()
         .expect("runs");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
     assert!(
-        err.contains("--recordings") && err.contains("not-a-folder") && err.contains("is a file"),
+        err.contains("--data-dir") && err.contains("not-a-folder") && err.contains("is a file"),
         "{err}"
     );
     assert_eq!(
@@ -161,12 +194,19 @@ fn serve_refuses_a_recordings_path_that_is_a_file() {
 }
 
 #[test]
-fn a_recording_killed_with_sigkill_reads_back_to_its_last_flush() {
+fn a_recording_killed_with_sigkill_reads_back_to_its_last_flush_and_is_listed_interrupted() {
     let dir = tempfile::tempdir().expect("temp dir");
     let recordings = dir.path().join("recordings");
-    let (mut child, addr, token) = serve(&recordings, &dir.path().join("serve.log"));
+    let (mut child, addr, token, _) = serve(dir.path(), &dir.path().join("serve.log"));
+    // One finished recording, then one running when the server is killed.
+    start_recording(&addr, &token, "done");
+    std::thread::sleep(Duration::from_millis(300));
+    let (code, body) = http(&addr, "POST", "/api/recordings/stop", &token, None);
+    assert_eq!(code, 200, "{body}");
+    let t0 = sim_time(&addr, &token);
     start_recording(&addr, &token, "k");
     std::thread::sleep(Duration::from_millis(2500));
+    let t1 = sim_time(&addr, &token);
     child.kill().expect("SIGKILL");
     let _ = child.wait();
     let file = recordings.join("k.mcap");
@@ -176,11 +216,13 @@ fn a_recording_killed_with_sigkill_reads_back_to_its_last_flush() {
         "a killed recording still ends as an MCAP file ends"
     );
     let r = studio_server::recording::read_recording(&file).expect("reads back");
-    // Flushed every second: at most the last second is lost of the 2.5 s.
+    // Flushed every second: of the cell time it ran, at most the last second is lost (the
+    // 0.1 s beside it: the status reads before and after).
+    let kept_secs = r.demonstration.len() as f64 / 1000.0;
     assert!(
-        r.demonstration.len() >= 1000,
-        "{} samples",
-        r.demonstration.len()
+        kept_secs >= (t1 - t0) - 1.1,
+        "kept {kept_secs:.2} s of {:.2} s",
+        t1 - t0
     );
     assert!(
         r.truncated
@@ -189,4 +231,53 @@ fn a_recording_killed_with_sigkill_reads_back_to_its_last_flush() {
         "{:?}",
         r.truncated
     );
+
+    // The next start finds the catalogue consistent: it says what it mended, lists the killed
+    // recording interrupted with what its file reads back to, the finished one as it was.
+    let (mut child, addr, token, before) = serve(dir.path(), &dir.path().join("serve2.log"));
+    assert!(
+        before
+            .iter()
+            .any(|l| l.contains("'k'") && l.contains("interrupted")),
+        "{before:?}"
+    );
+    let (code, list) = http(&addr, "GET", "/api/recordings", &token, None);
+    assert_eq!(code, 200, "{list}");
+    let list: serde_json::Value = serde_json::from_str(&list).expect("JSON");
+    let rows = list.as_array().expect("a list");
+    assert_eq!(rows.len(), 2, "{list}");
+    assert_eq!(
+        (rows[0]["name"].as_str(), rows[0]["status"].as_str()),
+        (Some("done"), Some("complete"))
+    );
+    assert_eq!(
+        (rows[1]["name"].as_str(), rows[1]["status"].as_str()),
+        (Some("k"), Some("interrupted"))
+    );
+    assert_eq!(
+        rows[1]["samples"].as_u64(),
+        Some(r.demonstration.len() as u64),
+        "{list}"
+    );
+    // Its name stays taken: a new recording cannot replace what was kept.
+    let (code, body) = http(
+        &addr,
+        "POST",
+        "/api/recordings",
+        &token,
+        Some(r#"{"name":"k"}"#),
+    );
+    assert_eq!(code, 409, "{body}");
+    let pid = libc::pid_t::try_from(child.id()).expect("a pid");
+    // SAFETY: kill takes a pid and a signal number; the child is ours and still running.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGTERM) }, 0);
+    assert!(wait_exit(&mut child, Duration::from_secs(15)).success());
+}
+
+/// The cell's clock, s.
+fn sim_time(addr: &str, token: &str) -> f64 {
+    let (code, body) = http(addr, "GET", "/api/status", token, None);
+    assert_eq!(code, 200, "{body}");
+    let v: serde_json::Value = serde_json::from_str(&body).expect("JSON");
+    v["time_secs"].as_f64().expect("time_secs")
 }

@@ -11,6 +11,7 @@ use http_body_util::BodyExt;
 use studio_server::http::{
     Access, AppState, BODY_LIMIT_BYTES, ROUTES, TOKEN_COOKIE, router, start_cell,
 };
+use studio_server::store::DataDir;
 use tower::ServiceExt;
 
 const TOKEN: &str = "0123456789abcdef0123456789abcdef";
@@ -69,7 +70,7 @@ async fn every_route_wants_the_token_and_a_cross_site_form_cannot_recover() {
     let cell = start_cell(&studio_tests::scene("cell.xml")).expect("the cell starts");
     let app = router(AppState {
         cell: Arc::clone(&cell),
-        recordings_dir: dir.path().to_path_buf(),
+        data: Arc::new(DataDir::open(dir.path()).expect("data folder").0),
         access: Arc::new(Access::new(TOKEN, HOST.parse().expect("addr"))),
     });
 

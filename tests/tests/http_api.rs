@@ -8,6 +8,7 @@ use axum::body::Body;
 use axum::http::{Request, StatusCode};
 use http_body_util::BodyExt;
 use studio_server::http::{Access, AppState, router, start_cell};
+use studio_server::store::DataDir;
 use tower::ServiceExt;
 
 const TOKEN: &str = "test-token";
@@ -60,7 +61,7 @@ async fn status_commands_estop_recover_and_recordings() {
     let cell = start_cell(&studio_tests::scene("cell.xml")).expect("the cell starts");
     let app = router(AppState {
         cell: Arc::clone(&cell),
-        recordings_dir: dir.path().to_path_buf(),
+        data: Arc::new(DataDir::open(dir.path()).expect("data folder").0),
         access: Arc::new(Access::new(TOKEN, "127.0.0.1:8080".parse().expect("addr"))),
     });
 
@@ -238,9 +239,12 @@ async fn status_commands_estop_recover_and_recordings() {
     let (code, _) = call(&app, "POST", "/api/recordings/stop", None).await;
     assert_eq!(code, StatusCode::NOT_FOUND);
     let (_, list) = call(&app, "GET", "/api/recordings", None).await;
-    assert_eq!(list, serde_json::json!(["demo-1.mcap"]));
-    let readout =
-        studio_server::recording::read_recording(&dir.path().join("demo-1.mcap")).expect("reads");
+    assert_eq!(names_and_status(&list), vec![("demo-1", "complete")]);
+    assert_eq!(list[0]["file"], "recordings/demo-1.mcap");
+    let readout = studio_server::recording::read_recording(
+        &dir.path().join("recordings").join("demo-1.mcap"),
+    )
+    .expect("reads");
     assert!(
         readout
             .demonstration
@@ -258,6 +262,22 @@ async fn status_commands_estop_recover_and_recordings() {
     cell.shutdown();
 }
 
+/// The catalogue's list as (name, status) pairs.
+fn names_and_status(list: &serde_json::Value) -> Vec<(&str, &str)> {
+    list.as_array()
+        .map(|a| {
+            a.iter()
+                .map(|r| {
+                    (
+                        r["name"].as_str().unwrap_or("?"),
+                        r["status"].as_str().unwrap_or("?"),
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// Eight clients start a recording at once, under one name: exactly one starts it, the others
 /// get 409 naming why, and the one file reads back whole after the stop. A second name while
 /// it runs is refused too, and a name that exists is never overwritten.
@@ -267,7 +287,7 @@ async fn parallel_recording_starts_give_one_recording() {
     let cell = start_cell(&studio_tests::scene("cell.xml")).expect("the cell starts");
     let app = router(AppState {
         cell: Arc::clone(&cell),
-        recordings_dir: dir.path().to_path_buf(),
+        data: Arc::new(DataDir::open(dir.path()).expect("data folder").0),
         access: Arc::new(Access::new(TOKEN, "127.0.0.1:8080".parse().expect("addr"))),
     });
     let starts: Vec<_> = (0..8)
@@ -299,26 +319,28 @@ async fn parallel_recording_starts_give_one_recording() {
     tokio::time::sleep(Duration::from_millis(200)).await;
     let (code, fin) = call(&app, "POST", "/api/recordings/stop", None).await;
     assert_eq!(code, StatusCode::OK, "{fin}");
-    let readout =
-        studio_server::recording::read_recording(&dir.path().join("race.mcap")).expect("reads");
+    let race = dir.path().join("recordings").join("race.mcap");
+    let readout = studio_server::recording::read_recording(&race).expect("reads");
     assert_eq!(
         readout.demonstration.len() as u64,
         fin["samples"].as_u64().unwrap_or(0)
     );
     assert!(readout.demonstration.len() > 50, "{fin}");
     // The name is taken now: a new start under it is refused and the file is left as it was.
-    let before = std::fs::read(dir.path().join("race.mcap")).expect("readable");
+    let before = std::fs::read(&race).expect("readable");
     let (code, body) = call(&app, "POST", "/api/recordings", Some(r#"{"name":"race"}"#)).await;
     assert_eq!(code, StatusCode::CONFLICT, "{body}");
     assert!(
         body["error"].as_str().is_some_and(|e| e.contains("exists")),
         "{body}"
     );
-    assert_eq!(
-        std::fs::read(dir.path().join("race.mcap")).expect("readable"),
-        before
-    );
+    assert_eq!(std::fs::read(&race).expect("readable"), before);
+    // The refused starts stored nothing: one row, complete, with what the file holds.
     let (_, list) = call(&app, "GET", "/api/recordings", None).await;
-    assert_eq!(list, serde_json::json!(["race.mcap"]));
+    assert_eq!(names_and_status(&list), vec![("race", "complete")]);
+    assert_eq!(
+        list[0]["samples"].as_u64(),
+        Some(readout.demonstration.len() as u64)
+    );
     cell.shutdown();
 }

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
+use crate::store::DataDir;
 use crate::{http, paths};
 
 /// Run the studio server with the simulated cell.
@@ -16,14 +17,16 @@ pub struct Args {
     /// Scene file (MJCF) of the cell.
     #[arg(long)]
     scene: Option<PathBuf>,
-    /// Where recordings go.
-    #[arg(long, default_value = "recordings")]
-    recordings: PathBuf,
+    /// The data folder: the catalogue, recordings and policies (default: `ec-studio` in the
+    /// user's data directory, `~/.local/share/ec-studio` on Linux).
+    #[arg(long)]
+    data_dir: Option<PathBuf>,
 }
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scene = args.scene.unwrap_or_else(|| paths::scene("cell.xml"));
     let rt = tokio::runtime::Runtime::new().context("starting the async runtime")?;
-    rt.block_on(http::serve(args.addr, scene, args.recordings))
+    let data_dir = args.data_dir.unwrap_or_else(DataDir::default_root);
+    rt.block_on(http::serve(args.addr, scene, data_dir))
 }

@@ -24,6 +24,18 @@ pub enum ApiError {
     Internal(String),
 }
 
+impl From<crate::store::StoreError> for ApiError {
+    fn from(e: crate::store::StoreError) -> Self {
+        use crate::store::StoreError as S;
+        match e {
+            S::Exists { .. } | S::InUse(_) => ApiError::Conflict(e.to_string()),
+            S::NotFound { .. } => ApiError::NotFound(e.to_string()),
+            S::Invalid(_) => ApiError::BadRequest(e.to_string()),
+            S::Io { .. } | S::Sqlite { .. } | S::NotAFolder(_) => ApiError::Internal(e.to_string()),
+        }
+    }
+}
+
 impl ApiError {
     /// A body that could not be read: too large (413) or unreadable (400).
     pub fn from_body(what: &str, e: &axum::extract::rejection::BytesRejection) -> Self {

@@ -1,4 +1,5 @@
-//! Recordings of the live cell: start one under a name, stop it, list them.
+//! Recordings of the live cell: start one under a name, stop it, list them — all through the
+//! catalogue, so that what is listed is what is on disk.
 
 use axum::Json;
 use axum::extract::State;
@@ -8,66 +9,74 @@ use super::error::{ApiError, parse_json};
 use super::state::AppState;
 use crate::recording::RecorderOptions;
 use crate::session::FinishedRecording;
+use crate::store::{DataDir, Recording, RecordingKind, StoreError};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct StartRecording {
-    /// File name (letters, digits, '-', '_'); `.mcap` is added.
+    /// Its name (letters, digits, '-', '_'); the file is `recordings/NAME.mcap`.
     name: String,
-}
-
-fn valid_name(name: &str) -> bool {
-    !name.is_empty()
-        && name.len() <= 100
-        && name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
 }
 
 pub(super) async fn start_recording(
     State(s): State<AppState>,
     body: Result<axum::body::Bytes, axum::extract::rejection::BytesRejection>,
-) -> Result<Json<serde_json::Value>, ApiError> {
+) -> Result<Json<Recording>, ApiError> {
     let req: StartRecording = parse_json("recording", body)?;
-    if !valid_name(&req.name) {
-        return Err(ApiError::BadRequest(format!(
-            "recording name '{}' must be 1–100 letters, digits, '-' or '_'",
-            req.name
-        )));
-    }
-    let path = s.recordings_dir.join(format!("{}.mcap", req.name));
-    std::fs::create_dir_all(&s.recordings_dir)
-        .map_err(|e| ApiError::Internal(format!("creating {}: {e}", s.recordings_dir.display())))?;
-    // One at a time, and never over an existing file: both checked by the session as it
-    // creates the file (409 for either), so parallel starts cannot race.
+    let scene = s.cell.scene().display().to_string();
     let mut options = RecorderOptions {
         overwrite: false,
         ..RecorderOptions::default()
     };
-    options
-        .metadata
-        .insert("scene".into(), s.cell.scene().display().to_string());
-    s.cell.start_recording(&path, options)?;
-    Ok(Json(serde_json::json!({ "recording": path })))
+    options.metadata.insert("scene".into(), scene.clone());
+    // The catalogue row and the file are made together: the name checked and taken in the
+    // catalogue's transaction, the file created (never over another, one recording at a time:
+    // both checked by the session as it creates it, 409 for either) before it commits. A
+    // refused start stores nothing.
+    let root = s.data.root().to_path_buf();
+    s.data.catalogue().begin_recording(
+        &req.name,
+        RecordingKind::Manual,
+        Some(&scene),
+        |file| -> Result<(), ApiError> {
+            s.cell.start_recording(&root.join(file), options)?;
+            Ok(())
+        },
+    )?;
+    Ok(Json(s.data.catalogue().recording(&req.name)?))
 }
 
-pub(super) async fn stop_recording(
-    State(s): State<AppState>,
-) -> Result<Json<FinishedRecording>, ApiError> {
-    s.cell
+pub(super) async fn stop_recording(State(s): State<AppState>) -> Result<Json<Recording>, ApiError> {
+    let finished = s
+        .cell
         .stop_recording()?
-        .map(Json)
-        .ok_or_else(|| ApiError::NotFound("no recording is running".into()))
+        .ok_or_else(|| ApiError::NotFound("no recording is running".into()))?;
+    Ok(Json(finish_in_catalogue(&s.data, &finished)?))
 }
 
-pub(super) async fn list_recordings(State(s): State<AppState>) -> Json<Vec<String>> {
-    let mut names: Vec<String> = std::fs::read_dir(&s.recordings_dir)
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter_map(|e| e.file_name().into_string().ok())
-        .filter(|n| n.ends_with(".mcap"))
-        .collect();
-    names.sort();
-    Json(names)
+/// Marks a recording the session closed as complete in the catalogue; returns its row.
+pub(crate) fn finish_in_catalogue(
+    data: &DataDir,
+    finished: &FinishedRecording,
+) -> Result<Recording, StoreError> {
+    let file = finished
+        .path
+        .strip_prefix(data.root())
+        .unwrap_or(&finished.path)
+        .to_string_lossy()
+        .into_owned();
+    data.catalogue()
+        .finish_recording(&file, finished.samples, finished.events)?;
+    let name = file
+        .trim_start_matches("recordings/")
+        .trim_end_matches(".mcap");
+    data.catalogue().recording(name)
+}
+
+/// The catalogue's recordings, oldest first, each with its status (recording, complete,
+/// interrupted) and what it holds.
+pub(super) async fn list_recordings(
+    State(s): State<AppState>,
+) -> Result<Json<Vec<Recording>>, ApiError> {
+    Ok(Json(s.data.catalogue().recordings()?))
 }

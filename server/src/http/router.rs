@@ -14,6 +14,7 @@ use super::access::{self, Access, BODY_LIMIT_BYTES};
 use super::state::AppState;
 use super::{cell, events, recordings, status};
 use crate::session::{Live, Session};
+use crate::store::DataDir;
 
 /// Every route, as `(method, path)`: what the access tests walk (each must refuse a request
 /// without the token). A route added to [`router`] is added here.
@@ -55,17 +56,15 @@ pub fn router(state: AppState) -> Router {
 
 /// Starts the cell on `scene`, paced to the wall clock, and serves the app on `addr`; prints
 /// the URL to open, with a token made for this start.
-pub async fn serve(
-    addr: SocketAddr,
-    scene: PathBuf,
-    recordings_dir: PathBuf,
-) -> anyhow::Result<()> {
-    if recordings_dir.exists() && !recordings_dir.is_dir() {
-        anyhow::bail!(
-            "--recordings: {} is a file, not a folder",
-            recordings_dir.display()
-        );
+pub async fn serve(addr: SocketAddr, scene: PathBuf, data_dir: PathBuf) -> anyhow::Result<()> {
+    let (data, recovered) = DataDir::open(&data_dir)?;
+    for name in &recovered.interrupted {
+        println!("recording '{name}' was interrupted by the last stop: kept to its last flush");
     }
+    for name in &recovered.adopted {
+        println!("recording '{name}' had no catalogue entry: listed as interrupted");
+    }
+    let data = Arc::new(data);
     let listener = tokio::net::TcpListener::bind(addr)
         .await
         .with_context(|| format!("--addr: listening on {addr}"))?;
@@ -74,14 +73,24 @@ pub async fn serve(
     let access = Arc::new(Access::random(local));
     let state = AppState {
         cell: Arc::clone(&cell),
-        recordings_dir,
+        data: Arc::clone(&data),
         access: Arc::clone(&access),
     };
+    println!("data folder: {}", data.root().display());
     println!("EC Studio is running: open {}", access.url(local));
     axum::serve(listener, router(state))
         .with_graceful_shutdown(shutdown_signal())
         .await?;
-    // Stops the loop and closes a running recording with its footer.
+    // Closes a running recording with its footer and lists it complete, then stops the loop.
+    match cell.stop_recording() {
+        Ok(Some(finished)) => {
+            if let Err(e) = recordings::finish_in_catalogue(&data, &finished) {
+                tracing::warn!("listing the closed recording: {e}");
+            }
+        }
+        Ok(None) => {}
+        Err(e) => tracing::warn!("closing the recording at shutdown: {e}"),
+    }
     cell.shutdown();
     Ok(())
 }

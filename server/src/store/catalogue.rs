@@ -1,0 +1,465 @@
+//! The SQLite catalogue: one connection behind a mutex (SQLite serialises writers anyway),
+//! WAL with `synchronous = FULL` (a committed row survives power loss), foreign keys on, the
+//! schema brought up to date by numbered migrations (`PRAGMA user_version`) at every open.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard};
+
+use lfd::policy::PolicyGraph;
+use rusqlite::{Connection, OptionalExtension, params};
+use rusqlite_migration::{M, Migrations};
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+
+use super::files::write_atomically;
+use super::{Result, StoreError, io_error};
+
+/// The schema, oldest first. A migration is never edited once released: change the schema by
+/// appending one (each runs in its own transaction; a database newer than this code is refused).
+const MIGRATIONS: &[M<'static>] = &[M::up(
+    "CREATE TABLE recordings (
+        id          INTEGER PRIMARY KEY,
+        name        TEXT NOT NULL UNIQUE,
+        file        TEXT NOT NULL UNIQUE,
+        kind        TEXT NOT NULL CHECK (kind IN ('manual', 'demonstration', 'execution', 'correction')),
+        status      TEXT NOT NULL CHECK (status IN ('recording', 'complete', 'interrupted')),
+        scene       TEXT,
+        started_at  TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
+        finished_at TEXT,
+        samples     INTEGER,
+        events      INTEGER,
+        note        TEXT
+    );
+    CREATE TABLE policies (
+        id         INTEGER PRIMARY KEY,
+        name       TEXT NOT NULL,
+        version    INTEGER NOT NULL CHECK (version >= 1),
+        parent_id  INTEGER REFERENCES policies(id),
+        reason     TEXT NOT NULL,
+        author     TEXT NOT NULL,
+        file       TEXT NOT NULL UNIQUE,
+        sha256     TEXT NOT NULL,
+        created_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
+        UNIQUE (name, version)
+    );",
+)];
+
+/// What a recording is of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RecordingKind {
+    /// Started by hand (the recordings API).
+    Manual,
+    /// A demonstration (guided or scripted).
+    Demonstration,
+    /// A policy's execution.
+    Execution,
+    /// A technician's correction.
+    Correction,
+}
+
+/// Where a recording stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RecordingStatus {
+    /// Being written.
+    Recording,
+    /// Closed with its footer.
+    Complete,
+    /// The studio stopped while it ran: the file reads back to its last flush.
+    Interrupted,
+}
+
+fn kind_str(k: RecordingKind) -> &'static str {
+    match k {
+        RecordingKind::Manual => "manual",
+        RecordingKind::Demonstration => "demonstration",
+        RecordingKind::Execution => "execution",
+        RecordingKind::Correction => "correction",
+    }
+}
+
+fn parse_kind(s: &str) -> RecordingKind {
+    match s {
+        "demonstration" => RecordingKind::Demonstration,
+        "execution" => RecordingKind::Execution,
+        "correction" => RecordingKind::Correction,
+        _ => RecordingKind::Manual,
+    }
+}
+
+fn parse_status(s: &str) -> RecordingStatus {
+    match s {
+        "recording" => RecordingStatus::Recording,
+        "complete" => RecordingStatus::Complete,
+        _ => RecordingStatus::Interrupted,
+    }
+}
+
+/// A recording as the catalogue lists it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Recording {
+    pub id: i64,
+    pub name: String,
+    /// Its file, relative to the data folder.
+    pub file: String,
+    pub kind: RecordingKind,
+    pub status: RecordingStatus,
+    /// The scene of the cell it was recorded on.
+    pub scene: Option<String>,
+    /// UTC, RFC 3339.
+    pub started_at: String,
+    pub finished_at: Option<String>,
+    /// `/ee_pose` messages (1 kHz samples) in the file, once it is closed or recovered.
+    pub samples: Option<u64>,
+    /// Cell events in the file.
+    pub events: Option<u64>,
+    /// What recovery found, for an interrupted one.
+    pub note: Option<String>,
+}
+
+/// A policy version to store.
+#[derive(Debug, Clone)]
+pub struct NewPolicyVersion<'a> {
+    /// The policy's name (versions are numbered per name).
+    pub name: &'a str,
+    /// The version it was made from (its catalogue id), if any.
+    pub parent_id: Option<i64>,
+    /// Why it exists: "taught", "augmented", "correction at p4", "imported".
+    pub reason: &'a str,
+    /// Who made it.
+    pub author: &'a str,
+    pub policy: &'a PolicyGraph,
+}
+
+/// A stored policy version.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PolicyVersion {
+    pub id: i64,
+    pub name: String,
+    pub version: i64,
+    pub parent_id: Option<i64>,
+    pub reason: String,
+    pub author: String,
+    /// Its JSON file, relative to the data folder.
+    pub file: String,
+    /// SHA-256 of the file (what evaluation reports name the policy by).
+    pub sha256: String,
+    pub created_at: String,
+}
+
+/// The catalogue database.
+#[derive(Debug)]
+pub struct Catalogue {
+    path: PathBuf,
+    conn: Mutex<Connection>,
+}
+
+fn sql_error(path: &Path) -> impl Fn(rusqlite::Error) -> StoreError + '_ {
+    move |e| StoreError::Sqlite {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    }
+}
+
+fn is_unique_violation(e: &rusqlite::Error) -> bool {
+    matches!(
+        e,
+        rusqlite::Error::SqliteFailure(f, _)
+            if f.extended_code == rusqlite::ffi::SQLITE_CONSTRAINT_UNIQUE
+    )
+}
+
+const RECORDING_COLUMNS: &str =
+    "id, name, file, kind, status, scene, started_at, finished_at, samples, events, note";
+
+fn recording_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<Recording> {
+    Ok(Recording {
+        id: r.get(0)?,
+        name: r.get(1)?,
+        file: r.get(2)?,
+        kind: parse_kind(&r.get::<_, String>(3)?),
+        status: parse_status(&r.get::<_, String>(4)?),
+        scene: r.get(5)?,
+        started_at: r.get(6)?,
+        finished_at: r.get(7)?,
+        samples: r.get::<_, Option<i64>>(8)?.map(|n| n.max(0) as u64),
+        events: r.get::<_, Option<i64>>(9)?.map(|n| n.max(0) as u64),
+        note: r.get(10)?,
+    })
+}
+
+const POLICY_COLUMNS: &str =
+    "id, name, version, parent_id, reason, author, file, sha256, created_at";
+
+fn policy_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<PolicyVersion> {
+    Ok(PolicyVersion {
+        id: r.get(0)?,
+        name: r.get(1)?,
+        version: r.get(2)?,
+        parent_id: r.get(3)?,
+        reason: r.get(4)?,
+        author: r.get(5)?,
+        file: r.get(6)?,
+        sha256: r.get(7)?,
+        created_at: r.get(8)?,
+    })
+}
+
+impl Catalogue {
+    /// Opens (or creates) the database at `path` and migrates it.
+    pub(super) fn open(path: &Path) -> Result<Catalogue> {
+        let err = sql_error(path);
+        let mut conn = Connection::open(path).map_err(&err)?;
+        conn.busy_timeout(std::time::Duration::from_secs(5))
+            .map_err(&err)?;
+        conn.pragma_update(None, "journal_mode", "WAL")
+            .map_err(&err)?;
+        conn.pragma_update(None, "synchronous", "FULL")
+            .map_err(&err)?;
+        conn.pragma_update(None, "foreign_keys", true)
+            .map_err(&err)?;
+        Migrations::from_slice(MIGRATIONS)
+            .to_latest(&mut conn)
+            .map_err(|e| StoreError::Sqlite {
+                path: path.display().to_string(),
+                reason: format!("migrating the schema: {e}"),
+            })?;
+        Ok(Catalogue {
+            path: path.to_path_buf(),
+            conn: Mutex::new(conn),
+        })
+    }
+
+    /// The schema version (the number of migrations applied).
+    pub fn schema_version(&self) -> Result<i64> {
+        self.lock()
+            .query_row("PRAGMA user_version", [], |r| r.get(0))
+            .map_err(sql_error(&self.path))
+    }
+
+    fn lock(&self) -> MutexGuard<'_, Connection> {
+        // A panic while holding the connection leaves no half transaction (it rolls back on
+        // drop), so the connection is still good.
+        self.conn.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Every recording, oldest first.
+    pub fn recordings(&self) -> Result<Vec<Recording>> {
+        let err = sql_error(&self.path);
+        let conn = self.lock();
+        let mut q = conn
+            .prepare(&format!(
+                "SELECT {RECORDING_COLUMNS} FROM recordings ORDER BY id"
+            ))
+            .map_err(&err)?;
+        let rows = q.query_map([], recording_row).map_err(&err)?;
+        rows.collect::<rusqlite::Result<Vec<_>>>().map_err(&err)
+    }
+
+    /// The recording named `name`.
+    pub fn recording(&self, name: &str) -> Result<Recording> {
+        self.lock()
+            .query_row(
+                &format!("SELECT {RECORDING_COLUMNS} FROM recordings WHERE name = ?1"),
+                [name],
+                recording_row,
+            )
+            .optional()
+            .map_err(sql_error(&self.path))?
+            .ok_or_else(|| StoreError::NotFound {
+                what: "recording",
+                name: name.into(),
+            })
+    }
+
+    /// Lists a new recording `name` (its file `recordings/NAME.mcap`) as `recording`, and runs
+    /// `create` — which creates the file and starts writing it — inside the same transaction:
+    /// if `create` fails, or the name is taken, nothing is stored. Returns what `create` gave.
+    pub fn begin_recording<T, E: From<StoreError>>(
+        &self,
+        name: &str,
+        kind: RecordingKind,
+        scene: Option<&str>,
+        create: impl FnOnce(&str) -> std::result::Result<T, E>,
+    ) -> std::result::Result<T, E> {
+        super::files::check_name("recording", name)?;
+        let err = sql_error(&self.path);
+        let file = format!("recordings/{name}.mcap");
+        let mut conn = self.lock();
+        let tx = conn.transaction().map_err(&err)?;
+        tx.execute(
+            "INSERT INTO recordings (name, file, kind, status, scene) VALUES (?1, ?2, ?3, 'recording', ?4)",
+            params![name, file, kind_str(kind), scene],
+        )
+        .map_err(|e| {
+            if is_unique_violation(&e) {
+                StoreError::Exists {
+                    what: "recording",
+                    name: name.into(),
+                }
+            } else {
+                err(e)
+            }
+        })?;
+        let made = create(&file)?;
+        tx.commit().map_err(&err)?;
+        Ok(made)
+    }
+
+    /// Marks the recording whose file is `file` (relative to the data folder) complete.
+    pub fn finish_recording(&self, file: &str, samples: u64, events: u64) -> Result<()> {
+        let n = self
+            .lock()
+            .execute(
+                "UPDATE recordings SET status = 'complete', samples = ?2, events = ?3,
+                 finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')
+                 WHERE file = ?1 AND status = 'recording'",
+                params![file, samples as i64, events as i64],
+            )
+            .map_err(sql_error(&self.path))?;
+        if n == 1 {
+            Ok(())
+        } else {
+            Err(StoreError::NotFound {
+                what: "running recording",
+                name: file.into(),
+            })
+        }
+    }
+
+    pub(super) fn mark_interrupted(
+        &self,
+        id: i64,
+        samples: u64,
+        events: u64,
+        note: &str,
+    ) -> Result<()> {
+        self.lock()
+            .execute(
+                "UPDATE recordings SET status = 'interrupted', samples = ?2, events = ?3, note = ?4
+                 WHERE id = ?1",
+                params![id, samples as i64, events as i64, note],
+            )
+            .map_err(sql_error(&self.path))?;
+        Ok(())
+    }
+
+    pub(super) fn adopt_recording(
+        &self,
+        name: &str,
+        file: &str,
+        samples: u64,
+        events: u64,
+        note: &str,
+    ) -> Result<()> {
+        self.lock()
+            .execute(
+                "INSERT INTO recordings (name, file, kind, status, samples, events, note)
+                 VALUES (?1, ?2, 'manual', 'interrupted', ?3, ?4, ?5)",
+                params![name, file, samples as i64, events as i64, note],
+            )
+            .map_err(sql_error(&self.path))?;
+        Ok(())
+    }
+
+    /// Policy versions, oldest first; of one name when `name` is given.
+    pub fn policy_versions(&self, name: Option<&str>) -> Result<Vec<PolicyVersion>> {
+        let err = sql_error(&self.path);
+        let conn = self.lock();
+        let mut q = conn
+            .prepare(&format!(
+                "SELECT {POLICY_COLUMNS} FROM policies WHERE ?1 IS NULL OR name = ?1 ORDER BY id"
+            ))
+            .map_err(&err)?;
+        let rows = q.query_map([name], policy_row).map_err(&err)?;
+        rows.collect::<rusqlite::Result<Vec<_>>>().map_err(&err)
+    }
+
+    pub(super) fn add_policy_version(
+        &self,
+        root: &Path,
+        new: NewPolicyVersion<'_>,
+    ) -> Result<PolicyVersion> {
+        let err = sql_error(&self.path);
+        if new.reason.trim().is_empty() || new.author.trim().is_empty() {
+            return Err(StoreError::Invalid(
+                "a policy version needs a reason and an author".into(),
+            ));
+        }
+        let mut conn = self.lock();
+        // IMMEDIATE: the write lock from the start, so the version number read is the one
+        // inserted.
+        let tx = conn
+            .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
+            .map_err(&err)?;
+        // The parent's (name, version), when it has one.
+        let parent: Option<(String, i64)> = match new.parent_id {
+            None => None,
+            Some(id) => Some(
+                tx.query_row(
+                    "SELECT name, version FROM policies WHERE id = ?1",
+                    [id],
+                    |r| Ok((r.get(0)?, r.get(1)?)),
+                )
+                .optional()
+                .map_err(&err)?
+                .ok_or_else(|| StoreError::NotFound {
+                    what: "parent policy version",
+                    name: id.to_string(),
+                })?,
+            ),
+        };
+        let version: i64 = tx
+            .query_row(
+                "SELECT COALESCE(MAX(version), 0) + 1 FROM policies WHERE name = ?1",
+                [new.name],
+                |r| r.get(0),
+            )
+            .map_err(&err)?;
+        // The file says which version it is, as the catalogue does.
+        let mut graph = new.policy.clone();
+        graph.version = version as u64;
+        graph.parent_version = parent
+            .filter(|(name, _)| name == new.name)
+            .map(|(_, v)| v as u64);
+        let json = graph.to_json();
+        let sha256: String = Sha256::digest(json.as_bytes())
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect();
+        let file = format!("policies/{}-v{version}.json", new.name);
+        let path = root.join(&file);
+        // A file of this version with no row is what a crash between writing and committing
+        // leaves: nothing refers to it, so it is replaced.
+        if path.exists() {
+            std::fs::remove_file(&path).map_err(io_error(&path))?;
+        }
+        write_atomically(&path, json.as_bytes())?;
+        let id = tx
+            .query_row(
+                "INSERT INTO policies (name, version, parent_id, reason, author, file, sha256)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7) RETURNING id",
+                params![
+                    new.name,
+                    version,
+                    new.parent_id,
+                    new.reason,
+                    new.author,
+                    file,
+                    sha256
+                ],
+                |r| r.get::<_, i64>(0),
+            )
+            .map_err(&err)?;
+        let row = tx
+            .query_row(
+                &format!("SELECT {POLICY_COLUMNS} FROM policies WHERE id = ?1"),
+                [id],
+                policy_row,
+            )
+            .map_err(&err)?;
+        tx.commit().map_err(&err)?;
+        Ok(row)
+    }
+}
