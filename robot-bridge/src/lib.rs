@@ -27,9 +27,10 @@ pub use robot::{
     GripperState, Robot, RobotState, Setpoint,
 };
 pub use runtime::{
-    CellEvent, CellEventKind, CellHandle, Flow, LatenessHistogram, LatenessSummary, LoopConfig,
-    LoopIo, LoopReport, LoopStats, Pacing, RealTimeGrant, RealTimeOptions, Sample, SetpointSource,
-    TelemetryRing, prepare_thread, unlock_memory,
+    CellEvent, CellEventKind, CellHandle, Flow, LatenessHistogram, LatenessSummary, LiveSource,
+    LoopConfig, LoopIo, LoopReport, LoopStats, Pacing, RealTimeGrant, RealTimeOptions, Retired,
+    Retirement, Sample, SetpointSource, SourceControl, SourceSwitch, TelemetryRing, prepare_thread,
+    source_switch, unlock_memory,
 };
 pub use sim::{CellConfig, SensorModel, SimCell, SimFault};
 pub use stop::{NonFiniteSource, StopReason};

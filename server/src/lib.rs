@@ -14,5 +14,6 @@ pub mod plot;
 pub mod recording;
 pub mod session;
 pub mod store;
+pub mod studio;
 pub mod tasks;
 pub mod teach;

@@ -45,7 +45,7 @@ fn http(addr: &str, method: &str, path: &str, token: &str, body: Option<&str>) -
 /// Starts a recording named `name` over HTTP.
 fn start_recording(addr: &str, token: &str, name: &str) {
     let body = format!(r#"{{"name":"{name}"}}"#);
-    let (code, answer) = http(addr, "POST", "/api/recordings", token, Some(&body));
+    let (code, answer) = http(addr, "POST", "/api/v1/recordings", token, Some(&body));
     assert_eq!(code, 200, "{answer}");
 }
 
@@ -109,9 +109,9 @@ fn serve_refuses_a_taken_address_and_stops_cleanly_on_sigterm() {
     let log = dir.path().join("serve.log");
     let (mut child, addr, token, _) = serve(dir.path(), &log);
 
-    let (code, body) = http(&addr, "GET", "/api/health", &token, None);
+    let (code, body) = http(&addr, "GET", "/api/v1/health", &token, None);
     assert_eq!((code, body.as_str()), (200, "ok"));
-    let (code, _) = http(&addr, "GET", "/api/health", "wrong", None);
+    let (code, _) = http(&addr, "GET", "/api/v1/health", "wrong", None);
     assert_eq!(code, 401);
 
     // A second server on the same address says which address is taken.
@@ -201,7 +201,7 @@ fn a_recording_killed_with_sigkill_reads_back_to_its_last_flush_and_is_listed_in
     // One finished recording, then one running when the server is killed.
     start_recording(&addr, &token, "done");
     std::thread::sleep(Duration::from_millis(300));
-    let (code, body) = http(&addr, "POST", "/api/recordings/stop", &token, None);
+    let (code, body) = http(&addr, "POST", "/api/v1/recordings/stop", &token, None);
     assert_eq!(code, 200, "{body}");
     let t0 = sim_time(&addr, &token);
     start_recording(&addr, &token, "k");
@@ -241,7 +241,7 @@ fn a_recording_killed_with_sigkill_reads_back_to_its_last_flush_and_is_listed_in
             .any(|l| l.contains("'k'") && l.contains("interrupted")),
         "{before:?}"
     );
-    let (code, list) = http(&addr, "GET", "/api/recordings", &token, None);
+    let (code, list) = http(&addr, "GET", "/api/v1/recordings", &token, None);
     assert_eq!(code, 200, "{list}");
     let list: serde_json::Value = serde_json::from_str(&list).expect("JSON");
     let rows = list.as_array().expect("a list");
@@ -263,7 +263,7 @@ fn a_recording_killed_with_sigkill_reads_back_to_its_last_flush_and_is_listed_in
     let (code, body) = http(
         &addr,
         "POST",
-        "/api/recordings",
+        "/api/v1/recordings",
         &token,
         Some(r#"{"name":"k"}"#),
     );
@@ -276,7 +276,7 @@ fn a_recording_killed_with_sigkill_reads_back_to_its_last_flush_and_is_listed_in
 
 /// The cell's clock, s.
 fn sim_time(addr: &str, token: &str) -> f64 {
-    let (code, body) = http(addr, "GET", "/api/status", token, None);
+    let (code, body) = http(addr, "GET", "/api/v1/status", token, None);
     assert_eq!(code, 200, "{body}");
     let v: serde_json::Value = serde_json::from_str(&body).expect("JSON");
     v["time_secs"].as_f64().expect("time_secs")

@@ -85,3 +85,55 @@ pub fn idle(cell: &mut SimCell, ticks: u64) -> Vec<robot_bridge::Sample> {
 pub fn dist(a: &Isometry3<f64>, b: &Isometry3<f64>) -> f64 {
     (a.translation.vector - b.translation.vector).norm()
 }
+
+/// The state of a server on a live cell of `scene_name` (nothing loaded; the repository's
+/// tasks), its data folder at `data_dir`, answering to `token` on `host`. Returns the live
+/// session too, for its shutdown.
+pub fn app_state(
+    data_dir: &std::path::Path,
+    scene_name: &str,
+    token: &str,
+    host: &str,
+) -> (
+    studio_server::http::AppState,
+    std::sync::Arc<studio_server::session::Session<studio_server::session::Live>>,
+) {
+    app_state_paced(
+        data_dir,
+        scene_name,
+        token,
+        host,
+        robot_bridge::Pacing::RealTime,
+    )
+}
+
+/// [`app_state`] with the live cell paced as `pacing` says (fast-forward for tests of jobs).
+pub fn app_state_paced(
+    data_dir: &std::path::Path,
+    scene_name: &str,
+    token: &str,
+    host: &str,
+    pacing: robot_bridge::Pacing,
+) -> (
+    studio_server::http::AppState,
+    std::sync::Arc<studio_server::session::Session<studio_server::session::Live>>,
+) {
+    use std::sync::Arc;
+    let cell =
+        studio_server::http::start_cell_paced(&scene(scene_name), pacing).expect("the cell starts");
+    let data = Arc::new(
+        studio_server::store::DataDir::open(data_dir)
+            .expect("data folder")
+            .0,
+    );
+    let studio = Arc::new(studio_server::studio::Studio::new(
+        Arc::clone(&cell),
+        data,
+        &repo_root().join("assets/tasks"),
+    ));
+    let access = Arc::new(studio_server::http::Access::new(
+        token,
+        host.parse().expect("an address"),
+    ));
+    (studio_server::http::AppState::new(studio, access), cell)
+}

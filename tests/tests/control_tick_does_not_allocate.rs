@@ -94,3 +94,48 @@ fn the_loop_makes_no_allocation_per_tick() {
     assert!(cell.state().wrench_base[2] > 1.0, "the run reached contact");
     assert_eq!(during, 0, "{during} allocations in 1800 ticks");
 }
+
+/// Swapping the in-loop source (a live cell's guiding, demonstration, executor…) allocates
+/// nothing on the loop's thread either: sources arrive boxed from the controller's side, and
+/// leave to be freed there.
+#[test]
+fn swapping_the_in_loop_source_makes_no_allocation() {
+    let mut cell = studio_tests::cell("contact_surface.xml");
+    let start = cell.state().base_from_ee;
+    let tour = |dx: f64| {
+        Box::new(GoalTour::new(
+            vec![Translation3::new(dx, 0.0, 0.0) * start, start],
+            Gains::TABLE_I,
+            0.3,
+        ))
+    };
+    let (mut switch, mut control) = robot_bridge::source_switch(10);
+    let stretch = |cell: &mut robot_bridge::SimCell, switch: &mut robot_bridge::SourceSwitch| {
+        let cfg = LoopConfig {
+            max_ticks: Some(300),
+            ..LoopConfig::default()
+        };
+        runtime::run(cell, Some(switch), &cfg, LoopIo::default())
+    };
+    // Warm-up with a source running.
+    assert!(control.start(1, tour(0.03)).is_ok());
+    stretch(&mut cell, &mut switch);
+    assert_eq!(control.active(), Some(1));
+    // Boxed here, before counting: what the controller's side does.
+    let (second, third) = (tour(-0.03), tour(0.02));
+    let before = allocations();
+    assert!(control.start(2, second).is_ok());
+    stretch(&mut cell, &mut switch);
+    assert!(control.start(3, third).is_ok());
+    stretch(&mut cell, &mut switch);
+    assert!(control.stop());
+    stretch(&mut cell, &mut switch);
+    let during = allocations() - before;
+    assert_eq!(during, 0, "{during} allocations across three swaps");
+    let back: Vec<_> = std::iter::from_fn(|| control.retired())
+        .map(|r| (r.id, r.why))
+        .collect();
+    use robot_bridge::Retirement::{Replaced, Stopped};
+    assert_eq!(back, vec![(1, Replaced), (2, Replaced), (3, Stopped)]);
+    assert_eq!(control.active(), None);
+}

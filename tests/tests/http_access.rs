@@ -2,16 +2,12 @@
 //! the URL printed at start; a state-changing request must be JSON from this server's own
 //! origin and host — so a page on another site cannot undo an e-stop with a form.
 
-use std::sync::Arc;
 use std::time::Duration;
 
 use axum::body::Body;
 use axum::http::{Request, StatusCode, header};
 use http_body_util::BodyExt;
-use studio_server::http::{
-    Access, AppState, BODY_LIMIT_BYTES, ROUTES, TOKEN_COOKIE, router, start_cell,
-};
-use studio_server::store::DataDir;
+use studio_server::http::{BODY_LIMIT_BYTES, ROUTES, TOKEN_COOKIE, router};
 use tower::ServiceExt;
 
 const TOKEN: &str = "0123456789abcdef0123456789abcdef";
@@ -41,7 +37,7 @@ fn request(method: &str, uri: &str) -> axum::http::request::Builder {
 async fn mode(app: &axum::Router) -> String {
     let (_, _, body) = send(
         app,
-        request("GET", "/api/status")
+        request("GET", "/api/v1/status")
             .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
             .body(Body::empty())
             .expect("request"),
@@ -67,12 +63,8 @@ async fn wait_mode(app: &axum::Router, want: &str) {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn every_route_wants_the_token_and_a_cross_site_form_cannot_recover() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let cell = start_cell(&studio_tests::scene("cell.xml")).expect("the cell starts");
-    let app = router(AppState {
-        cell: Arc::clone(&cell),
-        data: Arc::new(DataDir::open(dir.path()).expect("data folder").0),
-        access: Arc::new(Access::new(TOKEN, HOST.parse().expect("addr"))),
-    });
+    let (state, cell) = studio_tests::app_state(dir.path(), "cell.xml", TOKEN, HOST);
+    let app = router(state);
 
     // Without the token, or with a wrong one, every route answers 401 and names what to do.
     for (method, path) in ROUTES {
@@ -94,6 +86,56 @@ async fn every_route_wants_the_token_and_a_cross_site_form_cannot_recover() {
             assert!(body.contains("token"), "{body}");
             assert_eq!(headers[header::WWW_AUTHENTICATE], "Bearer");
         }
+    }
+
+    // The OpenAPI document lists every route of the router (and only those), and every path
+    // and method in it refuses a request without the token.
+    let (code, _, doc) = send(
+        &app,
+        request("GET", "/api/openapi.json")
+            .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
+            .body(Body::empty())
+            .expect("request"),
+    )
+    .await;
+    assert_eq!(code, StatusCode::OK, "{doc}");
+    let doc: serde_json::Value = serde_json::from_str(&doc).expect("JSON");
+    assert!(
+        doc["openapi"]
+            .as_str()
+            .is_some_and(|v| v.starts_with("3.1")),
+        "{}",
+        doc["openapi"]
+    );
+    let mut documented: Vec<(String, String)> = Vec::new();
+    for (path, item) in doc["paths"].as_object().expect("paths") {
+        for method in item.as_object().expect("methods").keys() {
+            documented.push((method.to_uppercase(), path.clone()));
+        }
+    }
+    documented.sort();
+    let mut routed: Vec<(String, String)> = ROUTES
+        .iter()
+        .filter(|(_, p)| *p != "/")
+        .map(|(m, p)| (m.to_string(), p.to_string()))
+        .collect();
+    routed.sort();
+    assert_eq!(documented, routed, "the document and the router disagree");
+    for (method, path) in &documented {
+        let concrete = path.replace("{name}", "x").replace("{id}", "1");
+        let (code, _, body) = send(
+            &app,
+            request(method, &concrete)
+                .header(header::CONTENT_TYPE, "application/json")
+                .body(Body::empty())
+                .expect("request"),
+        )
+        .await;
+        assert_eq!(
+            code,
+            StatusCode::UNAUTHORIZED,
+            "{method} {concrete}: {body}"
+        );
     }
 
     // A browser without the token gets a page that says what to do.
@@ -160,7 +202,7 @@ async fn every_route_wants_the_token_and_a_cross_site_form_cannot_recover() {
     wait_mode(&app, "hold").await;
     let (code, _, body) = send(
         &app,
-        request("POST", "/api/cell/estop")
+        request("POST", "/api/v1/cell/estop")
             .header(header::COOKIE, &cookie)
             .header(header::CONTENT_TYPE, "application/json")
             .header(header::ORIGIN, format!("http://{HOST}"))
@@ -175,7 +217,7 @@ async fn every_route_wants_the_token_and_a_cross_site_form_cannot_recover() {
     // cannot send JSON (415), and a script there that sends JSON has the other origin (403).
     let (code, _, body) = send(
         &app,
-        request("POST", "/api/cell/recover")
+        request("POST", "/api/v1/cell/recover")
             .header(header::COOKIE, &cookie)
             .header(header::CONTENT_TYPE, "application/x-www-form-urlencoded")
             .header(header::ORIGIN, "http://evil.example")
@@ -187,7 +229,7 @@ async fn every_route_wants_the_token_and_a_cross_site_form_cannot_recover() {
     assert!(body.contains("application/json"), "{body}");
     let (code, _, body) = send(
         &app,
-        request("POST", "/api/cell/recover")
+        request("POST", "/api/v1/cell/recover")
             .header(header::COOKIE, &cookie)
             .header(header::CONTENT_TYPE, "application/json")
             .header(header::ORIGIN, "http://evil.example")
@@ -202,7 +244,7 @@ async fn every_route_wants_the_token_and_a_cross_site_form_cannot_recover() {
         &app,
         Request::builder()
             .method("POST")
-            .uri("/api/cell/recover")
+            .uri("/api/v1/cell/recover")
             .header(header::HOST, "evil.example:8080")
             .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
             .header(header::CONTENT_TYPE, "application/json")
@@ -226,7 +268,7 @@ async fn every_route_wants_the_token_and_a_cross_site_form_cannot_recover() {
     );
     let (code, _, _) = send(
         &app,
-        request("POST", "/api/cell/command")
+        request("POST", "/api/v1/cell/command")
             .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
             .header(header::CONTENT_TYPE, "application/json")
             .body(Body::from(big))
@@ -238,7 +280,7 @@ async fn every_route_wants_the_token_and_a_cross_site_form_cannot_recover() {
     // The API client with the bearer token recovers.
     let (code, _, body) = send(
         &app,
-        request("POST", "/api/cell/recover")
+        request("POST", "/api/v1/cell/recover")
             .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
             .header(header::CONTENT_TYPE, "application/json")
             .body(Body::empty())

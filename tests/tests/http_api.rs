@@ -1,14 +1,12 @@
 //! The headless HTTP API of the cell: status, commands (with clear errors), e-stop and
 //! recovery, recordings — the same calls the status page makes.
 
-use std::sync::Arc;
 use std::time::Duration;
 
 use axum::body::Body;
 use axum::http::{Request, StatusCode};
 use http_body_util::BodyExt;
-use studio_server::http::{Access, AppState, router, start_cell};
-use studio_server::store::DataDir;
+use studio_server::http::router;
 use tower::ServiceExt;
 
 const TOKEN: &str = "test-token";
@@ -46,7 +44,7 @@ async fn wait_for(
     pred: impl Fn(&serde_json::Value) -> bool,
 ) -> serde_json::Value {
     for _ in 0..200 {
-        let (_, s) = call(app, "GET", "/api/status", None).await;
+        let (_, s) = call(app, "GET", "/api/v1/status", None).await;
         if pred(&s) {
             return s;
         }
@@ -58,12 +56,8 @@ async fn wait_for(
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn status_commands_estop_recover_and_recordings() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let cell = start_cell(&studio_tests::scene("cell.xml")).expect("the cell starts");
-    let app = router(AppState {
-        cell: Arc::clone(&cell),
-        data: Arc::new(DataDir::open(dir.path()).expect("data folder").0),
-        access: Arc::new(Access::new(TOKEN, "127.0.0.1:8080".parse().expect("addr"))),
-    });
+    let (state, cell) = studio_tests::app_state(dir.path(), "cell.xml", TOKEN, "127.0.0.1:8080");
+    let app = router(state);
 
     let (code, page) = call(&app, "GET", "/", None).await;
     assert_eq!(code, StatusCode::OK);
@@ -81,7 +75,7 @@ async fn status_commands_estop_recover_and_recordings() {
     let (code, e) = call(
         &app,
         "POST",
-        "/api/cell/command",
+        "/api/v1/cell/command",
         Some(r#"{"type":"gripper","g":3}"#),
     )
     .await;
@@ -96,12 +90,12 @@ async fn status_commands_estop_recover_and_recordings() {
     // a malformed query answers JSON too.
     for (uri, body, field) in [
         (
-            "/api/cell/command",
+            "/api/v1/cell/command",
             r#"{"type":"gripper","g":0.5,"speed":2}"#,
             "speed",
         ),
         (
-            "/api/recordings",
+            "/api/v1/recordings",
             r#"{"name":"x","format":"bag"}"#,
             "format",
         ),
@@ -114,7 +108,7 @@ async fn status_commands_estop_recover_and_recordings() {
         );
     }
     // A value of the wrong type is named by its path where the body's shape allows it.
-    let (code, e) = call(&app, "POST", "/api/recordings", Some(r#"{"name":5}"#)).await;
+    let (code, e) = call(&app, "POST", "/api/v1/recordings", Some(r#"{"name":5}"#)).await;
     assert_eq!(code, StatusCode::BAD_REQUEST, "{e}");
     assert!(
         e["error"]
@@ -122,7 +116,7 @@ async fn status_commands_estop_recover_and_recordings() {
             .is_some_and(|m| m.starts_with("recording: name: invalid type")),
         "{e}"
     );
-    let (code, e) = call(&app, "GET", "/api/events?since=abc", None).await;
+    let (code, e) = call(&app, "GET", "/api/v1/events?since=abc", None).await;
     assert_eq!(code, StatusCode::BAD_REQUEST, "{e}");
     assert!(
         e["error"].as_str().is_some_and(|m| m.contains("since")),
@@ -131,7 +125,7 @@ async fn status_commands_estop_recover_and_recordings() {
     let (code, e) = call(
         &app,
         "POST",
-        "/api/cell/command",
+        "/api/v1/cell/command",
         Some(r#"{"type":"teleport"}"#),
     )
     .await;
@@ -147,7 +141,7 @@ async fn status_commands_estop_recover_and_recordings() {
     let (code, _) = call(
         &app,
         "POST",
-        "/api/recordings",
+        "/api/v1/recordings",
         Some(r#"{"name":"../etc"}"#),
     )
     .await;
@@ -155,7 +149,7 @@ async fn status_commands_estop_recover_and_recordings() {
     let (code, r) = call(
         &app,
         "POST",
-        "/api/recordings",
+        "/api/v1/recordings",
         Some(r#"{"name":"demo-1"}"#),
     )
     .await;
@@ -163,7 +157,7 @@ async fn status_commands_estop_recover_and_recordings() {
     let (code, _) = call(
         &app,
         "POST",
-        "/api/recordings",
+        "/api/v1/recordings",
         Some(r#"{"name":"demo-2"}"#),
     )
     .await;
@@ -173,7 +167,7 @@ async fn status_commands_estop_recover_and_recordings() {
     let (code, _) = call(
         &app,
         "POST",
-        "/api/cell/command",
+        "/api/v1/cell/command",
         Some(r#"{"type":"gripper","g":0.25}"#),
     )
     .await;
@@ -184,7 +178,7 @@ async fn status_commands_estop_recover_and_recordings() {
     .await;
 
     // E-stop: the stop and its reason show in the status and the events.
-    let (code, _) = call(&app, "POST", "/api/cell/estop", None).await;
+    let (code, _) = call(&app, "POST", "/api/v1/cell/estop", None).await;
     assert_eq!(code, StatusCode::OK);
     let s = wait_for(&app, |s| s["mode"] == "stopped").await;
     assert_eq!(s["stop"]["reason"], "e_stop");
@@ -193,7 +187,7 @@ async fn status_commands_estop_recover_and_recordings() {
             .as_str()
             .is_some_and(|t| t.contains("emergency stop"))
     );
-    let (_, ev) = call(&app, "GET", "/api/events", None).await;
+    let (_, ev) = call(&app, "GET", "/api/v1/events", None).await;
     let evs = ev.as_array().cloned().unwrap_or_default();
     assert!(
         evs.iter()
@@ -205,7 +199,7 @@ async fn status_commands_estop_recover_and_recordings() {
     let (code, e) = call(
         &app,
         "POST",
-        "/api/cell/command",
+        "/api/v1/cell/command",
         Some(r#"{"type":"gripper","g":0.5}"#),
     )
     .await;
@@ -217,13 +211,13 @@ async fn status_commands_estop_recover_and_recordings() {
         "{e}"
     );
 
-    let (code, _) = call(&app, "POST", "/api/cell/recover", None).await;
+    let (code, _) = call(&app, "POST", "/api/v1/cell/recover", None).await;
     assert_eq!(code, StatusCode::OK);
     wait_for(&app, |s| s["mode"] == "hold" && s["stop"].is_null()).await;
     let (_, ev) = call(
         &app,
         "GET",
-        &format!("/api/events?since={}", last_id + 1),
+        &format!("/api/v1/events?since={}", last_id + 1),
         None,
     )
     .await;
@@ -233,12 +227,12 @@ async fn status_commands_estop_recover_and_recordings() {
         "{ev}"
     );
 
-    let (code, fin) = call(&app, "POST", "/api/recordings/stop", None).await;
+    let (code, fin) = call(&app, "POST", "/api/v1/recordings/stop", None).await;
     assert_eq!(code, StatusCode::OK, "{fin}");
     assert!(fin["samples"].as_u64().unwrap_or(0) > 10, "{fin}");
-    let (code, _) = call(&app, "POST", "/api/recordings/stop", None).await;
+    let (code, _) = call(&app, "POST", "/api/v1/recordings/stop", None).await;
     assert_eq!(code, StatusCode::NOT_FOUND);
-    let (_, list) = call(&app, "GET", "/api/recordings", None).await;
+    let (_, list) = call(&app, "GET", "/api/v1/recordings", None).await;
     assert_eq!(names_and_status(&list), vec![("demo-1", "complete")]);
     assert_eq!(list[0]["file"], "recordings/demo-1.mcap");
     let readout = studio_server::recording::read_recording(
@@ -257,7 +251,7 @@ async fn status_commands_estop_recover_and_recordings() {
         fin["samples"].as_u64().unwrap_or(0)
     );
 
-    let (code, _) = call(&app, "GET", "/api/health", None).await;
+    let (code, _) = call(&app, "GET", "/api/v1/health", None).await;
     assert_eq!(code, StatusCode::OK);
     cell.shutdown();
 }
@@ -284,17 +278,19 @@ fn names_and_status(list: &serde_json::Value) -> Vec<(&str, &str)> {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn parallel_recording_starts_give_one_recording() {
     let dir = tempfile::tempdir().expect("temp dir");
-    let cell = start_cell(&studio_tests::scene("cell.xml")).expect("the cell starts");
-    let app = router(AppState {
-        cell: Arc::clone(&cell),
-        data: Arc::new(DataDir::open(dir.path()).expect("data folder").0),
-        access: Arc::new(Access::new(TOKEN, "127.0.0.1:8080".parse().expect("addr"))),
-    });
+    let (state, cell) = studio_tests::app_state(dir.path(), "cell.xml", TOKEN, "127.0.0.1:8080");
+    let app = router(state);
     let starts: Vec<_> = (0..8)
         .map(|_| {
             let app = app.clone();
             tokio::spawn(async move {
-                call(&app, "POST", "/api/recordings", Some(r#"{"name":"race"}"#)).await
+                call(
+                    &app,
+                    "POST",
+                    "/api/v1/recordings",
+                    Some(r#"{"name":"race"}"#),
+                )
+                .await
             })
         })
         .collect();
@@ -314,10 +310,16 @@ async fn parallel_recording_starts_give_one_recording() {
         }
     }
     assert_eq!(ok, 1, "exactly one start wins");
-    let (code, body) = call(&app, "POST", "/api/recordings", Some(r#"{"name":"other"}"#)).await;
+    let (code, body) = call(
+        &app,
+        "POST",
+        "/api/v1/recordings",
+        Some(r#"{"name":"other"}"#),
+    )
+    .await;
     assert_eq!(code, StatusCode::CONFLICT, "{body}");
     tokio::time::sleep(Duration::from_millis(200)).await;
-    let (code, fin) = call(&app, "POST", "/api/recordings/stop", None).await;
+    let (code, fin) = call(&app, "POST", "/api/v1/recordings/stop", None).await;
     assert_eq!(code, StatusCode::OK, "{fin}");
     let race = dir.path().join("recordings").join("race.mcap");
     let readout = studio_server::recording::read_recording(&race).expect("reads");
@@ -328,7 +330,13 @@ async fn parallel_recording_starts_give_one_recording() {
     assert!(readout.demonstration.len() > 50, "{fin}");
     // The name is taken now: a new start under it is refused and the file is left as it was.
     let before = std::fs::read(&race).expect("readable");
-    let (code, body) = call(&app, "POST", "/api/recordings", Some(r#"{"name":"race"}"#)).await;
+    let (code, body) = call(
+        &app,
+        "POST",
+        "/api/v1/recordings",
+        Some(r#"{"name":"race"}"#),
+    )
+    .await;
     assert_eq!(code, StatusCode::CONFLICT, "{body}");
     assert!(
         body["error"].as_str().is_some_and(|e| e.contains("exists")),
@@ -336,7 +344,7 @@ async fn parallel_recording_starts_give_one_recording() {
     );
     assert_eq!(std::fs::read(&race).expect("readable"), before);
     // The refused starts stored nothing: one row, complete, with what the file holds.
-    let (_, list) = call(&app, "GET", "/api/recordings", None).await;
+    let (_, list) = call(&app, "GET", "/api/v1/recordings", None).await;
     assert_eq!(names_and_status(&list), vec![("race", "complete")]);
     assert_eq!(
         list[0]["samples"].as_u64(),

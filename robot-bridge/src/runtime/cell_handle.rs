@@ -1,13 +1,15 @@
 //! A control loop on a thread of its own, and the ends of its queues: commands in through a
 //! lock-free single-producer queue, telemetry out through the drop-oldest ring.
 
+use std::any::Any;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 
 use super::commands::{CommandProducer, command_queue};
-use super::control_loop::{LoopConfig, LoopIo, LoopStats, Pacing, SetpointSource, run};
+use super::control_loop::{LoopConfig, LoopIo, LoopStats, SetpointSource, run};
 use super::realtime::prepare_thread;
+use super::switch::{SourceControl, source_switch};
 use super::telemetry::TelemetryRing;
 use crate::error::{Error, Result};
 use crate::robot::{Command, Robot};
@@ -21,7 +23,8 @@ pub struct CellHandle {
     /// Deadline accounting.
     pub stats: Arc<LoopStats>,
     shutdown: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
+    /// The loop's thread; it hands the robot back when it ends.
+    thread: Option<JoinHandle<Box<dyn Any + Send>>>,
 }
 
 impl CellHandle {
@@ -44,7 +47,7 @@ impl CellHandle {
         let thread = std::thread::Builder::new()
             .name("control-1khz".into())
             .spawn(move || {
-                if cfg.pacing == Pacing::RealTime {
+                if cfg.pacing.is_paced() {
                     let grant = prepare_thread(&cfg.realtime);
                     tracing::info!(?grant, "control loop: real-time measures");
                 }
@@ -56,6 +59,8 @@ impl CellHandle {
                     ..LoopIo::default()
                 };
                 run(&mut robot, source.as_deref_mut(), &cfg, io);
+                drop(source);
+                Box::new(robot) as Box<dyn Any + Send>
             })
             .map_err(|_| Error::LoopStopped)?;
         Ok(CellHandle {
@@ -65,6 +70,19 @@ impl CellHandle {
             shutdown,
             thread: Some(thread),
         })
+    }
+
+    /// Moves `robot` onto a new thread and runs the loop there for as long as the handle
+    /// lives, its in-loop source swapped through the returned [`SourceControl`] (see
+    /// [`super::switch`]): a live cell.
+    pub fn spawn_live<R: Robot + Send + 'static>(
+        robot: R,
+        cfg: LoopConfig,
+        telemetry_capacity: usize,
+    ) -> Result<(Self, SourceControl)> {
+        let (switch, control) = source_switch(cfg.supervisory_period_ticks);
+        let handle = Self::spawn(robot, Some(Box::new(switch)), cfg, telemetry_capacity)?;
+        Ok((handle, control))
     }
 
     /// Validates and queues a command for the next tick.
@@ -79,6 +97,16 @@ impl CellHandle {
     /// Whether the loop thread still runs.
     pub fn is_running(&self) -> bool {
         self.thread.as_ref().is_some_and(|t| !t.is_finished())
+    }
+
+    /// Ends the loop and hands the robot back, as it was at its last tick (None when the
+    /// loop already ended, or `R` is not the robot's type). For what must be done to a
+    /// simulated cell between ticks — staging another episode, moving a fixture, reading
+    /// ground truth for a success check — after which a new loop is spawned on it.
+    pub fn stop_and_take<R: 'static>(&mut self) -> Option<R> {
+        self.shutdown.store(true, Ordering::Relaxed);
+        let robot = self.thread.take()?.join().ok()?;
+        robot.downcast::<R>().ok().map(|r| *r)
     }
 
     /// Asks the loop to end and waits for it.

@@ -27,6 +27,26 @@ pub enum Pacing {
     RealTime,
     /// As fast as the machine allows (headless evaluation, tests).
     FreeRun,
+    /// Paced like `RealTime`, `factor` ticks per wall-clock millisecond (a live cell watched
+    /// in fast-forward; tests of the live studio that must not take minutes).
+    Accelerated { factor: u32 },
+}
+
+impl Pacing {
+    /// Whether the loop keeps to a wall-clock period.
+    pub fn is_paced(self) -> bool {
+        !matches!(self, Pacing::FreeRun)
+    }
+
+    /// The wall-clock period of one tick when paced.
+    pub fn period(self) -> Duration {
+        match self {
+            Pacing::Accelerated { factor } => {
+                Duration::from_nanos(1_000_000 / u64::from(factor.max(1)))
+            }
+            _ => Duration::from_millis(1),
+        }
+    }
 }
 
 /// What a setpoint source asks of the loop after a poll.
@@ -147,7 +167,8 @@ pub fn run<R: Robot + ?Sized, S: SetpointSource + ?Sized>(
     let local_stats = LoopStats::default();
     let stats = io.stats.unwrap_or(&local_stats);
     let mut commands = io.commands;
-    let period = Duration::from_millis(1);
+    let period = cfg.pacing.period();
+    let paced = cfg.pacing.is_paced();
     let start = Instant::now();
     let mut deadline = start + period;
     // Tick numbers continue across runs that share `stats` (headless runs in stretches).
@@ -162,9 +183,7 @@ pub fn run<R: Robot + ?Sized, S: SetpointSource + ?Sized>(
             break;
         }
         let t0 = Instant::now();
-        if cfg.pacing == Pacing::RealTime
-            && let Some(h) = io.lateness
-        {
+        if paced && let Some(h) = io.lateness {
             // This tick was due one period before the deadline it must finish by.
             h.record(t0.saturating_duration_since(deadline - period).as_nanos() as u64);
         }
@@ -191,7 +210,7 @@ pub fn run<R: Robot + ?Sized, S: SetpointSource + ?Sized>(
             src.observe(robot.state());
         }
         let compute_ns = t0.elapsed().as_nanos() as u64;
-        let overrun = cfg.pacing == Pacing::RealTime && Instant::now() > deadline;
+        let overrun = paced && Instant::now() > deadline;
         if let Some(ring) = io.telemetry {
             ring.push(Sample {
                 tick,
@@ -215,7 +234,7 @@ pub fn run<R: Robot + ?Sized, S: SetpointSource + ?Sized>(
         if finished {
             break;
         }
-        if cfg.pacing == Pacing::RealTime {
+        if paced {
             wait_until(deadline, Duration::from_micros(cfg.realtime.spin_us));
             deadline += period;
             let now = Instant::now();

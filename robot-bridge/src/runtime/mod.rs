@@ -7,6 +7,7 @@ mod commands;
 mod control_loop;
 mod events;
 mod realtime;
+mod switch;
 mod telemetry;
 
 pub use cell_handle::CellHandle;
@@ -19,4 +20,5 @@ pub use realtime::{
     LatenessHistogram, LatenessSummary, RealTimeGrant, RealTimeOptions, prepare_thread,
     unlock_memory,
 };
+pub use switch::{LiveSource, Retired, Retirement, SourceControl, SourceSwitch, source_switch};
 pub use telemetry::{Sample, TelemetryRing};

@@ -102,6 +102,11 @@ impl Demonstrator {
         )
     }
 
+    /// Steps begun of the program's steps (for a job's progress).
+    pub fn progress(&self) -> (usize, usize) {
+        (self.index.min(self.steps.len()), self.steps.len())
+    }
+
     /// A person executing `steps` in `style` (its tremor replaces `jitter_m` when it has one).
     pub fn with_style(
         steps: Vec<Step>,

@@ -4,17 +4,37 @@ use axum::Json;
 use axum::extract::State;
 use robot_bridge::{Command, ControlMode};
 
-use super::error::{ApiError, parse_json};
+use super::error::{ApiError, ErrorBody, parse_json};
 use super::state::AppState;
 
+/// A command to the robot (JSON, tagged by `type`), e.g. `{"type":"gripper","g":0.5}`.
+#[derive(utoipa::ToSchema)]
+#[schema(example = json!({"type": "gripper", "g": 0.5}))]
+#[allow(dead_code)]
+pub(super) struct CommandDoc {
+    /// `setpoint`, `guide`, `hold`, `gripper`, `e_stop`, `recover`, `tare`.
+    r#type: String,
+}
+
+/// Whether a command was queued.
+#[derive(serde::Serialize, utoipa::ToSchema)]
+pub(super) struct Queued {
+    queued: bool,
+}
+
+/// Validates and queues a command for the next tick (409 while the robot is stopped).
+#[utoipa::path(post, path = "/api/v1/cell/command", tag = "cell",
+    request_body = CommandDoc,
+    responses((status = 200, body = Queued), (status = 400, body = ErrorBody),
+        (status = 409, body = ErrorBody)))]
 pub(super) async fn command(
     State(s): State<AppState>,
     body: Result<axum::body::Bytes, axum::extract::rejection::BytesRejection>,
-) -> Result<Json<serde_json::Value>, ApiError> {
+) -> Result<Json<Queued>, ApiError> {
     let cmd: Command = parse_json("command", body)?;
     refuse_while_stopped(&s, &cmd)?;
     s.cell.send(cmd)?;
-    Ok(Json(serde_json::json!({ "queued": true })))
+    Ok(Json(Queued { queued: true }))
 }
 
 /// A stopped robot ignores everything but `recover` and the e-stop: say so instead of
@@ -32,14 +52,18 @@ fn refuse_while_stopped(s: &AppState, cmd: &Command) -> Result<(), ApiError> {
     Ok(())
 }
 
-pub(super) async fn estop(State(s): State<AppState>) -> Result<Json<serde_json::Value>, ApiError> {
+/// Emergency stop: the robot holds where it is until recovered.
+#[utoipa::path(post, path = "/api/v1/cell/estop", tag = "cell",
+    responses((status = 200, body = Queued)))]
+pub(super) async fn estop(State(s): State<AppState>) -> Result<Json<Queued>, ApiError> {
     s.cell.send(Command::EStop)?;
-    Ok(Json(serde_json::json!({ "queued": true })))
+    Ok(Json(Queued { queued: true }))
 }
 
-pub(super) async fn recover(
-    State(s): State<AppState>,
-) -> Result<Json<serde_json::Value>, ApiError> {
+/// Recovers from a stop: the robot holds where it is, accepting commands again.
+#[utoipa::path(post, path = "/api/v1/cell/recover", tag = "cell",
+    responses((status = 200, body = Queued)))]
+pub(super) async fn recover(State(s): State<AppState>) -> Result<Json<Queued>, ApiError> {
     s.cell.send(Command::Recover)?;
-    Ok(Json(serde_json::json!({ "queued": true })))
+    Ok(Json(Queued { queued: true }))
 }

@@ -4,6 +4,12 @@ use axum::Json;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 
+/// What every error answers: `{"error": message}`, the message naming what is wrong.
+#[derive(Debug, serde::Serialize, utoipa::ToSchema)]
+pub struct ErrorBody {
+    pub error: String,
+}
+
 /// An error answered over HTTP as `{"error": message}`.
 #[derive(Debug, thiserror::Error)]
 pub enum ApiError {
@@ -90,6 +96,39 @@ impl From<crate::recording::RecordingError> for ApiError {
         match e {
             R::Exists { .. } | R::AlreadyRunning { .. } => ApiError::Conflict(e.to_string()),
             other => ApiError::Internal(other.to_string()),
+        }
+    }
+}
+
+impl From<crate::session::JobError> for ApiError {
+    fn from(e: crate::session::JobError) -> Self {
+        use crate::session::JobError as J;
+        match e {
+            J::Busy(_) | J::NotRunning(_) => ApiError::Conflict(e.to_string()),
+            J::NoSuchJob(_) => ApiError::NotFound(e.to_string()),
+            J::LoopStopped => ApiError::Internal(e.to_string()),
+        }
+    }
+}
+
+impl From<crate::studio::StudioError> for ApiError {
+    fn from(e: crate::studio::StudioError) -> Self {
+        use crate::studio::StudioError as S;
+        match e {
+            S::Invalid(m) => ApiError::BadRequest(m),
+            S::NoTask => ApiError::Conflict(e.to_string()),
+            S::Job(j) => j.into(),
+            S::Store(s) => s.into(),
+            S::Recording(r) => r.into(),
+            S::Task(t) => match &t {
+                crate::tasks::TaskError::NoSuchTask { .. } => ApiError::NotFound(t.to_string()),
+                crate::tasks::TaskError::Field { field, .. } if field == "variants" => {
+                    ApiError::NotFound(t.to_string())
+                }
+                // The request was fine; the task's files are not.
+                _ => ApiError::Internal(t.to_string()),
+            },
+            S::Internal(m) => ApiError::Internal(m),
         }
     }
 }

@@ -5,25 +5,31 @@ use axum::Json;
 use axum::extract::{Query, State};
 use serde::{Deserialize, Serialize};
 
-use super::error::ApiError;
+use super::error::{ApiError, ErrorBody};
 use super::state::AppState;
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
 #[serde(deny_unknown_fields)]
 pub(super) struct EventsQuery {
+    /// Only events with this id or later.
     #[serde(default)]
     since: u64,
 }
 
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, utoipa::ToSchema)]
 pub(super) struct EventOut {
     id: u64,
+    /// `time_secs` (robot time) and `kind` (tagged by `event`: `stopped`, `recovered`, …).
     #[serde(flatten)]
+    #[schema(value_type = Object)]
     event: robot_bridge::CellEvent,
     /// The event in words, for people.
     text: String,
 }
 
+/// The cell's recent events, oldest first, with ids (stops and recoveries are never dropped).
+#[utoipa::path(get, path = "/api/v1/events", tag = "cell", params(EventsQuery),
+    responses((status = 200, body = [EventOut]), (status = 400, body = ErrorBody)))]
 pub(super) async fn events(
     State(s): State<AppState>,
     q: Result<Query<EventsQuery>, axum::extract::rejection::QueryRejection>,

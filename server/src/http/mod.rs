@@ -8,13 +8,16 @@ mod access;
 mod cell;
 mod error;
 mod events;
+mod openapi;
 mod recordings;
 mod router;
 mod state;
 mod status;
+mod studio;
 
 pub use access::{Access, BODY_LIMIT_BYTES, TOKEN_COOKIE};
-pub use error::ApiError;
-pub use router::{ROUTES, router, serve, start_cell};
+pub use error::{ApiError, ErrorBody};
+pub use openapi::ApiDoc;
+pub use router::{ROUTES, StartWith, router, serve, start_cell, start_cell_paced};
 pub use state::AppState;
 pub use status::Status;

@@ -12,40 +12,65 @@ use robot_bridge::{CellConfig, Pacing};
 
 use super::access::{self, Access, BODY_LIMIT_BYTES};
 use super::state::AppState;
-use super::{cell, events, recordings, status};
+use super::{cell, events, openapi, recordings, status, studio};
 use crate::session::{Live, Session};
 use crate::store::DataDir;
+use crate::studio::Studio;
 
 /// Every route, as `(method, path)`: what the access tests walk (each must refuse a request
 /// without the token). A route added to [`router`] is added here.
 pub const ROUTES: &[(&str, &str)] = &[
     ("GET", "/"),
-    ("GET", "/api/health"),
-    ("GET", "/api/status"),
-    ("GET", "/api/events"),
-    ("POST", "/api/cell/command"),
-    ("POST", "/api/cell/estop"),
-    ("POST", "/api/cell/recover"),
-    ("GET", "/api/recordings"),
-    ("POST", "/api/recordings"),
-    ("POST", "/api/recordings/stop"),
+    ("GET", "/api/openapi.json"),
+    ("GET", "/api/v1/health"),
+    ("GET", "/api/v1/status"),
+    ("GET", "/api/v1/events"),
+    ("POST", "/api/v1/cell/command"),
+    ("POST", "/api/v1/cell/estop"),
+    ("POST", "/api/v1/cell/recover"),
+    ("POST", "/api/v1/cell/load"),
+    ("POST", "/api/v1/cell/reset"),
+    ("GET", "/api/v1/tasks"),
+    ("GET", "/api/v1/recordings"),
+    ("POST", "/api/v1/recordings"),
+    ("POST", "/api/v1/recordings/stop"),
+    ("GET", "/api/v1/recordings/{name}"),
+    ("GET", "/api/v1/recordings/{name}/mcap"),
+    ("GET", "/api/v1/demonstrations"),
+    ("POST", "/api/v1/demonstrations"),
+    ("GET", "/api/v1/jobs"),
+    ("GET", "/api/v1/jobs/{id}"),
+    ("POST", "/api/v1/jobs/{id}/cancel"),
 ];
 
 /// The app's routes, every one behind [`access::guard`] and a body limit.
 pub fn router(state: AppState) -> Router {
     Router::new()
         .route("/", get(status::index))
-        .route("/api/health", get(|| async { "ok" }))
-        .route("/api/status", get(status::status))
-        .route("/api/events", get(events::events))
-        .route("/api/cell/command", post(cell::command))
-        .route("/api/cell/estop", post(cell::estop))
-        .route("/api/cell/recover", post(cell::recover))
+        .route("/api/openapi.json", get(openapi::document))
+        .route("/api/v1/health", get(openapi::health))
+        .route("/api/v1/status", get(status::status))
+        .route("/api/v1/events", get(events::events))
+        .route("/api/v1/cell/command", post(cell::command))
+        .route("/api/v1/cell/estop", post(cell::estop))
+        .route("/api/v1/cell/recover", post(cell::recover))
+        .route("/api/v1/cell/load", post(studio::load))
+        .route("/api/v1/cell/reset", post(studio::reset))
+        .route("/api/v1/tasks", get(studio::tasks))
         .route(
-            "/api/recordings",
+            "/api/v1/recordings",
             get(recordings::list_recordings).post(recordings::start_recording),
         )
-        .route("/api/recordings/stop", post(recordings::stop_recording))
+        .route("/api/v1/recordings/stop", post(recordings::stop_recording))
+        .route("/api/v1/recordings/{name}", get(recordings::recording))
+        .route("/api/v1/recordings/{name}/mcap", get(recordings::download))
+        .route(
+            "/api/v1/demonstrations",
+            get(studio::list_demonstrations).post(studio::start_demonstration),
+        )
+        .route("/api/v1/jobs", get(studio::jobs))
+        .route("/api/v1/jobs/{id}", get(studio::job))
+        .route("/api/v1/jobs/{id}/cancel", post(studio::cancel_job))
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             access::guard,
@@ -54,9 +79,24 @@ pub fn router(state: AppState) -> Router {
         .with_state(state)
 }
 
-/// Starts the cell on `scene`, paced to the wall clock, and serves the app on `addr`; prints
-/// the URL to open, with a token made for this start.
-pub async fn serve(addr: SocketAddr, scene: PathBuf, data_dir: PathBuf) -> anyhow::Result<()> {
+/// What `studio serve` starts with: a task variant loaded, or a bare scene.
+#[derive(Debug, Clone)]
+pub enum StartWith {
+    /// A task variant's episode (the default: the puzzle's demonstration variant).
+    Task(crate::studio::LoadRequest),
+    /// A scene file with nothing loaded.
+    Scene(PathBuf),
+}
+
+/// Starts the live cell as `start` says, paced to the wall clock, and serves the app on
+/// `addr`; prints the URL to open, with a token made for this start.
+pub async fn serve(
+    addr: SocketAddr,
+    start: StartWith,
+    tasks_dir: PathBuf,
+    data_dir: PathBuf,
+    pacing: Pacing,
+) -> anyhow::Result<()> {
     let (data, recovered) = DataDir::open(&data_dir)?;
     for name in &recovered.interrupted {
         println!("recording '{name}' was interrupted by the last stop: kept to its last flush");
@@ -68,14 +108,25 @@ pub async fn serve(addr: SocketAddr, scene: PathBuf, data_dir: PathBuf) -> anyho
     let listener = tokio::net::TcpListener::bind(addr)
         .await
         .with_context(|| format!("--addr: listening on {addr}"))?;
-    let cell = start_cell(&scene)?;
+    let scene = match &start {
+        StartWith::Scene(s) => s.clone(),
+        StartWith::Task(_) => crate::paths::scene("cell.xml"),
+    };
+    let cell = start_cell_paced(&scene, pacing)?;
+    let studio = Arc::new(Studio::new(
+        Arc::clone(&cell),
+        Arc::clone(&data),
+        &tasks_dir,
+    ));
+    if let StartWith::Task(req) = &start {
+        let studio = Arc::clone(&studio);
+        let req = req.clone();
+        let loaded = tokio::task::spawn_blocking(move || studio.load(&req)).await??;
+        println!("loaded {} / {}", loaded.task, loaded.variant);
+    }
     let local = listener.local_addr()?;
     let access = Arc::new(Access::random(local));
-    let state = AppState {
-        cell: Arc::clone(&cell),
-        data: Arc::clone(&data),
-        access: Arc::clone(&access),
-    };
+    let state = AppState::new(studio, Arc::clone(&access));
     println!("data folder: {}", data.root().display());
     println!("EC Studio is running: open {}", access.url(local));
     axum::serve(listener, router(state))
@@ -84,7 +135,8 @@ pub async fn serve(addr: SocketAddr, scene: PathBuf, data_dir: PathBuf) -> anyho
     // Closes a running recording with its footer and lists it complete, then stops the loop.
     match cell.stop_recording() {
         Ok(Some(finished)) => {
-            if let Err(e) = recordings::finish_in_catalogue(&data, &finished) {
+            if let Err(e) = data.finish_recording(&finished.path, finished.samples, finished.events)
+            {
                 tracing::warn!("listing the closed recording: {e}");
             }
         }
@@ -120,8 +172,10 @@ async fn shutdown_signal() {
 
 /// The live cell on `scene`, paced to the wall clock.
 pub fn start_cell(scene: &Path) -> robot_bridge::Result<Arc<Session<Live>>> {
-    Ok(Arc::new(Session::live(
-        CellConfig::new(scene),
-        Pacing::RealTime,
-    )?))
+    start_cell_paced(scene, Pacing::RealTime)
+}
+
+/// The live cell on `scene`, paced as `pacing` says.
+pub fn start_cell_paced(scene: &Path, pacing: Pacing) -> robot_bridge::Result<Arc<Session<Live>>> {
+    Ok(Arc::new(Session::live(CellConfig::new(scene), pacing)?))
 }

@@ -5,14 +5,29 @@ use std::sync::Arc;
 use super::access::Access;
 use crate::session::{Live, Session};
 use crate::store::DataDir;
+use crate::studio::Studio;
 
 /// Everything the handlers share.
 #[derive(Debug, Clone)]
 pub struct AppState {
+    /// The live side: the session with its loaded task, the data folder, the jobs.
+    pub studio: Arc<Studio>,
     /// The live cell.
     pub cell: Arc<Session<Live>>,
     /// The data folder: the catalogue and the files it lists.
     pub data: Arc<DataDir>,
     /// The token and the host names this server answers to.
     pub access: Arc<Access>,
+}
+
+impl AppState {
+    /// The state of a server on `studio`, answering to `access`.
+    pub fn new(studio: Arc<Studio>, access: Arc<Access>) -> Self {
+        AppState {
+            cell: Arc::clone(&studio.session),
+            data: Arc::clone(&studio.data),
+            studio,
+            access,
+        }
+    }
 }

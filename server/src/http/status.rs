@@ -1,4 +1,4 @@
-//! The status page of the live cell and `/api/status`: pose, wrench, gripper, mode, the loop's
+//! The status page of the live cell and `/api/v1/status`: pose, wrench, gripper, mode, the loop's
 //! deadline accounting and the recording in progress.
 
 use axum::Json;
@@ -13,12 +13,16 @@ pub(super) async fn index() -> Html<&'static str> {
     Html(include_str!("../../../web/index.html"))
 }
 
-/// The live cell, as `/api/status` reports it.
-#[derive(Debug, Serialize)]
+/// The live cell, as `/api/v1/status` reports it.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
 pub struct Status {
     pub scene: String,
     pub time_secs: f64,
+    /// `hold`, `track`, `guided` or `stopped`.
+    #[schema(value_type = Option<String>)]
     pub mode: Option<robot_bridge::ControlMode>,
+    /// Why the robot is stopped (a tagged object).
+    #[schema(value_type = Option<Object>)]
     pub stop: Option<robot_bridge::StopReason>,
     pub stop_text: Option<String>,
     /// TCP position, base frame, m.
@@ -26,13 +30,22 @@ pub struct Status {
     /// TCP orientation as a quaternion [x y z w].
     pub ee_orientation_xyzw: [f64; 4],
     pub wrench_ee: [f64; 6],
+    #[schema(value_type = Option<Object>)]
     pub gripper: Option<robot_bridge::GripperReading>,
     pub q: [f64; 7],
     #[serde(rename = "loop")]
+    #[schema(value_type = Object)]
     pub loop_status: LoopStatus,
     pub recording: Option<String>,
+    /// The task variant loaded in the cell.
+    pub task: Option<crate::studio::LoadedInfo>,
+    /// The robot job running (or finishing), if any.
+    pub job: Option<crate::session::JobInfo>,
 }
 
+/// The live cell now.
+#[utoipa::path(get, path = "/api/v1/status", tag = "cell",
+    responses((status = 200, body = Status)))]
 pub(super) async fn status(State(s): State<AppState>) -> Json<Status> {
     let latest = s.cell.latest();
     let st = latest.map(|x| x.state);
@@ -56,5 +69,12 @@ pub(super) async fn status(State(s): State<AppState>) -> Json<Status> {
         q: st.map_or([0.0; 7], |x| x.q),
         loop_status: s.cell.loop_status(),
         recording: s.cell.recording_path().map(|p| p.display().to_string()),
+        task: s.studio.loaded().map(|l| l.info()),
+        job: s
+            .cell
+            .jobs()
+            .into_iter()
+            .rev()
+            .find(|j| !j.state.is_final()),
     })
 }

@@ -13,7 +13,8 @@ use crate::recording::{RecorderOptions, RecordingError};
 pub struct Session<M> {
     pub(super) mode: M,
     pub(super) taps: Arc<Mutex<Taps>>,
-    pub(super) scene: PathBuf,
+    /// The scene file of the cell (a live session loads others).
+    pub(super) scene: Mutex<PathBuf>,
 }
 
 /// Locks a session's shared data.
@@ -24,8 +25,8 @@ pub(super) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 
 impl<M> Session<M> {
     /// The scene file of the cell.
-    pub fn scene(&self) -> &Path {
-        &self.scene
+    pub fn scene(&self) -> PathBuf {
+        lock(&self.scene).clone()
     }
 
     /// The most recent telemetry sample.

@@ -24,7 +24,7 @@ impl Session<Headless> {
     /// A headless session of `cell` (staged for its episode).
     pub fn headless(cell: SimCell) -> Self {
         Session {
-            scene: cell.config().scene.clone(),
+            scene: Mutex::new(cell.config().scene.clone()),
             mode: Headless { cell },
             taps: Arc::new(Mutex::new(Taps::default())),
         }

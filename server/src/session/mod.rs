@@ -8,17 +8,22 @@
 //!   staging an episode and for the success check.
 //! - [`Session<Live>`](Live): the loop on a thread of its own, paced to the wall clock, and a
 //!   monitor thread that drains its drop-oldest telemetry ring. Commands go in through the
-//!   loop's lock-free queue; a slow reader never delays the robot.
+//!   loop's lock-free queue; a slow reader never delays the robot. Robot jobs (`jobs.rs`: a
+//!   scripted demonstration, the executor) swap the loop's in-loop source while it runs.
 //!
 //! Both keep the same taps on the cell — the latest sample, the recent events, the recording
 //! in progress — so that what a headless run records is what the live cell records.
 
 mod common;
 mod headless;
+mod jobs;
 mod live;
 mod taps;
 
 pub use common::Session;
 pub use headless::Headless;
+pub use jobs::{
+    JobContext, JobEnd, JobError, JobInfo, JobProgress, JobSpec, JobState, OnEnd, Tracked,
+};
 pub use live::Live;
 pub use taps::{FinishedRecording, LoopStatus};

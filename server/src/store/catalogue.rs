@@ -16,8 +16,9 @@ use super::{Result, StoreError, io_error};
 
 /// The schema, oldest first. A migration is never edited once released: change the schema by
 /// appending one (each runs in its own transaction; a database newer than this code is refused).
-const MIGRATIONS: &[M<'static>] = &[M::up(
-    "CREATE TABLE recordings (
+const MIGRATIONS: &[M<'static>] = &[
+    M::up(
+        "CREATE TABLE recordings (
         id          INTEGER PRIMARY KEY,
         name        TEXT NOT NULL UNIQUE,
         file        TEXT NOT NULL UNIQUE,
@@ -42,10 +43,24 @@ const MIGRATIONS: &[M<'static>] = &[M::up(
         created_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
         UNIQUE (name, version)
     );",
-)];
+    ),
+    M::up(
+        "CREATE TABLE demonstrations (
+        id           INTEGER PRIMARY KEY,
+        recording_id INTEGER NOT NULL UNIQUE REFERENCES recordings(id),
+        task         TEXT NOT NULL,
+        variant      TEXT NOT NULL,
+        seed         INTEGER NOT NULL,
+        style        TEXT NOT NULL,
+        stages       TEXT NOT NULL,
+        problem      TEXT,
+        created_at   TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
+    );",
+    ),
+];
 
 /// What a recording is of.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum RecordingKind {
     /// Started by hand (the recordings API).
@@ -59,7 +74,7 @@ pub enum RecordingKind {
 }
 
 /// Where a recording stands.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum RecordingStatus {
     /// Being written.
@@ -97,7 +112,7 @@ fn parse_status(s: &str) -> RecordingStatus {
 }
 
 /// A recording as the catalogue lists it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Recording {
     pub id: i64,
     pub name: String,
@@ -118,6 +133,38 @@ pub struct Recording {
     pub note: Option<String>,
 }
 
+/// A demonstration as the catalogue lists it: its recording and how it was given.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct DemonstrationRow {
+    pub id: i64,
+    /// The recording's name.
+    pub recording: String,
+    pub task: String,
+    pub variant: String,
+    /// The scripted person's seed (style, tremor, sensor episode).
+    pub seed: u64,
+    /// The style drawn, as `Style::describe` writes it.
+    pub style: String,
+    /// Success stages reached when it ended (stage → reached), judged on ground truth.
+    #[schema(value_type = Object)]
+    pub stages: serde_json::Value,
+    /// Why the program ended early, if it did.
+    pub problem: Option<String>,
+    pub created_at: String,
+}
+
+/// A demonstration to list.
+#[derive(Debug, Clone)]
+pub struct NewDemonstration<'a> {
+    pub recording: &'a str,
+    pub task: &'a str,
+    pub variant: &'a str,
+    pub seed: u64,
+    pub style: &'a str,
+    pub stages: &'a serde_json::Value,
+    pub problem: Option<&'a str>,
+}
+
 /// A policy version to store.
 #[derive(Debug, Clone)]
 pub struct NewPolicyVersion<'a> {
@@ -133,7 +180,7 @@ pub struct NewPolicyVersion<'a> {
 }
 
 /// A stored policy version.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct PolicyVersion {
     pub id: i64,
     pub name: String,
@@ -361,6 +408,78 @@ impl Catalogue {
             )
             .map_err(sql_error(&self.path))?;
         Ok(())
+    }
+
+    /// Lists a demonstration of the recording `new.recording` (which must be listed).
+    pub fn add_demonstration(&self, new: NewDemonstration<'_>) -> Result<DemonstrationRow> {
+        let err = sql_error(&self.path);
+        let conn = self.lock();
+        let recording_id: i64 = conn
+            .query_row(
+                "SELECT id FROM recordings WHERE name = ?1",
+                [new.recording],
+                |r| r.get(0),
+            )
+            .optional()
+            .map_err(&err)?
+            .ok_or_else(|| StoreError::NotFound {
+                what: "recording",
+                name: new.recording.into(),
+            })?;
+        let id: i64 = conn
+            .query_row(
+                "INSERT INTO demonstrations (recording_id, task, variant, seed, style, stages, problem)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7) RETURNING id",
+                params![
+                    recording_id,
+                    new.task,
+                    new.variant,
+                    new.seed as i64,
+                    new.style,
+                    new.stages.to_string(),
+                    new.problem
+                ],
+                |r| r.get(0),
+            )
+            .map_err(&err)?;
+        drop(conn);
+        self.demonstrations()?
+            .into_iter()
+            .find(|d| d.id == id)
+            .ok_or_else(|| StoreError::NotFound {
+                what: "demonstration",
+                name: id.to_string(),
+            })
+    }
+
+    /// Every demonstration, oldest first.
+    pub fn demonstrations(&self) -> Result<Vec<DemonstrationRow>> {
+        let err = sql_error(&self.path);
+        let conn = self.lock();
+        let mut q = conn
+            .prepare(
+                "SELECT d.id, r.name, d.task, d.variant, d.seed, d.style, d.stages, d.problem,
+                        d.created_at
+                 FROM demonstrations d JOIN recordings r ON r.id = d.recording_id ORDER BY d.id",
+            )
+            .map_err(&err)?;
+        let rows = q
+            .query_map([], |r| {
+                let stages: String = r.get(6)?;
+                Ok(DemonstrationRow {
+                    id: r.get(0)?,
+                    recording: r.get(1)?,
+                    task: r.get(2)?,
+                    variant: r.get(3)?,
+                    seed: r.get::<_, i64>(4)?.max(0) as u64,
+                    style: r.get(5)?,
+                    stages: serde_json::from_str(&stages).unwrap_or(serde_json::Value::Null),
+                    problem: r.get(7)?,
+                    created_at: r.get(8)?,
+                })
+            })
+            .map_err(&err)?;
+        rows.collect::<rusqlite::Result<Vec<_>>>().map_err(&err)
     }
 
     /// Policy versions, oldest first; of one name when `name` is given.

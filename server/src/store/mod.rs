@@ -2,7 +2,8 @@
 //!
 //! ```text
 //! DATA/
-//!   catalogue.sqlite3   what there is: recordings, policy versions (WAL, synchronous=FULL)
+//!   catalogue.sqlite3   what there is: recordings, demonstrations, policy versions (WAL,
+//!                       synchronous=FULL)
 //!   lock                held (flock) by the one studio that uses the folder
 //!   recordings/*.mcap   written by the session while they run (see recording::tail)
 //!   policies/*.json     written once, atomically, never replaced
@@ -23,7 +24,8 @@ mod catalogue;
 mod files;
 
 pub use catalogue::{
-    Catalogue, NewPolicyVersion, PolicyVersion, Recording, RecordingKind, RecordingStatus,
+    Catalogue, DemonstrationRow, NewDemonstration, NewPolicyVersion, PolicyVersion, Recording,
+    RecordingKind, RecordingStatus,
 };
 pub use files::write_atomically;
 
@@ -146,6 +148,21 @@ impl DataDir {
     pub fn add_policy_version(&self, new: NewPolicyVersion<'_>) -> Result<PolicyVersion> {
         files::check_name("policy", new.name)?;
         self.catalogue.add_policy_version(&self.root, new)
+    }
+
+    /// Marks the recording written at `path` (under `recordings/`) complete with what it
+    /// holds; returns its row.
+    pub fn finish_recording(&self, path: &Path, samples: u64, events: u64) -> Result<Recording> {
+        let file = path
+            .strip_prefix(&self.root)
+            .unwrap_or(path)
+            .to_string_lossy()
+            .into_owned();
+        self.catalogue.finish_recording(&file, samples, events)?;
+        let name = file
+            .trim_start_matches("recordings/")
+            .trim_end_matches(".mcap");
+        self.catalogue.recording(name)
     }
 
     fn recover(&self) -> Result<Recovered> {

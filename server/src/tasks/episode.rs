@@ -16,7 +16,9 @@ const GRASP_SETTLE_TICKS: u64 = 300;
 pub const TARE_WINDOW_SECS: f64 = 0.2;
 
 /// Which F/T sensor an episode reads with (`--sensor`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum, Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Sensor {
     /// A wrist F/T sensor of the Panda's class: noise, an offset and drift drawn per episode

@@ -1,0 +1,162 @@
+//! The task's scripted demonstration as a job on the live cell, recorded and catalogued.
+//!
+//! The recording's catalogue row and its file are made together with the job's start: if
+//! the job cannot start (another runs), the file is removed and nothing is listed. When the
+//! program ends the recording is closed and listed complete, the success stages the part
+//! reached are judged on ground truth between two ticks, and the demonstration is listed
+//! with its seed and style.
+
+use std::sync::Arc;
+
+use serde::Deserialize;
+
+use super::{Studio, StudioError};
+use crate::drive::Demonstrator;
+use crate::recording::RecorderOptions;
+use crate::session::{JobEnd, JobInfo, JobProgress, JobSpec, Tracked};
+use crate::store::{NewDemonstration, RecordingKind, StoreError};
+use crate::tasks::StyleRanges;
+use crate::teach::MAX_DEMO_SECS;
+
+/// A scripted demonstration to run.
+#[derive(Debug, Clone, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct DemonstrationRequest {
+    /// The recording's name (letters, digits, '-', '_').
+    pub name: String,
+    /// The person's seed: style draws and tremor (default 0).
+    #[serde(default)]
+    pub seed: u64,
+    /// A style as `--style` takes it (`natural`, `hurried,speed_scale=1.5..2`); default: the
+    /// task file's.
+    pub style: Option<String>,
+}
+
+pub(super) fn start(studio: &Studio, req: &DemonstrationRequest) -> Result<JobInfo, StudioError> {
+    let loaded = studio.loaded().ok_or(StudioError::NoTask)?;
+    let task = loaded.task.clone();
+    let ranges = match &req.style {
+        Some(text) => StyleRanges::parse(text, &task.file.demo.style)
+            .map_err(|e| StudioError::Invalid(e.replace("--style", "style")))?,
+        None => task.file.demo.style,
+    };
+    ranges
+        .validate()
+        .map_err(|e| StudioError::Invalid(format!("style: {e}")))?;
+    let style = ranges.draw(req.seed);
+    let style_text = style.describe();
+    // Refused before anything moves: a taken name (the catalogue checks again as it lists).
+    if studio.data.catalogue().recording(&req.name).is_ok() {
+        return Err(StoreError::Exists {
+            what: "recording",
+            name: req.name.clone(),
+        }
+        .into());
+    }
+    // The person starts where the task starts.
+    studio.reset()?;
+    let demo = Demonstrator::with_style(
+        task.file.demo.steps.clone(),
+        loaded.hand_stiffness_n_per_m,
+        task.file.demo.jitter_m,
+        style,
+        req.seed,
+    );
+    let progress = Arc::new(JobProgress::default());
+    let source = Tracked::new(
+        demo,
+        Arc::clone(&progress),
+        Demonstrator::progress,
+        MAX_DEMO_SECS,
+    );
+    let variant = task.variant(&loaded.variant)?.clone();
+    let scene = task.scene(&variant).display().to_string();
+    let options = RecorderOptions::with_metadata([
+        ("kind", "demonstration".to_string()),
+        ("task", task.file.name.clone()),
+        ("variant", variant.name.clone()),
+        ("seed", req.seed.to_string()),
+        ("scene", scene.clone()),
+        ("profile", task.file.profile.clone()),
+        ("style", style_text.clone()),
+    ]);
+    let data = Arc::clone(&studio.data);
+    let name = req.name.clone();
+    let seed = req.seed;
+    let on_end = Box::new(move |end: JobEnd, ctx: &crate::session::JobContext| {
+        let finished = ctx
+            .stop_recording()
+            .map_err(|e| format!("closing the recording: {e}"))?
+            .ok_or("the recording was not running")?;
+        let row = data
+            .finish_recording(&finished.path, finished.samples, finished.events)
+            .map_err(|e| format!("listing the recording: {e}"))?;
+        let tracked = end
+            .source
+            .downcast::<Tracked<Demonstrator>>()
+            .map_err(|_| "the job's source is not a demonstration")?;
+        let stages = ctx
+            .with_cell(|cell| {
+                variant
+                    .success
+                    .iter()
+                    .map(|s| (s.stage.clone(), serde_json::Value::Bool(s.holds(cell))))
+                    .collect::<serde_json::Map<_, _>>()
+            })
+            .map_err(|e| format!("judging the demonstration: {e}"))?;
+        let stages = serde_json::Value::Object(stages);
+        let problem = if tracked.timed_out {
+            Some(format!("the program did not end within {MAX_DEMO_SECS} s"))
+        } else {
+            tracked.inner.problem.clone()
+        };
+        let demo = data
+            .catalogue()
+            .add_demonstration(NewDemonstration {
+                recording: &name,
+                task: &task.file.name,
+                variant: &variant.name,
+                seed,
+                style: &style_text,
+                stages: &stages,
+                problem: problem.as_deref(),
+            })
+            .map_err(|e| format!("listing the demonstration: {e}"))?;
+        let value = serde_json::json!({ "demonstration": demo, "recording": row });
+        match problem {
+            // Kept and listed (nothing is lost), but the job says it went wrong.
+            Some(p) => Err(format!("{p} (recorded as '{name}')")),
+            None => Ok(value),
+        }
+    });
+    let session = Arc::clone(&studio.session);
+    let root = studio.data.root().to_path_buf();
+    let mut started = None;
+    studio.data.catalogue().begin_recording(
+        &req.name,
+        RecordingKind::Demonstration,
+        Some(&scene),
+        |file| -> Result<(), StudioError> {
+            let path = root.join(file);
+            session.start_recording(&path, options)?;
+            match session.start_job(JobSpec {
+                kind: "demonstration",
+                source: Box::new(source),
+                progress,
+                on_end,
+            }) {
+                Ok(info) => {
+                    started = Some(info);
+                    Ok(())
+                }
+                Err(e) => {
+                    if let Ok(Some(f)) = session.stop_recording() {
+                        let _ = std::fs::remove_file(&f.path);
+                    }
+                    Err(e.into())
+                }
+            }
+        },
+    )?;
+    started.ok_or_else(|| StudioError::Internal("the job did not start".into()))
+}

@@ -1,0 +1,189 @@
+//! The studio's live side: the live session with a task variant loaded, and the robot jobs
+//! run on it — what the HTTP API (and so the browser UI) drives.
+//!
+//! A task variant is *loaded* by staging its episode (the hand at the start pose, the part in
+//! it, the F/T sensor tared at rest — `tasks::task_cell_at`) and putting that cell under the
+//! live loop. A demonstration re-stages it first: the scripted person starts where the task
+//! starts. Every recording a job makes is listed in the catalogue with the job's outcome.
+
+mod demonstrate;
+
+pub use demonstrate::DemonstrationRequest;
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+use serde::{Deserialize, Serialize};
+
+use crate::session::{JobError, Live, Session};
+use crate::store::{DataDir, StoreError};
+use crate::tasks::{Sensor, Task, TaskError, find_task, load_tasks, task_cell_at};
+
+/// Why a studio request was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum StudioError {
+    /// The request names something invalid (a task, a variant, a style).
+    #[error("{0}")]
+    Invalid(String),
+    /// Nothing to work on: no task is loaded.
+    #[error("no task is loaded: load one first (POST /api/v1/cell/load)")]
+    NoTask,
+    #[error(transparent)]
+    Job(#[from] JobError),
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    #[error(transparent)]
+    Task(#[from] TaskError),
+    #[error(transparent)]
+    Recording(#[from] crate::recording::RecordingError),
+    /// The cell or a file failed.
+    #[error("{0}")]
+    Internal(String),
+}
+
+/// What the live cell has loaded.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    pub task: Task,
+    pub variant: String,
+    /// The episode's seed (the sensor's offset and drift).
+    pub seed: u64,
+    pub sensor: Sensor,
+    /// The teaching hand's spring, N/m (the scripted person pulls the arm through it).
+    pub hand_stiffness_n_per_m: f64,
+}
+
+/// The loaded task as the API shows it.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct LoadedInfo {
+    pub task: String,
+    pub variant: String,
+    pub seed: u64,
+    /// `wrist` or `ideal`.
+    #[schema(value_type = String)]
+    pub sensor: &'static str,
+    pub scene: String,
+}
+
+impl Loaded {
+    /// As the API shows it.
+    pub fn info(&self) -> LoadedInfo {
+        let scene = self
+            .task
+            .variant(&self.variant)
+            .map(|v| self.task.scene(v).display().to_string())
+            .unwrap_or_default();
+        LoadedInfo {
+            task: self.task.file.name.clone(),
+            variant: self.variant.clone(),
+            seed: self.seed,
+            sensor: self.sensor.name(),
+            scene,
+        }
+    }
+}
+
+/// What to load.
+#[derive(Debug, Clone, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LoadRequest {
+    pub task: String,
+    /// Default: the variant the task's demonstration is given on.
+    pub variant: Option<String>,
+    /// The episode's seed (default 0).
+    #[serde(default)]
+    pub seed: u64,
+    /// `wrist` (default) or `ideal`.
+    #[serde(default)]
+    #[schema(value_type = Option<String>)]
+    pub sensor: Sensor,
+}
+
+/// The live session, the data folder and the tasks: everything a job needs.
+#[derive(Debug)]
+pub struct Studio {
+    pub session: Arc<Session<Live>>,
+    pub data: Arc<DataDir>,
+    tasks_dir: PathBuf,
+    loaded: Mutex<Option<Loaded>>,
+}
+
+impl Studio {
+    /// A studio on `session`, its tasks in `tasks_dir`, nothing loaded.
+    pub fn new(session: Arc<Session<Live>>, data: Arc<DataDir>, tasks_dir: &Path) -> Self {
+        Studio {
+            session,
+            data,
+            tasks_dir: tasks_dir.to_path_buf(),
+            loaded: Mutex::new(None),
+        }
+    }
+
+    /// The tasks folder.
+    pub fn tasks_dir(&self) -> &Path {
+        &self.tasks_dir
+    }
+
+    /// Every task that loads (and the errors of those that do not).
+    pub fn tasks(&self) -> Vec<Result<Task, TaskError>> {
+        load_tasks(&self.tasks_dir)
+    }
+
+    /// What is loaded.
+    pub fn loaded(&self) -> Option<Loaded> {
+        self.lock_loaded().clone()
+    }
+
+    fn lock_loaded(&self) -> std::sync::MutexGuard<'_, Option<Loaded>> {
+        self.loaded.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Loads a task variant: its episode staged and put under the live loop. Refused while a
+    /// job runs; a bad name changes nothing.
+    pub fn load(&self, req: &LoadRequest) -> Result<LoadedInfo, StudioError> {
+        let task = find_task(&self.tasks_dir, &req.task)?;
+        let variant = req
+            .variant
+            .clone()
+            .unwrap_or_else(|| task.file.demo.variant.clone());
+        task.variant(&variant)?;
+        let mut loaded = Loaded {
+            task,
+            variant,
+            seed: req.seed,
+            sensor: req.sensor,
+            hand_stiffness_n_per_m: 0.0,
+        };
+        loaded.hand_stiffness_n_per_m = self.stage(&loaded)?;
+        let info = loaded.info();
+        *self.lock_loaded() = Some(loaded);
+        tracing::info!(task = %info.task, variant = %info.variant, "loaded");
+        Ok(info)
+    }
+
+    /// Stages the loaded task's episode again (the part back in the hand at the start).
+    pub fn reset(&self) -> Result<LoadedInfo, StudioError> {
+        let loaded = self.loaded().ok_or(StudioError::NoTask)?;
+        self.stage(&loaded)?;
+        Ok(loaded.info())
+    }
+
+    /// Stages `l`'s episode under the live loop; returns the teaching hand's stiffness.
+    fn stage(&self, l: &Loaded) -> Result<f64, StudioError> {
+        let v = l.task.variant(&l.variant)?;
+        let cell = task_cell_at(&l.task, v, None, l.sensor.model(l.seed))
+            .map_err(|e| StudioError::Internal(format!("staging {}: {e:#}", l.variant)))?;
+        let hand = cell.config().hand.stiffness_n_per_m;
+        self.session.replace_cell(cell)?;
+        Ok(hand)
+    }
+
+    /// Runs the loaded task's scripted demonstration as a job, recorded (see
+    /// [`demonstrate`]).
+    pub fn demonstrate(
+        &self,
+        req: &DemonstrationRequest,
+    ) -> Result<crate::session::JobInfo, StudioError> {
+        demonstrate::start(self, req)
+    }
+}

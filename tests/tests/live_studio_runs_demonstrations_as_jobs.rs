@@ -1,0 +1,287 @@
+//! The live studio over its HTTP API: a task variant loaded into the running cell, the task's
+//! scripted demonstration run on it as a job (progress, one at a time, cancellation), recorded
+//! and listed in the catalogue — and every refused request changes nothing stored. The cell
+//! runs 4× faster than real time so that the demonstration takes seconds.
+
+use std::time::{Duration, Instant};
+
+use axum::body::Body;
+use axum::http::{Request, StatusCode};
+use http_body_util::BodyExt;
+use studio_server::http::router;
+use tower::ServiceExt;
+
+const TOKEN: &str = "live-studio-test-token";
+
+async fn call(
+    app: &axum::Router,
+    method: &str,
+    uri: &str,
+    body: Option<&str>,
+) -> (StatusCode, serde_json::Value, Vec<u8>) {
+    let mut req = Request::builder()
+        .method(method)
+        .uri(uri)
+        .header("authorization", format!("Bearer {TOKEN}"));
+    if method != "GET" {
+        req = req.header("content-type", "application/json");
+    }
+    let req = req
+        .body(
+            body.map(|b| Body::from(b.to_string()))
+                .unwrap_or_else(Body::empty),
+        )
+        .expect("request");
+    let resp = app.clone().oneshot(req).await.expect("the router answers");
+    let status = resp.status();
+    let bytes = resp.into_body().collect().await.expect("body").to_bytes();
+    let v = serde_json::from_slice(&bytes).unwrap_or(serde_json::Value::Null);
+    (status, v, bytes.to_vec())
+}
+
+/// Polls job `id` until it has ended; its final state.
+async fn wait_job(app: &axum::Router, id: u64) -> serde_json::Value {
+    let t0 = Instant::now();
+    loop {
+        let (code, job, _) = call(app, "GET", &format!("/api/v1/jobs/{id}"), None).await;
+        assert_eq!(code, StatusCode::OK, "{job}");
+        if ["succeeded", "failed", "cancelled"].contains(&job["state"].as_str().unwrap_or("")) {
+            return job;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "job {id} never ended: {job}"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+fn error_of(v: &serde_json::Value) -> &str {
+    v["error"].as_str().unwrap_or("")
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_demonstration_runs_as_a_job_on_the_live_cell_and_is_catalogued() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (state, cell) = studio_tests::app_state_paced(
+        dir.path(),
+        "cell.xml",
+        TOKEN,
+        "127.0.0.1:8080",
+        robot_bridge::Pacing::Accelerated { factor: 4 },
+    );
+    let app = router(state);
+
+    // Nothing loaded: a demonstration has nothing to run on.
+    let (code, e, _) = call(
+        &app,
+        "POST",
+        "/api/v1/demonstrations",
+        Some(r#"{"name":"d0"}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::CONFLICT, "{e}");
+    assert!(error_of(&e).contains("no task is loaded"), "{e}");
+    // Bad loads are named, and change nothing.
+    for (body, want, says) in [
+        (
+            r#"{"task":"nosuch"}"#,
+            StatusCode::NOT_FOUND,
+            "no task 'nosuch'",
+        ),
+        (
+            r#"{"task":"insertion_puzzle","variant":"purple"}"#,
+            StatusCode::NOT_FOUND,
+            "no variant 'purple'",
+        ),
+        (
+            r#"{"task":"insertion_puzzle","bogus":1}"#,
+            StatusCode::BAD_REQUEST,
+            "bogus",
+        ),
+        (
+            r#"{"task":"insertion_puzzle","seed":"x"}"#,
+            StatusCode::BAD_REQUEST,
+            "seed",
+        ),
+    ] {
+        let (code, e, _) = call(&app, "POST", "/api/v1/cell/load", Some(body)).await;
+        assert_eq!(code, want, "{body}: {e}");
+        assert!(error_of(&e).contains(says), "{body}: {e}");
+    }
+    let (_, status, _) = call(&app, "GET", "/api/v1/status", None).await;
+    assert!(status["task"].is_null(), "{status}");
+
+    let (code, tasks, _) = call(&app, "GET", "/api/v1/tasks", None).await;
+    assert_eq!(code, StatusCode::OK);
+    let names: Vec<&str> = tasks["tasks"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|t| t["name"].as_str()).collect())
+        .unwrap_or_default();
+    assert!(
+        names.contains(&"insertion_puzzle") && names.contains(&"drawer"),
+        "{tasks}"
+    );
+
+    let (code, loaded, _) = call(
+        &app,
+        "POST",
+        "/api/v1/cell/load",
+        Some(r#"{"task":"insertion_puzzle"}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::OK, "{loaded}");
+    assert_eq!(
+        loaded["variant"], "orange",
+        "the demonstration's variant by default"
+    );
+    let (_, status, _) = call(&app, "GET", "/api/v1/status", None).await;
+    assert_eq!(status["task"]["task"], "insertion_puzzle");
+    assert!(
+        status["scene"]
+            .as_str()
+            .unwrap_or("")
+            .ends_with("scene_orange.xml"),
+        "{status}"
+    );
+
+    // The demonstration starts as a job.
+    let (code, job, _) = call(
+        &app,
+        "POST",
+        "/api/v1/demonstrations",
+        Some(r#"{"name":"d1","seed":3}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::ACCEPTED, "{job}");
+    let id = job["id"].as_u64().expect("a job id");
+    assert_eq!(job["state"], "running");
+    // One robot job at a time: another demonstration, a load, a reset are refused, naming it,
+    // and nothing of theirs is stored.
+    for (path, body) in [
+        ("/api/v1/demonstrations", Some(r#"{"name":"d2"}"#)),
+        ("/api/v1/cell/load", Some(r#"{"task":"drawer"}"#)),
+        ("/api/v1/cell/reset", None),
+    ] {
+        let (code, e, _) = call(&app, "POST", path, body).await;
+        assert_eq!(code, StatusCode::CONFLICT, "{path}: {e}");
+        assert!(
+            error_of(&e).contains(&format!("job {id} is running")),
+            "{path}: {e}"
+        );
+    }
+    let (_, recs, _) = call(&app, "GET", "/api/v1/recordings", None).await;
+    assert_eq!(recs.as_array().map(Vec::len), Some(1), "{recs}");
+    assert_eq!(recs[0]["status"], "recording");
+    // Progress moves while it runs.
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let (_, mid, _) = call(&app, "GET", &format!("/api/v1/jobs/{id}"), None).await;
+    let (done, total) = (
+        mid["done"].as_u64().unwrap_or(0),
+        mid["total"].as_u64().unwrap_or(0),
+    );
+    assert!(
+        total > 5 && done > 0 && done < total,
+        "progress {done}/{total}: {mid}"
+    );
+
+    let job = wait_job(&app, id).await;
+    assert_eq!(job["state"], "succeeded", "{job}");
+    assert_eq!(job["done"], job["total"]);
+    let demo = &job["result"]["demonstration"];
+    assert_eq!(demo["stages"]["completed"], true, "{job}");
+    assert_eq!(
+        (demo["task"].as_str(), demo["seed"].as_u64()),
+        (Some("insertion_puzzle"), Some(3))
+    );
+    let rec = &job["result"]["recording"];
+    assert_eq!(
+        (rec["status"].as_str(), rec["kind"].as_str()),
+        (Some("complete"), Some("demonstration"))
+    );
+
+    // Listed, downloadable, and it segments into the paper's seven phases.
+    let (_, demos, _) = call(&app, "GET", "/api/v1/demonstrations", None).await;
+    assert_eq!(demos.as_array().map(Vec::len), Some(1), "{demos}");
+    assert_eq!(demos[0]["recording"], "d1");
+    let (code, _, mcap) = call(&app, "GET", "/api/v1/recordings/d1/mcap", None).await;
+    assert_eq!(code, StatusCode::OK);
+    let file = dir.path().join("recordings/d1.mcap");
+    assert_eq!(
+        mcap,
+        std::fs::read(&file).expect("the file"),
+        "the download is the file"
+    );
+    let report =
+        studio_server::teach::segment_recording(&file, &Default::default()).expect("segments");
+    assert_eq!(report.segmentation.segments.len(), 7);
+    assert_eq!(
+        rec["samples"].as_u64(),
+        Some(
+            studio_server::recording::read_recording(&file)
+                .expect("reads")
+                .demonstration
+                .len() as u64
+        )
+    );
+    let (code, e, _) = call(&app, "GET", "/api/v1/recordings/nosuch/mcap", None).await;
+    assert_eq!(code, StatusCode::NOT_FOUND, "{e}");
+    // The name is taken now.
+    let (code, e, _) = call(
+        &app,
+        "POST",
+        "/api/v1/demonstrations",
+        Some(r#"{"name":"d1"}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::CONFLICT, "{e}");
+    assert!(error_of(&e).contains("exists"), "{e}");
+    let (code, e, _) = call(
+        &app,
+        "POST",
+        "/api/v1/demonstrations",
+        Some(r#"{"name":"d9","style":"sloppy"}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::BAD_REQUEST, "{e}");
+    assert!(error_of(&e).contains("sloppy"), "{e}");
+
+    // A demonstration cancelled halfway: the robot holds, the job says so, the recording is
+    // kept (nothing is lost).
+    let (code, job, _) = call(
+        &app,
+        "POST",
+        "/api/v1/demonstrations",
+        Some(r#"{"name":"d3"}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::ACCEPTED, "{job}");
+    let id3 = job["id"].as_u64().expect("id");
+    tokio::time::sleep(Duration::from_millis(800)).await;
+    let (code, _, _) = call(&app, "POST", &format!("/api/v1/jobs/{id3}/cancel"), None).await;
+    assert_eq!(code, StatusCode::OK);
+    let job = wait_job(&app, id3).await;
+    assert_eq!(job["state"], "cancelled", "{job}");
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    let (_, status, _) = call(&app, "GET", "/api/v1/status", None).await;
+    assert_eq!(status["mode"], "hold", "{status}");
+    assert!(status["job"].is_null(), "{status}");
+    let (_, r3, _) = call(&app, "GET", "/api/v1/recordings/d3", None).await;
+    assert_eq!(r3["status"], "complete", "{r3}");
+
+    // Unknown, ended and malformed job ids.
+    for (path, want) in [
+        ("/api/v1/jobs/99/cancel", StatusCode::NOT_FOUND),
+        (
+            &format!("/api/v1/jobs/{id}/cancel") as &str,
+            StatusCode::CONFLICT,
+        ),
+        ("/api/v1/jobs/abc/cancel", StatusCode::BAD_REQUEST),
+    ] {
+        let (code, e, _) = call(&app, "POST", path, None).await;
+        assert_eq!(code, want, "{path}: {e}");
+    }
+    let (_, jobs, _) = call(&app, "GET", "/api/v1/jobs", None).await;
+    assert_eq!(jobs.as_array().map(Vec::len), Some(2), "{jobs}");
+    cell.shutdown();
+}
