@@ -147,7 +147,7 @@ pub fn segmentation_png(
             let color = match b.source {
                 BoundarySource::ForceRising | BoundarySource::ForceFalling => FORCE_COLOR,
                 BoundarySource::Gripper => GRIPPER_COLOR,
-                BoundarySource::Zvc => ZVC_COLOR,
+                BoundarySource::Zvc | BoundarySource::Edited => ZVC_COLOR,
             };
             let x = b.index as f64;
             if b.survived {

@@ -18,10 +18,12 @@
 //! state, the positions — and every candidate boundary with its source and whether it
 //! survived. It never panics: bad input gives a result with diagnostics.
 
+mod edit;
 mod rules;
 mod tvd;
 mod zvc;
 
+pub use edit::{EditError, MIN_SEGMENT_WAYPOINTS, SegmentEdit, apply_edit};
 pub use rules::{
     Boundary, BoundarySource, Segment, SegmentLabel, Segmentation, SegmentationParams, segment,
 };

@@ -59,6 +59,8 @@ pub enum BoundarySource {
     ForceFalling,
     /// Zero-velocity crossing inside an in-contact segment.
     Zvc,
+    /// Placed by a technician's edit (`edit.rs`).
+    Edited,
 }
 
 /// A candidate boundary (waypoint index) with its source and fate.

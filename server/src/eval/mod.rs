@@ -10,5 +10,6 @@ pub use method::{Method, baseline_policy, policy_for, read_policy};
 pub use plan::{EvalPlan, evaluate};
 pub use report::{EvalReport, ForceAt, Provenance, VariantReport, summarise};
 pub use trial::{
-    MAX_TRIAL_SECS, StageResult, TrialOptions, TrialOutcome, check_policy_for_task, run_trial,
+    MAX_TRIAL_SECS, StageResult, TrialOptions, TrialOutcome, check_policy_for_task, judge,
+    run_trial,
 };

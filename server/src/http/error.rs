@@ -22,6 +22,9 @@ pub enum ApiError {
     /// The request conflicts with the current state (a recording already running…).
     #[error("{0}")]
     Conflict(String),
+    /// The request is well formed but cannot be carried out (a segment edit that overlaps).
+    #[error("{0}")]
+    Unprocessable(String),
     /// The body is larger than the server reads.
     #[error("{0}")]
     TooLarge(String),
@@ -117,6 +120,8 @@ impl From<crate::studio::StudioError> for ApiError {
         match e {
             S::Invalid(m) => ApiError::BadRequest(m),
             S::NoTask => ApiError::Conflict(e.to_string()),
+            S::Conflict(m) => ApiError::Conflict(m),
+            S::Edit(e) => ApiError::Unprocessable(e.to_string()),
             S::Job(j) => j.into(),
             S::Store(s) => s.into(),
             S::Recording(r) => r.into(),
@@ -140,6 +145,7 @@ impl IntoResponse for ApiError {
             ApiError::NotFound(_) => StatusCode::NOT_FOUND,
             ApiError::Conflict(_) => StatusCode::CONFLICT,
             ApiError::TooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
+            ApiError::Unprocessable(_) => StatusCode::UNPROCESSABLE_ENTITY,
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         };
         if status.is_server_error() {

@@ -38,6 +38,17 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("GET", "/api/v1/recordings/{name}/mcap"),
     ("GET", "/api/v1/demonstrations"),
     ("POST", "/api/v1/demonstrations"),
+    ("GET", "/api/v1/demonstrations/{id}/segmentation"),
+    ("POST", "/api/v1/demonstrations/{id}/segmentation/edits"),
+    ("POST", "/api/v1/demonstrations/{id}/segmentation/undo"),
+    ("POST", "/api/v1/demonstrations/{id}/segmentation/approve"),
+    ("POST", "/api/v1/demonstrations/{id}/augment"),
+    ("GET", "/api/v1/policies"),
+    ("GET", "/api/v1/policies/{id}"),
+    ("GET", "/api/v1/executions"),
+    ("POST", "/api/v1/executions"),
+    ("GET", "/api/v1/executions/{id}"),
+    ("GET", "/api/v1/corrections"),
     ("GET", "/api/v1/jobs"),
     ("GET", "/api/v1/jobs/{id}"),
     ("POST", "/api/v1/jobs/{id}/cancel"),
@@ -68,6 +79,31 @@ pub fn router(state: AppState) -> Router {
             "/api/v1/demonstrations",
             get(studio::list_demonstrations).post(studio::start_demonstration),
         )
+        .route(
+            "/api/v1/demonstrations/{id}/segmentation",
+            get(studio::segmentation),
+        )
+        .route(
+            "/api/v1/demonstrations/{id}/segmentation/edits",
+            post(studio::edit_segmentation),
+        )
+        .route(
+            "/api/v1/demonstrations/{id}/segmentation/undo",
+            post(studio::undo_segmentation),
+        )
+        .route(
+            "/api/v1/demonstrations/{id}/segmentation/approve",
+            post(studio::approve_segmentation),
+        )
+        .route("/api/v1/demonstrations/{id}/augment", post(studio::augment))
+        .route("/api/v1/policies", get(studio::policies))
+        .route("/api/v1/policies/{id}", get(studio::policy))
+        .route(
+            "/api/v1/executions",
+            get(studio::executions).post(studio::start_execution),
+        )
+        .route("/api/v1/executions/{id}", get(studio::execution))
+        .route("/api/v1/corrections", get(studio::corrections))
         .route("/api/v1/jobs", get(studio::jobs))
         .route("/api/v1/jobs/{id}", get(studio::job))
         .route("/api/v1/jobs/{id}/cancel", post(studio::cancel_job))

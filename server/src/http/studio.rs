@@ -8,8 +8,11 @@ use serde::Serialize;
 use super::error::{ApiError, ErrorBody, parse_json};
 use super::state::AppState;
 use crate::session::JobInfo;
-use crate::store::DemonstrationRow;
-use crate::studio::{DemonstrationRequest, LoadRequest, LoadedInfo};
+use crate::store::{CorrectionRow, DemonstrationRow, ExecutionRow, PolicyVersion};
+use crate::studio::{
+    AugmentRequest, DemonstrationRequest, ExecutionRequest, LoadRequest, LoadedInfo,
+    SegmentationView,
+};
 
 type Body = Result<axum::body::Bytes, axum::extract::rejection::BytesRejection>;
 
@@ -156,4 +159,191 @@ pub(super) async fn cancel_job(
     Path(id): Path<String>,
 ) -> Result<Json<JobInfo>, ApiError> {
     Ok(Json(s.cell.cancel_job(job_id(&id)?)?))
+}
+
+fn id_of(what: &str, raw: &str) -> Result<i64, ApiError> {
+    raw.parse()
+        .map_err(|_| ApiError::BadRequest(format!("{what} id '{raw}' is not a number")))
+}
+
+/// Which revision to show.
+#[derive(Debug, serde::Deserialize, utoipa::IntoParams)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RevisionQuery {
+    /// A revision number (default: the latest).
+    revision: Option<i64>,
+}
+
+/// A demonstration's segmentation, with its plot data decimated for a browser.
+#[utoipa::path(get, path = "/api/v1/demonstrations/{id}/segmentation", tag = "demonstrations",
+    params(("id" = i64, Path, description = "the demonstration's id"), RevisionQuery),
+    responses((status = 200, body = SegmentationView), (status = 404, body = ErrorBody)))]
+pub(super) async fn segmentation(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+    q: Result<axum::extract::Query<RevisionQuery>, axum::extract::rejection::QueryRejection>,
+) -> Result<Json<SegmentationView>, ApiError> {
+    let id = id_of("demonstration", &id)?;
+    let axum::extract::Query(q) =
+        q.map_err(|e| ApiError::BadRequest(format!("segmentation: {}", e.body_text())))?;
+    let studio = s.studio.clone();
+    Ok(Json(
+        blocking(move || Ok(studio.segmentation(id, q.revision)?)).await?,
+    ))
+}
+
+/// A segment edit as JSON tagged by `edit`: `{"edit":"merge","first":1}`,
+/// `{"edit":"move_boundary","after":0,"to_secs":3.2}`, `{"edit":"split","segment":2,"at_secs":9.1}`,
+/// `{"edit":"relabel","segment":3,"label":"free_space"}`.
+#[derive(utoipa::ToSchema)]
+#[schema(example = json!({"edit": "merge", "first": 1}))]
+#[allow(dead_code)]
+pub(super) struct SegmentEditDoc {
+    /// `move_boundary`, `merge`, `split`, `relabel`.
+    edit: String,
+}
+
+/// Applies an edit to the latest revision: a new revision (422 when it would overlap, invert
+/// or leave the demonstration; nothing is stored then).
+#[utoipa::path(post, path = "/api/v1/demonstrations/{id}/segmentation/edits", tag = "demonstrations",
+    params(("id" = i64, Path, description = "the demonstration's id")),
+    request_body = SegmentEditDoc,
+    responses((status = 200, body = SegmentationView), (status = 400, body = ErrorBody),
+        (status = 404, body = ErrorBody), (status = 422, body = ErrorBody)))]
+pub(super) async fn edit_segmentation(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+    body: Body,
+) -> Result<Json<SegmentationView>, ApiError> {
+    let id = id_of("demonstration", &id)?;
+    let edit: lfd::segmentation::SegmentEdit = parse_json("segment edit", body)?;
+    let studio = s.studio.clone();
+    Ok(Json(
+        blocking(move || Ok(studio.edit_segmentation(id, &edit, "technician")?)).await?,
+    ))
+}
+
+/// Undoes the latest edit: a new revision with the segments before it.
+#[utoipa::path(post, path = "/api/v1/demonstrations/{id}/segmentation/undo", tag = "demonstrations",
+    params(("id" = i64, Path, description = "the demonstration's id")),
+    responses((status = 200, body = SegmentationView), (status = 404, body = ErrorBody),
+        (status = 409, body = ErrorBody)))]
+pub(super) async fn undo_segmentation(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<SegmentationView>, ApiError> {
+    let id = id_of("demonstration", &id)?;
+    let studio = s.studio.clone();
+    Ok(Json(
+        blocking(move || Ok(studio.undo_segmentation(id, "technician")?)).await?,
+    ))
+}
+
+/// Approves the latest revision: augmentation builds on it.
+#[utoipa::path(post, path = "/api/v1/demonstrations/{id}/segmentation/approve", tag = "demonstrations",
+    params(("id" = i64, Path, description = "the demonstration's id")),
+    responses((status = 200, body = SegmentationView), (status = 404, body = ErrorBody)))]
+pub(super) async fn approve_segmentation(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<SegmentationView>, ApiError> {
+    let id = id_of("demonstration", &id)?;
+    let studio = s.studio.clone();
+    Ok(Json(
+        blocking(move || Ok(studio.approve_segmentation(id)?)).await?,
+    ))
+}
+
+/// Lets the robot augment the policy from the demonstration's approved segmentation, as a job
+/// (202); its result is the new policy version.
+#[utoipa::path(post, path = "/api/v1/demonstrations/{id}/augment", tag = "demonstrations",
+    params(("id" = i64, Path, description = "the demonstration's id")),
+    request_body = AugmentRequest,
+    responses((status = 202, body = JobInfo), (status = 404, body = ErrorBody),
+        (status = 409, body = ErrorBody)))]
+pub(super) async fn augment(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+    body: Body,
+) -> Result<(axum::http::StatusCode, Json<JobInfo>), ApiError> {
+    let id = id_of("demonstration", &id)?;
+    let req: AugmentRequest = parse_json("augment", body)?;
+    let studio = s.studio.clone();
+    let job = blocking(move || Ok(studio.augment(id, &req)?)).await?;
+    Ok((axum::http::StatusCode::ACCEPTED, Json(job)))
+}
+
+#[utoipa::path(get, path = "/api/v1/policies", tag = "policies",
+    responses((status = 200, body = [PolicyVersion])))]
+pub(super) async fn policies(
+    State(s): State<AppState>,
+) -> Result<Json<Vec<PolicyVersion>>, ApiError> {
+    Ok(Json(s.data.catalogue().policy_versions(None)?))
+}
+
+/// A policy version's graph (the policy JSON, `studio policy schema` describes it).
+#[utoipa::path(get, path = "/api/v1/policies/{id}", tag = "policies",
+    params(("id" = i64, Path, description = "the policy version's id")),
+    responses((status = 200, description = "the policy graph"), (status = 404, body = ErrorBody)))]
+pub(super) async fn policy(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<axum::response::Response, ApiError> {
+    use axum::response::IntoResponse;
+    let id = id_of("policy version", &id)?;
+    let v = s.data.catalogue().policy_version(id)?;
+    let path = s.data.root().join(&v.file);
+    let text = tokio::fs::read_to_string(&path)
+        .await
+        .map_err(|e| ApiError::Internal(format!("reading {}: {e}", path.display())))?;
+    Ok((
+        [(axum::http::header::CONTENT_TYPE, "application/json")],
+        text,
+    )
+        .into_response())
+}
+
+/// Runs a policy version on the live cell as a job (202); its result is the execution and any
+/// correction request it raised.
+#[utoipa::path(post, path = "/api/v1/executions", tag = "executions",
+    request_body = ExecutionRequest,
+    responses((status = 202, body = JobInfo), (status = 400, body = ErrorBody),
+        (status = 404, body = ErrorBody), (status = 409, body = ErrorBody)))]
+pub(super) async fn start_execution(
+    State(s): State<AppState>,
+    body: Body,
+) -> Result<(axum::http::StatusCode, Json<JobInfo>), ApiError> {
+    let req: ExecutionRequest = parse_json("execution", body)?;
+    let studio = s.studio.clone();
+    let job = blocking(move || Ok(studio.execute(&req)?)).await?;
+    Ok((axum::http::StatusCode::ACCEPTED, Json(job)))
+}
+
+#[utoipa::path(get, path = "/api/v1/executions", tag = "executions",
+    responses((status = 200, body = [ExecutionRow])))]
+pub(super) async fn executions(
+    State(s): State<AppState>,
+) -> Result<Json<Vec<ExecutionRow>>, ApiError> {
+    Ok(Json(s.data.catalogue().executions()?))
+}
+
+#[utoipa::path(get, path = "/api/v1/executions/{id}", tag = "executions",
+    params(("id" = i64, Path, description = "the execution's id")),
+    responses((status = 200, body = ExecutionRow), (status = 404, body = ErrorBody)))]
+pub(super) async fn execution(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<ExecutionRow>, ApiError> {
+    Ok(Json(
+        s.data.catalogue().execution(id_of("execution", &id)?)?,
+    ))
+}
+
+/// Correction requests: what an execution expected and what it observed instead.
+#[utoipa::path(get, path = "/api/v1/corrections", tag = "executions",
+    responses((status = 200, body = [CorrectionRow])))]
+pub(super) async fn corrections(
+    State(s): State<AppState>,
+) -> Result<Json<Vec<CorrectionRow>>, ApiError> {
+    Ok(Json(s.data.catalogue().correction_requests()?))
 }

@@ -136,6 +136,16 @@ pub struct JobContext {
 }
 
 impl JobContext {
+    /// Writes a log line into the running recording at robot time `time_secs`.
+    pub fn write_log(
+        &self,
+        time_secs: f64,
+        name: &str,
+        message: String,
+    ) -> Result<(), RecordingError> {
+        lock(&self.taps).write_log(time_secs, name, message)
+    }
+
     /// Stops the session's recording and closes the file.
     pub fn stop_recording(&self) -> Result<Option<FinishedRecording>, RecordingError> {
         let taken = lock(&self.taps).take_recording();

@@ -57,6 +57,48 @@ const MIGRATIONS: &[M<'static>] = &[
         created_at   TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
     );",
     ),
+    M::up(
+        "CREATE TABLE segmentations (
+        id               INTEGER PRIMARY KEY,
+        demonstration_id INTEGER NOT NULL REFERENCES demonstrations(id),
+        revision         INTEGER NOT NULL CHECK (revision >= 1),
+        edit             TEXT NOT NULL,
+        segments         TEXT NOT NULL,
+        boundaries       TEXT NOT NULL,
+        author           TEXT NOT NULL,
+        approved_at      TEXT,
+        created_at       TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
+        UNIQUE (demonstration_id, revision)
+    );",
+    ),
+    M::up(
+        "CREATE TABLE executions (
+        id           INTEGER PRIMARY KEY,
+        policy_id    INTEGER NOT NULL REFERENCES policies(id),
+        task         TEXT NOT NULL,
+        variant      TEXT NOT NULL,
+        seed         INTEGER NOT NULL,
+        setup        TEXT NOT NULL,
+        recording_id INTEGER REFERENCES recordings(id),
+        status       TEXT NOT NULL
+                     CHECK (status IN ('running', 'succeeded', 'failed', 'cancelled', 'interrupted')),
+        failure      TEXT,
+        outcome      TEXT,
+        started_at   TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
+        finished_at  TEXT
+    );
+    CREATE TABLE correction_requests (
+        id           INTEGER PRIMARY KEY,
+        execution_id INTEGER NOT NULL REFERENCES executions(id),
+        node         TEXT NOT NULL,
+        expected     TEXT NOT NULL,
+        observed     TEXT NOT NULL,
+        message      TEXT NOT NULL,
+        request      TEXT NOT NULL,
+        status       TEXT NOT NULL DEFAULT 'open' CHECK (status IN ('open', 'recorded', 'dismissed')),
+        created_at   TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
+    );",
+    ),
 ];
 
 /// What a recording is of.
@@ -163,6 +205,130 @@ pub struct NewDemonstration<'a> {
     pub style: &'a str,
     pub stages: &'a serde_json::Value,
     pub problem: Option<&'a str>,
+}
+
+/// One revision of a demonstration's segmentation: its segments and boundaries (the plot
+/// data is the demonstration's, recomputed), what edit made it, whether it is approved.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct SegmentationRevision {
+    pub id: i64,
+    pub demonstration_id: i64,
+    /// 1 is the automatic segmentation; each edit, undo or approval adds one.
+    pub revision: i64,
+    /// The edit that made it (`{"edit":"automatic"}`, a `SegmentEdit`, `{"edit":"undo"}`).
+    #[schema(value_type = Object)]
+    pub edit: serde_json::Value,
+    /// `lfd::segmentation::Segment`s.
+    #[schema(value_type = Vec<Object>)]
+    pub segments: serde_json::Value,
+    /// `lfd::segmentation::Boundary`s.
+    #[schema(value_type = Vec<Object>)]
+    pub boundaries: serde_json::Value,
+    pub author: String,
+    pub approved_at: Option<String>,
+    pub created_at: String,
+}
+
+const SEGMENTATION_COLUMNS: &str = "id, demonstration_id, revision, edit, segments, boundaries, \
+    author, approved_at, created_at";
+
+fn segmentation_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<SegmentationRevision> {
+    let json = |i: usize| -> rusqlite::Result<serde_json::Value> {
+        let s: String = r.get(i)?;
+        Ok(serde_json::from_str(&s).unwrap_or(serde_json::Value::Null))
+    };
+    Ok(SegmentationRevision {
+        id: r.get(0)?,
+        demonstration_id: r.get(1)?,
+        revision: r.get(2)?,
+        edit: json(3)?,
+        segments: json(4)?,
+        boundaries: json(5)?,
+        author: r.get(6)?,
+        approved_at: r.get(7)?,
+        created_at: r.get(8)?,
+    })
+}
+
+/// A policy's execution on the cell.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct ExecutionRow {
+    pub id: i64,
+    pub policy_id: i64,
+    pub task: String,
+    pub variant: String,
+    pub seed: u64,
+    /// How the cell was set up (fixture shift, …).
+    #[schema(value_type = Object)]
+    pub setup: serde_json::Value,
+    /// Its recording's name.
+    pub recording: Option<String>,
+    /// `running`, `succeeded`, `failed`, `cancelled`, `interrupted`.
+    pub status: String,
+    /// Why it failed, in words.
+    pub failure: Option<String>,
+    /// Stages reached, nodes run, the largest force.
+    #[schema(value_type = Option<Object>)]
+    pub outcome: Option<serde_json::Value>,
+    pub started_at: String,
+    pub finished_at: Option<String>,
+}
+
+/// A correction the executor asked for: what it expected and what it observed.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct CorrectionRow {
+    pub id: i64,
+    pub execution_id: i64,
+    pub node: String,
+    pub expected: String,
+    pub observed: String,
+    /// The prompt, in words.
+    pub message: String,
+    /// The whole request (pose, wrench, gripper where it stopped).
+    #[schema(value_type = Object)]
+    pub request: serde_json::Value,
+    /// `open`, `recorded`, `dismissed`.
+    pub status: String,
+    pub created_at: String,
+}
+
+const EXECUTION_COLUMNS: &str = "e.id, e.policy_id, e.task, e.variant, e.seed, e.setup, r.name, \
+    e.status, e.failure, e.outcome, e.started_at, e.finished_at";
+
+fn execution_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<ExecutionRow> {
+    let json = |s: Option<String>| s.and_then(|s| serde_json::from_str(&s).ok());
+    Ok(ExecutionRow {
+        id: r.get(0)?,
+        policy_id: r.get(1)?,
+        task: r.get(2)?,
+        variant: r.get(3)?,
+        seed: r.get::<_, i64>(4)?.max(0) as u64,
+        setup: json(r.get(5)?).unwrap_or(serde_json::Value::Null),
+        recording: r.get(6)?,
+        status: r.get(7)?,
+        failure: r.get(8)?,
+        outcome: json(r.get(9)?),
+        started_at: r.get(10)?,
+        finished_at: r.get(11)?,
+    })
+}
+
+const CORRECTION_COLUMNS: &str =
+    "id, execution_id, node, expected, observed, message, request, status, created_at";
+
+fn correction_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<CorrectionRow> {
+    let request: String = r.get(6)?;
+    Ok(CorrectionRow {
+        id: r.get(0)?,
+        execution_id: r.get(1)?,
+        node: r.get(2)?,
+        expected: r.get(3)?,
+        observed: r.get(4)?,
+        message: r.get(5)?,
+        request: serde_json::from_str(&request).unwrap_or(serde_json::Value::Null),
+        status: r.get(7)?,
+        created_at: r.get(8)?,
+    })
 }
 
 /// A policy version to store.
@@ -480,6 +646,286 @@ impl Catalogue {
             })
             .map_err(&err)?;
         rows.collect::<rusqlite::Result<Vec<_>>>().map_err(&err)
+    }
+
+    /// The demonstration `id`.
+    pub fn demonstration(&self, id: i64) -> Result<DemonstrationRow> {
+        self.demonstrations()?
+            .into_iter()
+            .find(|d| d.id == id)
+            .ok_or_else(|| StoreError::NotFound {
+                what: "demonstration",
+                name: id.to_string(),
+            })
+    }
+
+    /// Every revision of demonstration `demo`'s segmentation, oldest first.
+    pub fn segmentation_revisions(&self, demo: i64) -> Result<Vec<SegmentationRevision>> {
+        let err = sql_error(&self.path);
+        let conn = self.lock();
+        let mut q = conn
+            .prepare(&format!(
+                "SELECT {SEGMENTATION_COLUMNS} FROM segmentations WHERE demonstration_id = ?1
+                 ORDER BY revision"
+            ))
+            .map_err(&err)?;
+        let rows = q.query_map([demo], segmentation_row).map_err(&err)?;
+        rows.collect::<rusqlite::Result<Vec<_>>>().map_err(&err)
+    }
+
+    /// Adds the next revision of demonstration `demo`'s segmentation, made by `edit`, when
+    /// the latest is `expected_latest` (None: there is none yet); another writer having added
+    /// one in between is refused (`Exists`), so two edits never build on the same revision.
+    pub fn add_segmentation_revision(
+        &self,
+        demo: i64,
+        expected_latest: Option<i64>,
+        edit: &serde_json::Value,
+        segments: &serde_json::Value,
+        boundaries: &serde_json::Value,
+        author: &str,
+    ) -> Result<SegmentationRevision> {
+        let err = sql_error(&self.path);
+        let mut conn = self.lock();
+        let tx = conn
+            .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
+            .map_err(&err)?;
+        let latest: Option<i64> = tx
+            .query_row(
+                "SELECT MAX(revision) FROM segmentations WHERE demonstration_id = ?1",
+                [demo],
+                |r| r.get(0),
+            )
+            .map_err(&err)?;
+        if latest != expected_latest {
+            return Err(StoreError::Exists {
+                what: "segmentation revision",
+                name: format!("{}", latest.unwrap_or(0) + 1),
+            });
+        }
+        let id: i64 = tx
+            .query_row(
+                "INSERT INTO segmentations (demonstration_id, revision, edit, segments, boundaries, author)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6) RETURNING id",
+                params![
+                    demo,
+                    latest.unwrap_or(0) + 1,
+                    edit.to_string(),
+                    segments.to_string(),
+                    boundaries.to_string(),
+                    author
+                ],
+                |r| r.get(0),
+            )
+            .map_err(&err)?;
+        let row = tx
+            .query_row(
+                &format!("SELECT {SEGMENTATION_COLUMNS} FROM segmentations WHERE id = ?1"),
+                [id],
+                segmentation_row,
+            )
+            .map_err(&err)?;
+        tx.commit().map_err(&err)?;
+        Ok(row)
+    }
+
+    /// Marks revision `revision` of demonstration `demo`'s segmentation approved.
+    pub fn approve_segmentation(&self, demo: i64, revision: i64) -> Result<SegmentationRevision> {
+        let err = sql_error(&self.path);
+        let conn = self.lock();
+        let n = conn
+            .execute(
+                "UPDATE segmentations SET approved_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')
+                 WHERE demonstration_id = ?1 AND revision = ?2 AND approved_at IS NULL",
+                params![demo, revision],
+            )
+            .map_err(&err)?;
+        let row = conn
+            .query_row(
+                &format!(
+                    "SELECT {SEGMENTATION_COLUMNS} FROM segmentations
+                     WHERE demonstration_id = ?1 AND revision = ?2"
+                ),
+                params![demo, revision],
+                segmentation_row,
+            )
+            .optional()
+            .map_err(&err)?
+            .ok_or_else(|| StoreError::NotFound {
+                what: "segmentation revision",
+                name: revision.to_string(),
+            })?;
+        if n == 0 {
+            tracing::debug!(demo, revision, "already approved");
+        }
+        Ok(row)
+    }
+
+    /// Lists an execution of policy version `policy_id` as running (with its recording).
+    pub fn add_execution(
+        &self,
+        policy_id: i64,
+        task: &str,
+        variant: &str,
+        seed: u64,
+        setup: &serde_json::Value,
+        recording: Option<&str>,
+    ) -> Result<ExecutionRow> {
+        let err = sql_error(&self.path);
+        let id: i64 = {
+            let conn = self.lock();
+            conn.query_row(
+                "INSERT INTO executions (policy_id, task, variant, seed, setup, recording_id, status)
+                 VALUES (?1, ?2, ?3, ?4, ?5, (SELECT id FROM recordings WHERE name = ?6), 'running')
+                 RETURNING id",
+                params![policy_id, task, variant, seed as i64, setup.to_string(), recording],
+                |r| r.get(0),
+            )
+            .map_err(&err)?
+        };
+        self.execution(id)
+    }
+
+    /// Ends execution `id` with `status` (and why it failed, and what it did).
+    pub fn finish_execution(
+        &self,
+        id: i64,
+        status: &str,
+        failure: Option<&str>,
+        outcome: &serde_json::Value,
+    ) -> Result<ExecutionRow> {
+        self.lock()
+            .execute(
+                "UPDATE executions SET status = ?2, failure = ?3, outcome = ?4,
+                 finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE id = ?1",
+                params![id, status, failure, outcome.to_string()],
+            )
+            .map_err(sql_error(&self.path))?;
+        self.execution(id)
+    }
+
+    /// Execution `id`.
+    pub fn execution(&self, id: i64) -> Result<ExecutionRow> {
+        self.lock()
+            .query_row(
+                &format!(
+                    "SELECT {EXECUTION_COLUMNS} FROM executions e
+                     LEFT JOIN recordings r ON r.id = e.recording_id WHERE e.id = ?1"
+                ),
+                [id],
+                execution_row,
+            )
+            .optional()
+            .map_err(sql_error(&self.path))?
+            .ok_or_else(|| StoreError::NotFound {
+                what: "execution",
+                name: id.to_string(),
+            })
+    }
+
+    /// Links execution `id` to the recording `name`.
+    pub fn link_execution_recording(&self, id: i64, name: &str) -> Result<()> {
+        self.lock()
+            .execute(
+                "UPDATE executions SET recording_id = (SELECT id FROM recordings WHERE name = ?2)
+                 WHERE id = ?1",
+                params![id, name],
+            )
+            .map_err(sql_error(&self.path))?;
+        Ok(())
+    }
+
+    /// Deletes execution `id`, which nothing refers to yet (a start that was refused).
+    pub fn delete_execution(&self, id: i64) -> Result<()> {
+        self.lock()
+            .execute(
+                "DELETE FROM executions WHERE id = ?1 AND NOT EXISTS
+                 (SELECT 1 FROM correction_requests WHERE execution_id = ?1)",
+                [id],
+            )
+            .map_err(sql_error(&self.path))?;
+        Ok(())
+    }
+
+    /// Every execution, oldest first.
+    pub fn executions(&self) -> Result<Vec<ExecutionRow>> {
+        let err = sql_error(&self.path);
+        let conn = self.lock();
+        let mut q = conn
+            .prepare(&format!(
+                "SELECT {EXECUTION_COLUMNS} FROM executions e
+                 LEFT JOIN recordings r ON r.id = e.recording_id ORDER BY e.id"
+            ))
+            .map_err(&err)?;
+        let rows = q.query_map([], execution_row).map_err(&err)?;
+        rows.collect::<rusqlite::Result<Vec<_>>>().map_err(&err)
+    }
+
+    /// Lists a correction request of execution `execution_id`.
+    pub fn add_correction_request(
+        &self,
+        execution_id: i64,
+        node: &str,
+        expected: &str,
+        observed: &str,
+        message: &str,
+        request: &serde_json::Value,
+    ) -> Result<CorrectionRow> {
+        let err = sql_error(&self.path);
+        let conn = self.lock();
+        conn.query_row(
+            &format!(
+                "INSERT INTO correction_requests (execution_id, node, expected, observed, message, request)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6) RETURNING {CORRECTION_COLUMNS}"
+            ),
+            params![execution_id, node, expected, observed, message, request.to_string()],
+            correction_row,
+        )
+        .map_err(&err)
+    }
+
+    /// Every correction request, oldest first.
+    pub fn correction_requests(&self) -> Result<Vec<CorrectionRow>> {
+        let err = sql_error(&self.path);
+        let conn = self.lock();
+        let mut q = conn
+            .prepare(&format!(
+                "SELECT {CORRECTION_COLUMNS} FROM correction_requests ORDER BY id"
+            ))
+            .map_err(&err)?;
+        let rows = q.query_map([], correction_row).map_err(&err)?;
+        rows.collect::<rusqlite::Result<Vec<_>>>().map_err(&err)
+    }
+
+    /// Marks executions still running (the studio stopped under them) interrupted.
+    pub(super) fn interrupt_running_executions(&self) -> Result<Vec<i64>> {
+        let err = sql_error(&self.path);
+        let conn = self.lock();
+        let mut q = conn
+            .prepare(
+                "UPDATE executions SET status = 'interrupted',
+                 failure = 'the studio stopped while it ran'
+                 WHERE status = 'running' RETURNING id",
+            )
+            .map_err(&err)?;
+        let ids = q.query_map([], |r| r.get(0)).map_err(&err)?;
+        ids.collect::<rusqlite::Result<Vec<_>>>().map_err(&err)
+    }
+
+    /// The policy version `id`.
+    pub fn policy_version(&self, id: i64) -> Result<PolicyVersion> {
+        self.lock()
+            .query_row(
+                &format!("SELECT {POLICY_COLUMNS} FROM policies WHERE id = ?1"),
+                [id],
+                policy_row,
+            )
+            .optional()
+            .map_err(sql_error(&self.path))?
+            .ok_or_else(|| StoreError::NotFound {
+                what: "policy version",
+                name: id.to_string(),
+            })
     }
 
     /// Policy versions, oldest first; of one name when `name` is given.

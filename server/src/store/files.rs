@@ -60,7 +60,7 @@ pub(super) fn lock_exclusive(path: &Path) -> Result<File> {
 }
 
 /// Names of stored things become file names: 1–100 letters, digits, '-' or '_'.
-pub(super) fn check_name(what: &str, name: &str) -> Result<()> {
+pub fn check_name(what: &str, name: &str) -> Result<()> {
     let ok = !name.is_empty()
         && name.len() <= 100
         && name

@@ -24,10 +24,10 @@ mod catalogue;
 mod files;
 
 pub use catalogue::{
-    Catalogue, DemonstrationRow, NewDemonstration, NewPolicyVersion, PolicyVersion, Recording,
-    RecordingKind, RecordingStatus,
+    Catalogue, CorrectionRow, DemonstrationRow, ExecutionRow, NewDemonstration, NewPolicyVersion,
+    PolicyVersion, Recording, RecordingKind, RecordingStatus, SegmentationRevision,
 };
-pub use files::write_atomically;
+pub use files::{check_name, write_atomically};
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -79,6 +79,8 @@ pub struct Recovered {
     pub interrupted: Vec<String>,
     /// Recording files that had no catalogue row: now listed, `interrupted`.
     pub adopted: Vec<String>,
+    /// Executions that were running: now `interrupted`.
+    pub executions: Vec<i64>,
 }
 
 /// An open data folder: its layout, its lock and its catalogue.
@@ -205,10 +207,15 @@ impl DataDir {
             )?;
             recovered.adopted.push(name);
         }
-        if !recovered.interrupted.is_empty() || !recovered.adopted.is_empty() {
+        recovered.executions = self.catalogue.interrupt_running_executions()?;
+        if !recovered.interrupted.is_empty()
+            || !recovered.adopted.is_empty()
+            || !recovered.executions.is_empty()
+        {
             tracing::warn!(
                 interrupted = ?recovered.interrupted,
                 adopted = ?recovered.adopted,
+                executions = ?recovered.executions,
                 "the last stop was not clean: recordings marked interrupted"
             );
         }

@@ -6,9 +6,15 @@
 //! live loop. A demonstration re-stages it first: the scripted person starts where the task
 //! starts. Every recording a job makes is listed in the catalogue with the job's outcome.
 
+mod augment;
 mod demonstrate;
+mod execute;
+mod segmentation;
 
+pub use augment::AugmentRequest;
 pub use demonstrate::DemonstrationRequest;
+pub use execute::ExecutionRequest;
+pub use segmentation::{PLOT_POINTS, PlotData, SegmentationView};
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -25,6 +31,12 @@ pub enum StudioError {
     /// The request names something invalid (a task, a variant, a style).
     #[error("{0}")]
     Invalid(String),
+    /// The request conflicts with what is stored (nothing to undo, not approved).
+    #[error("{0}")]
+    Conflict(String),
+    /// A segment edit that would overlap, invert or leave the demonstration.
+    #[error("{0}")]
+    Edit(#[from] lfd::segmentation::EditError),
     /// Nothing to work on: no task is loaded.
     #[error("no task is loaded: load one first (POST /api/v1/cell/load)")]
     NoTask,
@@ -51,6 +63,8 @@ pub struct Loaded {
     pub sensor: Sensor,
     /// The teaching hand's spring, N/m (the scripted person pulls the arm through it).
     pub hand_stiffness_n_per_m: f64,
+    /// The cell's parameter profile (what the executor and augmentation are configured by).
+    pub profile: lfd::Profile,
 }
 
 /// The loaded task as the API shows it.
@@ -147,14 +161,16 @@ impl Studio {
             .clone()
             .unwrap_or_else(|| task.file.demo.variant.clone());
         task.variant(&variant)?;
-        let mut loaded = Loaded {
+        let (hand_stiffness_n_per_m, profile) =
+            stage(&self.session, &task, &variant, req.seed, req.sensor)?;
+        let loaded = Loaded {
             task,
             variant,
             seed: req.seed,
             sensor: req.sensor,
-            hand_stiffness_n_per_m: 0.0,
+            hand_stiffness_n_per_m,
+            profile,
         };
-        loaded.hand_stiffness_n_per_m = self.stage(&loaded)?;
         let info = loaded.info();
         *self.lock_loaded() = Some(loaded);
         tracing::info!(task = %info.task, variant = %info.variant, "loaded");
@@ -163,19 +179,24 @@ impl Studio {
 
     /// Stages the loaded task's episode again (the part back in the hand at the start).
     pub fn reset(&self) -> Result<LoadedInfo, StudioError> {
-        let loaded = self.loaded().ok_or(StudioError::NoTask)?;
-        self.stage(&loaded)?;
-        Ok(loaded.info())
+        let l = self.loaded().ok_or(StudioError::NoTask)?;
+        stage(&self.session, &l.task, &l.variant, l.seed, l.sensor)?;
+        Ok(l.info())
     }
 
-    /// Stages `l`'s episode under the live loop; returns the teaching hand's stiffness.
-    fn stage(&self, l: &Loaded) -> Result<f64, StudioError> {
-        let v = l.task.variant(&l.variant)?;
-        let cell = task_cell_at(&l.task, v, None, l.sensor.model(l.seed))
-            .map_err(|e| StudioError::Internal(format!("staging {}: {e:#}", l.variant)))?;
-        let hand = cell.config().hand.stiffness_n_per_m;
-        self.session.replace_cell(cell)?;
-        Ok(hand)
+    /// Augments from demonstration `demo_id`'s approved segmentation, as a job (see
+    /// [`augment`]); its result is the new policy version.
+    pub fn augment(
+        &self,
+        demo_id: i64,
+        req: &AugmentRequest,
+    ) -> Result<crate::session::JobInfo, StudioError> {
+        augment::start(self, demo_id, req)
+    }
+
+    /// Runs a policy version on the live cell as a job (see [`execute`]).
+    pub fn execute(&self, req: &ExecutionRequest) -> Result<crate::session::JobInfo, StudioError> {
+        execute::start(self, req)
     }
 
     /// Runs the loaded task's scripted demonstration as a job, recorded (see
@@ -186,4 +207,22 @@ impl Studio {
     ) -> Result<crate::session::JobInfo, StudioError> {
         demonstrate::start(self, req)
     }
+}
+
+/// Stages `task`'s `variant` episode under the live loop; returns the teaching hand's
+/// stiffness and the cell's profile.
+fn stage(
+    session: &Session<Live>,
+    task: &Task,
+    variant: &str,
+    seed: u64,
+    sensor: Sensor,
+) -> Result<(f64, lfd::Profile), StudioError> {
+    let v = task.variant(variant)?;
+    let cell = task_cell_at(task, v, None, sensor.model(seed))
+        .map_err(|e| StudioError::Internal(format!("staging {variant}: {e:#}")))?;
+    let hand = cell.config().hand.stiffness_n_per_m;
+    let profile = *cell.profile();
+    session.replace_cell(cell)?;
+    Ok((hand, profile))
 }
