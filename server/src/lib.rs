@@ -14,6 +14,7 @@ pub mod plot;
 pub mod recording;
 pub mod session;
 pub mod store;
+pub mod stream;
 pub mod studio;
 pub mod tasks;
 pub mod teach;

@@ -3,104 +3,11 @@
 //! is a file (naming each), and on SIGTERM stops cleanly — the robot held, a running recording
 //! closed with its footer.
 
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::TcpStream;
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-fn studio() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_studio"));
-    c.current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-        .env("RUST_BACKTRACE", "0");
-    c
-}
+mod common;
 
-/// One HTTP/1.1 request over a fresh connection; (status, body).
-fn http(addr: &str, method: &str, path: &str, token: &str, body: Option<&str>) -> (u16, String) {
-    let mut s = TcpStream::connect(addr).expect("connects");
-    s.set_read_timeout(Some(Duration::from_secs(10)))
-        .expect("timeout");
-    let body = body.unwrap_or("");
-    write!(
-        s,
-        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nAuthorization: Bearer {token}\r\n\
-         Content-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
-        body.len()
-    )
-    .expect("writes");
-    let mut out = String::new();
-    s.read_to_string(&mut out).expect("reads");
-    let status = out
-        .split_whitespace()
-        .nth(1)
-        .and_then(|c| c.parse().ok())
-        .unwrap_or(0);
-    let body = out
-        .split_once("\r\n\r\n")
-        .map(|(_, b)| b.to_string())
-        .unwrap_or_default();
-    (status, body)
-}
-
-/// Starts a recording named `name` over HTTP.
-fn start_recording(addr: &str, token: &str, name: &str) {
-    let body = format!(r#"{{"name":"{name}"}}"#);
-    let (code, answer) = http(addr, "POST", "/api/v1/recordings", token, Some(&body));
-    assert_eq!(code, 200, "{answer}");
-}
-
-/// Starts `studio serve` on the data folder `data` and reads the address and token from the
-/// line it prints; returns the lines before it too (what the start found).
-fn serve(data: &std::path::Path, log: &std::path::Path) -> (Child, String, String, Vec<String>) {
-    let mut child = studio()
-        .args(["serve", "--addr", "127.0.0.1:0", "--data-dir"])
-        .arg(data)
-        .stdout(Stdio::piped())
-        .stderr(std::fs::File::create(log).expect("log file"))
-        .spawn()
-        .expect("studio serve starts");
-    let mut lines = BufReader::new(child.stdout.take().expect("stdout"));
-    let mut before = Vec::new();
-    let mut line = String::new();
-    loop {
-        line.clear();
-        let n = lines.read_line(&mut line).expect("reads stdout");
-        assert!(
-            n > 0,
-            "studio serve exited before printing its URL: {before:?}"
-        );
-        if line.contains("http://") {
-            break;
-        }
-        before.push(line.trim_end().to_string());
-    }
-    let url = line
-        .split_whitespace()
-        .find(|w| w.starts_with("http://"))
-        .unwrap_or_else(|| panic!("no URL in {line:?}"))
-        .to_string();
-    let rest = url.trim_start_matches("http://");
-    let (addr, query) = rest
-        .split_once("/?token=")
-        .expect("the URL carries the token");
-    // Keep reading stdout so that the server never blocks on a full pipe.
-    std::thread::spawn(move || for _ in lines.lines() {});
-    (child, addr.to_string(), query.to_string(), before)
-}
-
-fn wait_exit(child: &mut Child, within: Duration) -> std::process::ExitStatus {
-    let t0 = Instant::now();
-    loop {
-        if let Some(s) = child.try_wait().expect("waits") {
-            return s;
-        }
-        if t0.elapsed() > within {
-            let _ = child.kill();
-            panic!("studio serve did not stop within {within:?}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
+use common::*;
 
 #[test]
 fn serve_refuses_a_taken_address_and_stops_cleanly_on_sigterm() {

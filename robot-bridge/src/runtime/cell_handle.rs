@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 
 use super::commands::{CommandProducer, command_queue};
-use super::control_loop::{LoopConfig, LoopIo, LoopStats, SetpointSource, run};
+use super::control_loop::{LoopConfig, LoopIo, LoopStats, Pacing, SetpointSource, run};
 use super::realtime::prepare_thread;
 use super::switch::{SourceControl, source_switch};
 use super::telemetry::TelemetryRing;
@@ -47,7 +47,9 @@ impl CellHandle {
         let thread = std::thread::Builder::new()
             .name("control-1khz".into())
             .spawn(move || {
-                if cfg.pacing.is_paced() {
+                // Real time only: a fast-forward loop (a demo watched at ×N, tests) must not
+                // take a core at real-time priority from everything else.
+                if cfg.pacing == Pacing::RealTime {
                     let grant = prepare_thread(&cfg.realtime);
                     tracing::info!(?grant, "control loop: real-time measures");
                 }

@@ -235,7 +235,12 @@ pub fn run<R: Robot + ?Sized, S: SetpointSource + ?Sized>(
             break;
         }
         if paced {
-            wait_until(deadline, Duration::from_micros(cfg.realtime.spin_us));
+            // The spin never takes more than a tenth of a fast-forward period.
+            let spin = match cfg.pacing {
+                Pacing::RealTime => Duration::from_micros(cfg.realtime.spin_us),
+                _ => Duration::from_micros(cfg.realtime.spin_us).min(period / 10),
+            };
+            wait_until(deadline, spin);
             deadline += period;
             let now = Instant::now();
             if now > deadline + 10 * period {

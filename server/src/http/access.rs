@@ -210,14 +210,20 @@ pub(super) async fn guard(State(s): State<AppState>, req: Request, next: Next) -
                 ),
             );
         }
-        if let Some(origin) = header_str(headers, header::ORIGIN) {
-            let own = host.is_some_and(|h| origin.eq_ignore_ascii_case(&format!("http://{h}")));
-            if !own {
-                return refuse(
-                    StatusCode::FORBIDDEN,
-                    format!("Origin '{origin}' is not this server: refused"),
-                );
-            }
+    }
+    // A WebSocket is opened by a GET that any page's script can make (with the cookie): its
+    // Origin is checked as a state-changing request's is.
+    let upgrade =
+        header_str(headers, header::UPGRADE).is_some_and(|u| u.eq_ignore_ascii_case("websocket"));
+    if (!safe || upgrade)
+        && let Some(origin) = header_str(headers, header::ORIGIN)
+    {
+        let own = host.is_some_and(|h| origin.eq_ignore_ascii_case(&format!("http://{h}")));
+        if !own {
+            return refuse(
+                StatusCode::FORBIDDEN,
+                format!("Origin '{origin}' is not this server: refused"),
+            );
         }
     }
     next.run(req).await

@@ -13,6 +13,7 @@ mod recordings;
 mod router;
 mod state;
 mod status;
+mod stream;
 mod studio;
 
 pub use access::{Access, BODY_LIMIT_BYTES, TOKEN_COOKIE};

@@ -6,7 +6,7 @@ use axum::Json;
 use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
 use utoipa::{Modify, OpenApi};
 
-use super::{cell, error, events, recordings, status, studio};
+use super::{cell, error, events, recordings, status, stream, studio};
 
 /// The API's document.
 #[derive(Debug, OpenApi)]
@@ -45,6 +45,7 @@ use super::{cell, error, events, recordings, status, studio};
         studio::executions,
         studio::execution,
         studio::corrections,
+        stream::stream,
         studio::jobs,
         studio::job,
         studio::cancel_job,

@@ -12,7 +12,7 @@ use robot_bridge::{CellConfig, Pacing};
 
 use super::access::{self, Access, BODY_LIMIT_BYTES};
 use super::state::AppState;
-use super::{cell, events, openapi, recordings, status, studio};
+use super::{cell, events, openapi, recordings, status, stream, studio};
 use crate::session::{Live, Session};
 use crate::store::DataDir;
 use crate::studio::Studio;
@@ -49,6 +49,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("POST", "/api/v1/executions"),
     ("GET", "/api/v1/executions/{id}"),
     ("GET", "/api/v1/corrections"),
+    ("GET", "/api/v1/stream"),
     ("GET", "/api/v1/jobs"),
     ("GET", "/api/v1/jobs/{id}"),
     ("POST", "/api/v1/jobs/{id}/cancel"),
@@ -104,6 +105,7 @@ pub fn router(state: AppState) -> Router {
         )
         .route("/api/v1/executions/{id}", get(studio::execution))
         .route("/api/v1/corrections", get(studio::corrections))
+        .route("/api/v1/stream", get(stream::stream))
         .route("/api/v1/jobs", get(studio::jobs))
         .route("/api/v1/jobs/{id}", get(studio::job))
         .route("/api/v1/jobs/{id}/cancel", post(studio::cancel_job))
@@ -163,6 +165,7 @@ pub async fn serve(
     let local = listener.local_addr()?;
     let access = Arc::new(Access::random(local));
     let state = AppState::new(studio, Arc::clone(&access));
+    state.start_stream();
     println!("data folder: {}", data.root().display());
     println!("EC Studio is running: open {}", access.url(local));
     axum::serve(listener, router(state))

@@ -18,16 +18,27 @@ pub struct AppState {
     pub data: Arc<DataDir>,
     /// The token and the host names this server answers to.
     pub access: Arc<Access>,
+    /// The stream's hub (`/api/v1/stream`).
+    pub hub: Arc<crate::stream::Hub>,
 }
 
 impl AppState {
-    /// The state of a server on `studio`, answering to `access`.
+    /// The state of a server on `studio`, answering to `access` (start the stream's feeders
+    /// with [`AppState::start_stream`] inside the runtime).
     pub fn new(studio: Arc<Studio>, access: Arc<Access>) -> Self {
         AppState {
             cell: Arc::clone(&studio.session),
             data: Arc::clone(&studio.data),
             studio,
             access,
+            hub: Arc::new(crate::stream::Hub::default()),
         }
+    }
+}
+
+impl AppState {
+    /// Starts the tasks that feed the stream (on the current tokio runtime).
+    pub fn start_stream(&self) {
+        crate::stream::spawn_feeders(Arc::clone(&self.hub), Arc::clone(&self.cell));
     }
 }

@@ -153,8 +153,42 @@ impl JobContext {
     }
 }
 
+/// Why a job failed, with what it did all the same (an execution that failed is still
+/// listed, with the correction it asked for).
+#[derive(Debug, Clone)]
+pub struct JobFailure {
+    pub message: String,
+    pub result: Option<serde_json::Value>,
+}
+
+impl JobFailure {
+    /// A failure that still gave `result`.
+    pub fn with_result(message: impl Into<String>, result: serde_json::Value) -> Self {
+        JobFailure {
+            message: message.into(),
+            result: Some(result),
+        }
+    }
+}
+
+impl From<String> for JobFailure {
+    fn from(message: String) -> Self {
+        JobFailure {
+            message,
+            result: None,
+        }
+    }
+}
+
+impl From<&str> for JobFailure {
+    fn from(message: &str) -> Self {
+        message.to_string().into()
+    }
+}
+
 /// What runs when a job's source has left the loop: its result (JSON) or why it failed.
-pub type OnEnd = Box<dyn FnOnce(JobEnd, &JobContext) -> Result<serde_json::Value, String> + Send>;
+pub type OnEnd =
+    Box<dyn FnOnce(JobEnd, &JobContext) -> Result<serde_json::Value, JobFailure> + Send>;
 
 /// A job to start.
 pub struct JobSpec {
@@ -277,7 +311,7 @@ impl Jobs {
         &mut self,
         id: u64,
         why: Retirement,
-        result: Result<serde_json::Value, String>,
+        result: Result<serde_json::Value, JobFailure>,
     ) {
         if let Some(e) = self.entries.iter_mut().find(|e| e.id == id) {
             match result {
@@ -289,13 +323,14 @@ impl Jobs {
                     };
                     e.result = Some(v);
                 }
-                Err(msg) => {
+                Err(f) => {
                     e.state = if why == Retirement::Stopped {
                         JobState::Cancelled
                     } else {
                         JobState::Failed
                     };
-                    e.error = Some(msg);
+                    e.error = Some(f.message);
+                    e.result = f.result;
                 }
             }
         }

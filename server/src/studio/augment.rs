@@ -68,46 +68,48 @@ pub(super) fn start(
         style: Some(row.style.clone()),
         sensor: None,
     };
-    let on_end = Box::new(move |end: JobEnd, _: &crate::session::JobContext| {
-        let src = end
-            .source
-            .downcast::<Source>()
-            .map_err(|_| "the job's source is not an augmentation")?;
-        if src.timed_out {
-            return Err(format!(
-                "augmentation did not end within {MAX_AUGMENT_SECS} s"
-            ));
-        }
-        if let Some(p) = src.inner.problem.as_ref() {
-            return Err(format!("augmentation stopped: {p}"));
-        }
-        if let Some(p) = src.inner.stepper.problem() {
-            return Err(format!("augmentation stopped: {p}"));
-        }
-        let mut policy = src
-            .inner
-            .stepper
-            .result()
-            .map_err(|e| format!("the augmented policy is not valid: {e}"))?;
-        policy.taught_from = Some(taught_from);
-        let version = data
-            .add_policy_version(NewPolicyVersion {
-                name: &name,
-                parent_id: None,
-                reason: &format!(
-                    "augmented from demonstration {demo_id} (segmentation revision {revision})"
-                ),
-                author: &author,
-                policy: &policy,
-            })
-            .map_err(|e| format!("storing the policy: {e}"))?;
-        let nodes: Vec<_> = policy
+    let on_end = Box::new(
+        move |end: JobEnd,
+              _: &crate::session::JobContext|
+              -> Result<serde_json::Value, crate::session::JobFailure> {
+            let src = end
+                .source
+                .downcast::<Source>()
+                .map_err(|_| "the job's source is not an augmentation")?;
+            if src.timed_out {
+                return Err(format!("augmentation did not end within {MAX_AUGMENT_SECS} s").into());
+            }
+            if let Some(p) = src.inner.problem.as_ref() {
+                return Err(format!("augmentation stopped: {p}").into());
+            }
+            if let Some(p) = src.inner.stepper.problem() {
+                return Err(format!("augmentation stopped: {p}").into());
+            }
+            let mut policy = src
+                .inner
+                .stepper
+                .result()
+                .map_err(|e| format!("the augmented policy is not valid: {e}"))?;
+            policy.taught_from = Some(taught_from);
+            let version = data
+                .add_policy_version(NewPolicyVersion {
+                    name: &name,
+                    parent_id: None,
+                    reason: &format!(
+                        "augmented from demonstration {demo_id} (segmentation revision {revision})"
+                    ),
+                    author: &author,
+                    policy: &policy,
+                })
+                .map_err(|e| format!("storing the policy: {e}"))?;
+            let nodes: Vec<_> = policy
             .nodes
             .iter()
             .map(|n| serde_json::json!({ "id": n.id, "kind": n.kind, "expects": n.expected_event }))
             .collect();
-        Ok(serde_json::json!({ "policy": version, "nodes": nodes }))
-    });
+            Ok(serde_json::json!({ "policy": version, "nodes": nodes }))
+        },
+    );
     Ok(studio.session.start_job(JobSpec {
         kind: "augmentation",
         source: Box::new(source),

@@ -125,7 +125,10 @@ pub(super) fn start(studio: &Studio, req: &DemonstrationRequest) -> Result<JobIn
         let value = serde_json::json!({ "demonstration": demo, "recording": row });
         match problem {
             // Kept and listed (nothing is lost), but the job says it went wrong.
-            Some(p) => Err(format!("{p} (recorded as '{name}')")),
+            Some(p) => Err(crate::session::JobFailure::with_result(
+                format!("{p} (recorded as '{name}')"),
+                value,
+            )),
             None => Ok(value),
         }
     });

@@ -224,7 +224,10 @@ pub(super) fn start(studio: &Studio, req: &ExecutionRequest) -> Result<JobInfo, 
         };
         let value = serde_json::json!({ "execution": row, "correction_request": request });
         match failure {
-            Some(f) if !cancelled => Err(format!("{f} (execution {exec_id})")),
+            Some(f) if !cancelled => Err(crate::session::JobFailure::with_result(
+                format!("{f} (execution {exec_id})"),
+                value,
+            )),
             _ => Ok(value),
         }
     });

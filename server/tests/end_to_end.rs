@@ -1,0 +1,308 @@
+//! The studio end to end, as a browser or a script drives it: real HTTP and a WebSocket on
+//! loopback against the `studio` binary (its cell 8× faster than real time). The puzzle is
+//! loaded at start → the scripted demonstration recorded → its segmentation reviewed (two
+//! segments merged, the merge undone, approved) → the robot augments the policy (progress on
+//! the stream) → the policy runs on the green puzzle and succeeds → a run with the board moved
+//! 6 cm fails and its correction request arrives on the stream with what was expected and what
+//! was observed → the server restarts and the catalogue lists all of it.
+
+mod common;
+
+use std::net::TcpStream;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use common::*;
+
+type Inbox = Arc<Mutex<Vec<serde_json::Value>>>;
+
+/// Opens the stream with `origin`; the WebSocket, or the HTTP status it was refused with.
+fn open_stream(
+    addr: &str,
+    token: &str,
+    origin: &str,
+) -> Result<tungstenite::WebSocket<TcpStream>, u16> {
+    let mut req = tungstenite::client::IntoClientRequest::into_client_request(format!(
+        "ws://{addr}/api/v1/stream"
+    ))
+    .expect("a request");
+    let h = req.headers_mut();
+    h.insert(
+        "Authorization",
+        format!("Bearer {token}").parse().expect("header"),
+    );
+    h.insert("Origin", origin.parse().expect("header"));
+    let tcp = TcpStream::connect(addr).expect("connects");
+    match tungstenite::client::client(req, tcp) {
+        Ok((ws, _)) => Ok(ws),
+        Err(tungstenite::handshake::HandshakeError::Failure(tungstenite::Error::Http(r))) => {
+            Err(r.status().as_u16())
+        }
+        Err(e) => panic!("the stream did not open: {e}"),
+    }
+}
+
+/// Reads the stream into `inbox` until it closes.
+fn collect(mut ws: tungstenite::WebSocket<TcpStream>, inbox: Inbox) {
+    std::thread::spawn(move || {
+        while let Ok(m) = ws.read() {
+            if let tungstenite::Message::Text(t) = m
+                && let Ok(v) = serde_json::from_str::<serde_json::Value>(&t)
+            {
+                inbox.lock().unwrap_or_else(|p| p.into_inner()).push(v);
+            }
+        }
+    });
+}
+
+fn wait_job(addr: &str, token: &str, id: u64) -> serde_json::Value {
+    let t0 = Instant::now();
+    loop {
+        let (code, job) = json(addr, "GET", &format!("/api/v1/jobs/{id}"), token, None);
+        assert_eq!(code, 200, "{job}");
+        if ["succeeded", "failed", "cancelled"].contains(&job["state"].as_str().unwrap_or("")) {
+            return job;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(180),
+            "job {id} never ended: {job}"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+fn start_job(addr: &str, token: &str, path: &str, body: &str) -> u64 {
+    let (code, job) = json(addr, "POST", path, token, Some(body));
+    assert_eq!(code, 202, "{path} {body}: {job}");
+    job["id"].as_u64().expect("a job id")
+}
+
+fn count(list: &serde_json::Value) -> usize {
+    list.as_array().map_or(0, Vec::len)
+}
+
+#[test]
+fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (mut child, addr, token, _) =
+        serve_with(dir.path(), &dir.path().join("serve.log"), &["--speed", "8"]);
+    let own = format!("http://{addr}");
+
+    // The stream: another page's script is refused, this server's page is let in.
+    assert_eq!(
+        open_stream(&addr, &token, "http://evil.example").err(),
+        Some(403)
+    );
+    let inbox: Inbox = Arc::default();
+    collect(
+        open_stream(&addr, &token, &own).expect("the stream opens"),
+        Arc::clone(&inbox),
+    );
+    let t_stream = Instant::now();
+
+    // Demonstrate.
+    let (_, status) = json(&addr, "GET", "/api/v1/status", &token, None);
+    assert_eq!(status["task"]["task"], "insertion_puzzle", "{status}");
+    let id = start_job(
+        &addr,
+        &token,
+        "/api/v1/demonstrations",
+        r#"{"name":"d1","seed":3}"#,
+    );
+    let job = wait_job(&addr, &token, id);
+    assert_eq!(job["state"], "succeeded", "{job}");
+    let demo = job["result"]["demonstration"]["id"]
+        .as_i64()
+        .expect("its id");
+
+    // Review the segmentation: merge two segments, undo, approve.
+    let seg_path = format!("/api/v1/demonstrations/{demo}/segmentation");
+    let (code, seg) = json(&addr, "GET", &seg_path, &token, None);
+    assert_eq!(code, 200, "{seg}");
+    assert_eq!(count(&seg["revision"]["segments"]), 7);
+    assert!(count(&seg["plot"]["time_secs"]) <= 2000);
+    let (code, merged) = json(
+        &addr,
+        "POST",
+        &format!("{seg_path}/edits"),
+        &token,
+        Some(r#"{"edit":"merge","first":1}"#),
+    );
+    assert_eq!(code, 200, "{merged}");
+    assert_eq!(count(&merged["revision"]["segments"]), 6);
+    // An edit that would invert a segment is refused, and adds no revision.
+    let (code, e) = json(
+        &addr,
+        "POST",
+        &format!("{seg_path}/edits"),
+        &token,
+        Some(r#"{"edit":"move_boundary","after":0,"to_secs":1000.0}"#),
+    );
+    assert_eq!(code, 422, "{e}");
+    let (code, undone) = json(&addr, "POST", &format!("{seg_path}/undo"), &token, None);
+    assert_eq!(code, 200, "{undone}");
+    assert_eq!(undone["latest"], 3);
+    assert_eq!(undone["revision"]["segments"], seg["revision"]["segments"]);
+    // Augmentation wants an approved segmentation.
+    let (code, e) = json(
+        &addr,
+        "POST",
+        &format!("/api/v1/demonstrations/{demo}/augment"),
+        &token,
+        Some("{}"),
+    );
+    assert_eq!(code, 409, "{e}");
+    let (code, approved) = json(&addr, "POST", &format!("{seg_path}/approve"), &token, None);
+    assert_eq!(
+        (code, &approved["approved"]),
+        (200, &serde_json::json!(true))
+    );
+
+    // Augment, with progress on the stream.
+    let id = start_job(
+        &addr,
+        &token,
+        &format!("/api/v1/demonstrations/{demo}/augment"),
+        "{}",
+    );
+    let job = wait_job(&addr, &token, id);
+    assert_eq!(job["state"], "succeeded", "{job}");
+    let policy = job["result"]["policy"]["id"]
+        .as_i64()
+        .expect("a policy version");
+    std::thread::sleep(Duration::from_millis(300));
+    {
+        let inbox = inbox.lock().expect("inbox");
+        let progress: std::collections::BTreeSet<u64> = inbox
+            .iter()
+            .filter(|m| m["type"] == "job" && m["job"]["id"] == id)
+            .filter_map(|m| m["job"]["done"].as_u64())
+            .collect();
+        assert!(
+            progress.len() >= 3,
+            "augmentation progress on the stream: {progress:?}"
+        );
+        assert!(
+            inbox
+                .iter()
+                .any(|m| m["type"] == "policy" && m["policy"]["id"] == policy),
+            "the new policy version on the stream"
+        );
+    }
+
+    // Run it on green: it succeeds and is stored.
+    let id = start_job(
+        &addr,
+        &token,
+        "/api/v1/executions",
+        &format!(r#"{{"policy_id":{policy},"variant":"green","seed":1000}}"#),
+    );
+    let job = wait_job(&addr, &token, id);
+    assert_eq!(job["state"], "succeeded", "{job}");
+    let exec = &job["result"]["execution"];
+    assert_eq!(exec["status"], "succeeded", "{exec}");
+    assert_eq!(exec["outcome"]["success"], true);
+
+    // The board moved 6 cm: the run fails, and asks for a correction on the stream.
+    let id = start_job(
+        &addr,
+        &token,
+        "/api/v1/executions",
+        &format!(
+            r#"{{"policy_id":{policy},"variant":"green","seed":1000,"fixture_shift":[0.0,0.06,0.0]}}"#
+        ),
+    );
+    let job = wait_job(&addr, &token, id);
+    assert_eq!(job["state"], "failed", "{job}");
+    std::thread::sleep(Duration::from_millis(300));
+    {
+        let inbox = inbox.lock().expect("inbox");
+        let request = inbox
+            .iter()
+            .find(|m| m["type"] == "correction_request")
+            .unwrap_or_else(|| panic!("no correction request on the stream"));
+        let r = &request["request"];
+        assert!(
+            r["expected"].is_string() && r["observed"].is_string() && r["node"].is_string(),
+            "{request}"
+        );
+        assert!(
+            r["message"].as_str().unwrap_or("").contains("expected"),
+            "{request}"
+        );
+        // Events are numbered without gaps; telemetry came at no more than 60 Hz.
+        let seqs: Vec<u64> = inbox.iter().filter_map(|m| m["seq"].as_u64()).collect();
+        assert!(seqs.windows(2).all(|w| w[1] == w[0] + 1), "{seqs:?}");
+        let telemetry = inbox.iter().filter(|m| m["type"] == "telemetry").count();
+        let secs = t_stream.elapsed().as_secs_f64();
+        assert!(telemetry > 0, "telemetry flows");
+        assert!(
+            telemetry as f64 <= 60.0 * secs + 60.0,
+            "{telemetry} telemetry messages in {secs:.1} s"
+        );
+        assert!(inbox.iter().all(|m| m["v"] == 1), "versioned");
+    }
+
+    // Restart: everything above is in the catalogue.
+    terminate(&mut child);
+    let (mut child, addr, token, _) = serve_with(
+        dir.path(),
+        &dir.path().join("serve2.log"),
+        &["--speed", "8"],
+    );
+    let (_, recs) = json(&addr, "GET", "/api/v1/recordings", &token, None);
+    let names: Vec<(&str, &str)> = recs
+        .as_array()
+        .expect("a list")
+        .iter()
+        .map(|r| {
+            (
+                r["name"].as_str().unwrap_or(""),
+                r["status"].as_str().unwrap_or(""),
+            )
+        })
+        .collect();
+    assert_eq!(
+        names,
+        vec![
+            ("d1", "complete"),
+            ("execution-1", "complete"),
+            ("execution-2", "complete")
+        ]
+    );
+    let (_, demos) = json(&addr, "GET", "/api/v1/demonstrations", &token, None);
+    assert_eq!(count(&demos), 1);
+    let (_, seg) = json(&addr, "GET", &seg_path, &token, None);
+    assert_eq!(
+        (seg["latest"].as_i64(), seg["approved"].as_bool()),
+        (Some(3), Some(true))
+    );
+    let (_, policies) = json(&addr, "GET", "/api/v1/policies", &token, None);
+    assert_eq!(count(&policies), 1);
+    let (code, graph) = json(
+        &addr,
+        "GET",
+        &format!("/api/v1/policies/{policy}"),
+        &token,
+        None,
+    );
+    assert_eq!(code, 200);
+    assert_eq!(
+        count(&graph["nodes"]),
+        7,
+        "the augmented policy's seven primitives"
+    );
+    let (_, execs) = json(&addr, "GET", "/api/v1/executions", &token, None);
+    let states: Vec<&str> = execs
+        .as_array()
+        .expect("a list")
+        .iter()
+        .map(|e| e["status"].as_str().unwrap_or(""))
+        .collect();
+    assert_eq!(states, vec!["succeeded", "failed"]);
+    let (_, corrections) = json(&addr, "GET", "/api/v1/corrections", &token, None);
+    assert_eq!(count(&corrections), 1);
+    assert_eq!(corrections[0]["execution_id"], 2);
+    assert_eq!(corrections[0]["status"], "open");
+    terminate(&mut child);
+}
