@@ -291,3 +291,102 @@ async fn every_route_wants_the_token_and_a_cross_site_form_cannot_recover() {
     wait_mode(&app, "hold").await;
     cell.shutdown();
 }
+
+/// A POST with the server's token, as this server's page sends it, and `X-Control-Token`
+/// when given; (status, JSON body).
+async fn post(
+    app: &axum::Router,
+    path: &str,
+    body: &str,
+    control: Option<&str>,
+) -> (StatusCode, serde_json::Value) {
+    let mut r = request("POST", path)
+        .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
+        .header(header::CONTENT_TYPE, "application/json")
+        .header(header::ORIGIN, format!("http://{HOST}"));
+    if let Some(c) = control {
+        r = r.header(studio_server::http::CONTROL_HEADER, c);
+    }
+    let (code, _, text) = send(app, r.body(Body::from(body.to_string())).expect("request")).await;
+    (
+        code,
+        serde_json::from_str(&text).unwrap_or(serde_json::Value::String(text)),
+    )
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn one_client_controls_the_robot_others_watch_and_anyone_can_stop_it() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (state, cell) = studio_tests::app_state(dir.path(), "cell.xml", TOKEN, HOST);
+    let app = router(state);
+    let gripper = r#"{"type":"gripper","g":0.5}"#;
+
+    // Nobody holds control: a lone technician commands without taking it.
+    let (code, e) = post(&app, "/api/v1/cell/command", gripper, None).await;
+    assert_eq!(code, StatusCode::OK, "{e}");
+
+    // The bench takes control; a second controller is refused, naming who has it.
+    let (code, granted) = post(&app, "/api/v1/control", r#"{"client":"bench"}"#, None).await;
+    assert_eq!(code, StatusCode::OK, "{granted}");
+    let mine = granted["control_token"]
+        .as_str()
+        .expect("a control token")
+        .to_string();
+    let (code, e) = post(&app, "/api/v1/control", r#"{"client":"laptop"}"#, None).await;
+    assert_eq!(code, StatusCode::CONFLICT, "{e}");
+    assert!(e["error"].as_str().unwrap_or("").contains("'bench'"), "{e}");
+    let (code, e) = post(&app, "/api/v1/control", r#"{"client":""}"#, None).await;
+    assert_eq!(code, StatusCode::BAD_REQUEST, "{e}");
+
+    // A viewer: 403 on a command, a recording, a load, a job; its e-stop stops the robot.
+    for (path, body) in [
+        ("/api/v1/cell/command", gripper),
+        ("/api/v1/recordings", r#"{"name":"v1"}"#),
+        ("/api/v1/cell/load", r#"{"task":"drawer"}"#),
+        ("/api/v1/demonstrations", r#"{"name":"v2"}"#),
+        ("/api/v1/cell/recover", ""),
+    ] {
+        let (code, e) = post(&app, path, body, Some("not-the-token")).await;
+        assert_eq!(code, StatusCode::FORBIDDEN, "{path}: {e}");
+        assert!(
+            e["error"]
+                .as_str()
+                .unwrap_or("")
+                .contains("'bench' has control"),
+            "{e}"
+        );
+    }
+    let (code, _, list) = send(
+        &app,
+        request("GET", "/api/v1/recordings")
+            .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
+            .body(Body::empty())
+            .expect("request"),
+    )
+    .await;
+    assert_eq!(
+        (code, list.as_str()),
+        (StatusCode::OK, "[]"),
+        "watching is allowed; nothing was stored"
+    );
+    let (code, e) = post(&app, "/api/v1/cell/estop", "", None).await;
+    assert_eq!(code, StatusCode::OK, "{e}");
+    wait_mode(&app, "stopped").await;
+    // Only the holder recovers, and releases.
+    let (code, e) = post(&app, "/api/v1/control/release", "", Some("not-the-token")).await;
+    assert_eq!(code, StatusCode::FORBIDDEN, "{e}");
+    let (code, e) = post(&app, "/api/v1/cell/recover", "", Some(&mine)).await;
+    assert_eq!(code, StatusCode::OK, "{e}");
+    wait_mode(&app, "hold").await;
+    let (code, e) = post(&app, "/api/v1/cell/command", gripper, Some(&mine)).await;
+    assert_eq!(code, StatusCode::OK, "{e}");
+    let (code, e) = post(&app, "/api/v1/control/release", "", Some(&mine)).await;
+    assert_eq!(code, StatusCode::OK, "{e}");
+    assert!(e["holder"].is_null(), "{e}");
+    // Handed over: the laptop takes it now, and the bench's old token no longer commands.
+    let (code, granted) = post(&app, "/api/v1/control", r#"{"client":"laptop"}"#, None).await;
+    assert_eq!(code, StatusCode::OK, "{granted}");
+    let (code, e) = post(&app, "/api/v1/cell/command", gripper, Some(&mine)).await;
+    assert_eq!(code, StatusCode::FORBIDDEN, "{e}");
+    cell.shutdown();
+}

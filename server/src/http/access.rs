@@ -68,10 +68,7 @@ impl Access {
 
     /// Access with a fresh random token (128 bits, hex).
     pub fn random(addr: SocketAddr) -> Self {
-        let mut bytes = [0u8; 16];
-        rand::rng().fill_bytes(&mut bytes);
-        let token: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
-        Access::new(token, addr)
+        Access::new(random_hex(16), addr)
     }
 
     /// The URL to open, with the one-time token: `http://<addr>/?token=…`.
@@ -91,6 +88,13 @@ impl Access {
         let (a, b) = (self.token.as_bytes(), candidate.as_bytes());
         a.len() == b.len() && a.iter().zip(b).fold(0u8, |d, (x, y)| d | (x ^ y)) == 0
     }
+}
+
+/// `n` random bytes from the OS-seeded generator, as hex.
+pub(super) fn random_hex(n: usize) -> String {
+    let mut bytes = vec![0u8; n];
+    rand::rng().fill_bytes(&mut bytes);
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 fn refuse(status: StatusCode, message: String) -> Response {

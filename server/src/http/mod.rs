@@ -6,6 +6,7 @@
 
 mod access;
 mod cell;
+mod control;
 mod error;
 mod events;
 mod openapi;
@@ -17,6 +18,7 @@ mod stream;
 mod studio;
 
 pub use access::{Access, BODY_LIMIT_BYTES, TOKEN_COOKIE};
+pub use control::{CONTROL_HEADER, ControlState, Granted};
 pub use error::{ApiError, ErrorBody};
 pub use openapi::ApiDoc;
 pub use router::{ROUTES, StartWith, router, serve, start_cell, start_cell_paced};

@@ -6,7 +6,7 @@ use axum::Json;
 use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
 use utoipa::{Modify, OpenApi};
 
-use super::{cell, error, events, recordings, status, stream, studio};
+use super::{cell, control, error, events, recordings, status, stream, studio};
 
 /// The API's document.
 #[derive(Debug, OpenApi)]
@@ -21,6 +21,9 @@ use super::{cell, error, events, recordings, status, stream, studio};
     paths(
         status::status,
         events::events,
+        control::state,
+        control::take,
+        control::release,
         cell::command,
         cell::estop,
         cell::recover,

@@ -12,7 +12,7 @@ use robot_bridge::{CellConfig, Pacing};
 
 use super::access::{self, Access, BODY_LIMIT_BYTES};
 use super::state::AppState;
-use super::{cell, events, openapi, recordings, status, stream, studio};
+use super::{cell, control, events, openapi, recordings, status, stream, studio};
 use crate::session::{Live, Session};
 use crate::store::DataDir;
 use crate::studio::Studio;
@@ -25,6 +25,9 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("GET", "/api/v1/health"),
     ("GET", "/api/v1/status"),
     ("GET", "/api/v1/events"),
+    ("GET", "/api/v1/control"),
+    ("POST", "/api/v1/control"),
+    ("POST", "/api/v1/control/release"),
     ("POST", "/api/v1/cell/command"),
     ("POST", "/api/v1/cell/estop"),
     ("POST", "/api/v1/cell/recover"),
@@ -55,30 +58,37 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("POST", "/api/v1/jobs/{id}/cancel"),
 ];
 
-/// The app's routes, every one behind [`access::guard`] and a body limit.
+/// The app's routes, every one behind [`access::guard`] and a body limit; those that move the
+/// robot or change the cell behind [`control::require`] too.
 pub fn router(state: AppState) -> Router {
+    let controlled = axum::middleware::from_fn_with_state(state.clone(), control::require);
+    let c = |m: axum::routing::MethodRouter<AppState>| m.route_layer(controlled.clone());
     Router::new()
         .route("/", get(status::index))
         .route("/api/openapi.json", get(openapi::document))
         .route("/api/v1/health", get(openapi::health))
         .route("/api/v1/status", get(status::status))
         .route("/api/v1/events", get(events::events))
-        .route("/api/v1/cell/command", post(cell::command))
+        .route("/api/v1/control", get(control::state).post(control::take))
+        .route("/api/v1/control/release", post(control::release))
+        .route("/api/v1/cell/command", c(post(cell::command)))
         .route("/api/v1/cell/estop", post(cell::estop))
-        .route("/api/v1/cell/recover", post(cell::recover))
-        .route("/api/v1/cell/load", post(studio::load))
-        .route("/api/v1/cell/reset", post(studio::reset))
+        .route("/api/v1/cell/recover", c(post(cell::recover)))
+        .route("/api/v1/cell/load", c(post(studio::load)))
+        .route("/api/v1/cell/reset", c(post(studio::reset)))
         .route("/api/v1/tasks", get(studio::tasks))
+        .route("/api/v1/recordings", get(recordings::list_recordings))
+        .route("/api/v1/recordings", c(post(recordings::start_recording)))
         .route(
-            "/api/v1/recordings",
-            get(recordings::list_recordings).post(recordings::start_recording),
+            "/api/v1/recordings/stop",
+            c(post(recordings::stop_recording)),
         )
-        .route("/api/v1/recordings/stop", post(recordings::stop_recording))
         .route("/api/v1/recordings/{name}", get(recordings::recording))
         .route("/api/v1/recordings/{name}/mcap", get(recordings::download))
+        .route("/api/v1/demonstrations", get(studio::list_demonstrations))
         .route(
             "/api/v1/demonstrations",
-            get(studio::list_demonstrations).post(studio::start_demonstration),
+            c(post(studio::start_demonstration)),
         )
         .route(
             "/api/v1/demonstrations/{id}/segmentation",
@@ -96,19 +106,20 @@ pub fn router(state: AppState) -> Router {
             "/api/v1/demonstrations/{id}/segmentation/approve",
             post(studio::approve_segmentation),
         )
-        .route("/api/v1/demonstrations/{id}/augment", post(studio::augment))
+        .route(
+            "/api/v1/demonstrations/{id}/augment",
+            c(post(studio::augment)),
+        )
         .route("/api/v1/policies", get(studio::policies))
         .route("/api/v1/policies/{id}", get(studio::policy))
-        .route(
-            "/api/v1/executions",
-            get(studio::executions).post(studio::start_execution),
-        )
+        .route("/api/v1/executions", get(studio::executions))
+        .route("/api/v1/executions", c(post(studio::start_execution)))
         .route("/api/v1/executions/{id}", get(studio::execution))
         .route("/api/v1/corrections", get(studio::corrections))
         .route("/api/v1/stream", get(stream::stream))
         .route("/api/v1/jobs", get(studio::jobs))
         .route("/api/v1/jobs/{id}", get(studio::job))
-        .route("/api/v1/jobs/{id}/cancel", post(studio::cancel_job))
+        .route("/api/v1/jobs/{id}/cancel", c(post(studio::cancel_job)))
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             access::guard,

@@ -20,6 +20,8 @@ pub struct AppState {
     pub access: Arc<Access>,
     /// The stream's hub (`/api/v1/stream`).
     pub hub: Arc<crate::stream::Hub>,
+    /// Who holds control of the robot.
+    pub control: Arc<super::control::Control>,
 }
 
 impl AppState {
@@ -32,6 +34,7 @@ impl AppState {
             studio,
             access,
             hub: Arc::new(crate::stream::Hub::default()),
+            control: Arc::default(),
         }
     }
 }
