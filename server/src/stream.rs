@@ -45,6 +45,23 @@ pub struct Message {
     pub sent_ms: f64,
     #[serde(flatten)]
     pub body: Body,
+    /// The message as sent: serialised once when published, not once per client.
+    #[serde(skip)]
+    pub json: String,
+}
+
+impl Message {
+    fn new(seq: Option<u64>, body: Body) -> Arc<Message> {
+        let mut m = Message {
+            v: STREAM_VERSION,
+            seq,
+            sent_ms: now_ms(),
+            body,
+            json: String::new(),
+        };
+        m.json = serde_json::to_string(&m).unwrap_or_default();
+        Arc::new(m)
+    }
 }
 
 /// What a message says.
@@ -181,12 +198,7 @@ impl Hub {
             h.next_seq += 1;
             Some(h.next_seq)
         };
-        let m = Arc::new(Message {
-            v: STREAM_VERSION,
-            seq,
-            sent_ms: now_ms(),
-            body,
-        });
+        let m = Message::new(seq, body);
         if seq.is_some() {
             h.history.push_back(Arc::clone(&m));
             if h.history.len() > HISTORY {
@@ -211,14 +223,12 @@ impl Hub {
                 .and_then(|m| m.seq)
                 .unwrap_or(h.next_seq + 1);
             if since + 1 < oldest {
-                q.push(Arc::new(Message {
-                    v: STREAM_VERSION,
-                    seq: None,
-                    sent_ms: now_ms(),
-                    body: Body::Gap {
+                q.push(Message::new(
+                    None,
+                    Body::Gap {
                         oldest_kept: oldest,
                     },
-                }));
+                ));
             }
             for m in h
                 .history

@@ -4,8 +4,10 @@
 mod control;
 mod pacing;
 mod stats;
+mod stream;
 mod tvd;
 
 pub use control::{ControlBench, control};
 pub use pacing::{PacingBench, PacingRun, pacing};
+pub use stream::{StreamBench, StreamPhase, stream};
 pub use tvd::{TvdBench, demonstration_60s, tvd};

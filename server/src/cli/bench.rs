@@ -1,5 +1,5 @@
 //! `studio bench`: the controller's compute per tick and the loop's real-time factor; the
-//! paced loop's lateness; our TVD against the `tv1d` crate.
+//! paced loop's lateness; what stream viewers cost; our TVD against the `tv1d` crate.
 
 use crate::bench;
 
@@ -32,6 +32,18 @@ pub enum Args {
         /// The studio options' spin window, µs (default: the studio's own).
         #[arg(long)]
         spin_us: Option<u64>,
+    },
+    /// What WebSocket viewers cost the robot: the paced loop's overruns without and with
+    /// `--clients` viewers of `/api/v1/stream`, the event → client latency, memory.
+    Stream {
+        #[arg(long)]
+        json: bool,
+        /// Viewers in the second phase.
+        #[arg(long, default_value_t = 50)]
+        clients: usize,
+        /// Wall-clock seconds per phase (two phases).
+        #[arg(long, default_value_t = 30.0)]
+        secs: f64,
     },
     /// Condat TVD ns/sample against the tv1d crate, and a 60 s segmentation.
     Tvd {
@@ -125,6 +137,39 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                         }
                     );
                 }
+            }
+        }
+        Args::Stream {
+            json,
+            clients,
+            secs,
+        } => {
+            if !(secs.is_finite() && secs >= 1.0 && secs <= 3600.0) {
+                anyhow::bail!("--secs: {secs} is not a duration in [1, 3600] s");
+            }
+            if clients == 0 || clients > 500 {
+                anyhow::bail!("--clients: {clients} is not in 1..=500");
+            }
+            eprintln!("stream: {secs} s with no viewer, then {secs} s with {clients} viewers");
+            let b = bench::stream(clients, secs)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&b)?);
+            } else {
+                println!(
+                    "overruns: {} with no viewer, {} with {} ({} ticks each); event → client \
+                     p50 {:.1} ms, p99 {:.1} ms, max {:.1} ms; delivered {:.1} %; telemetry \
+                     {:.1} Hz per client; RSS {:?} KiB",
+                    b.idle.overruns,
+                    b.viewed.overruns,
+                    b.viewed.clients,
+                    b.viewed.ticks,
+                    b.latency_p50_ms,
+                    b.latency_p99_ms,
+                    b.latency_max_ms,
+                    100.0 * b.delivered_share,
+                    b.telemetry_hz,
+                    b.rss_kib
+                );
             }
         }
         Args::Tvd {

@@ -54,8 +54,7 @@ async fn client(mut socket: WebSocket, queue: Arc<ClientQueue>) {
                         .await;
                     return;
                 };
-                let text = serde_json::to_string(&*m).unwrap_or_default();
-                if socket.send(WsMessage::Text(text.into())).await.is_err() {
+                if socket.send(WsMessage::Text(m.json.clone().into())).await.is_err() {
                     return;
                 }
             }
