@@ -144,7 +144,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             clients,
             secs,
         } => {
-            if !(secs.is_finite() && secs >= 1.0 && secs <= 3600.0) {
+            if !(secs.is_finite() && (1.0..=3600.0).contains(&secs)) {
                 anyhow::bail!("--secs: {secs} is not a duration in [1, 3600] s");
             }
             if clients == 0 || clients > 500 {
