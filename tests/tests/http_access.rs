@@ -122,7 +122,10 @@ async fn every_route_wants_the_token_and_a_cross_site_form_cannot_recover() {
     routed.sort();
     assert_eq!(documented, routed, "the document and the router disagree");
     for (method, path) in &documented {
-        let concrete = path.replace("{name}", "x").replace("{id}", "1");
+        let concrete = path
+            .replace("{name}", "x")
+            .replace("{id}", "1")
+            .replace("{other}", "2");
         let (code, _, body) = send(
             &app,
             request(method, &concrete)

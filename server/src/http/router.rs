@@ -47,7 +47,10 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("POST", "/api/v1/demonstrations/{id}/segmentation/approve"),
     ("POST", "/api/v1/demonstrations/{id}/augment"),
     ("GET", "/api/v1/policies"),
+    ("POST", "/api/v1/policies"),
     ("GET", "/api/v1/policies/{id}"),
+    ("GET", "/api/v1/policies/{id}/export"),
+    ("GET", "/api/v1/policies/{id}/diff/{other}"),
     ("GET", "/api/v1/executions"),
     ("POST", "/api/v1/executions"),
     ("GET", "/api/v1/executions/{id}"),
@@ -111,7 +114,17 @@ pub fn router(state: AppState) -> Router {
             c(post(studio::augment)),
         )
         .route("/api/v1/policies", get(studio::policies))
+        .route(
+            "/api/v1/policies",
+            post(studio::import_policy)
+                .layer(DefaultBodyLimit::max(studio::POLICY_UPLOAD_LIMIT_BYTES)),
+        )
         .route("/api/v1/policies/{id}", get(studio::policy))
+        .route("/api/v1/policies/{id}/export", get(studio::export_policy))
+        .route(
+            "/api/v1/policies/{id}/diff/{other}",
+            get(studio::diff_policies),
+        )
         .route("/api/v1/executions", get(studio::executions))
         .route("/api/v1/executions", c(post(studio::start_execution)))
         .route("/api/v1/executions/{id}", get(studio::execution))

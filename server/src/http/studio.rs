@@ -347,3 +347,187 @@ pub(super) async fn corrections(
 ) -> Result<Json<Vec<CorrectionRow>>, ApiError> {
     Ok(Json(s.data.catalogue().correction_requests()?))
 }
+
+/// A policy to import: the graph (as `studio policy schema` describes it) and where it came
+/// from.
+#[derive(Debug, serde::Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub(super) struct ImportRequest {
+    /// The policy's name (versions are numbered per name).
+    name: String,
+    /// The graph.
+    #[schema(value_type = Object)]
+    policy: serde_json::Value,
+    /// Default `imported`.
+    reason: Option<String>,
+    /// Default `technician`.
+    author: Option<String>,
+    /// The version it derives from, if any.
+    parent_id: Option<i64>,
+}
+
+/// The largest policy an import reads, bytes (a taught puzzle policy is about 360 KB).
+pub const POLICY_UPLOAD_LIMIT_BYTES: usize = 8 * 1024 * 1024;
+
+/// Imports a policy graph as a new version (checked as `studio policy check` does: a bad
+/// field is named by its path, 400; over the upload limit, 413).
+#[utoipa::path(post, path = "/api/v1/policies", tag = "policies", request_body = ImportRequest,
+    responses((status = 200, body = PolicyVersion), (status = 400, body = ErrorBody),
+        (status = 404, body = ErrorBody), (status = 413, body = ErrorBody)))]
+pub(super) async fn import_policy(
+    State(s): State<AppState>,
+    body: Body,
+) -> Result<Json<PolicyVersion>, ApiError> {
+    let req: ImportRequest = parse_json("policy import", body)?;
+    let graph = lfd::policy::PolicyGraph::from_json(&req.policy.to_string())
+        .map_err(|e| ApiError::BadRequest(format!("policy import: policy: {e}")))?;
+    let data = s.data.clone();
+    let version = blocking(move || {
+        Ok(data.add_policy_version(crate::store::NewPolicyVersion {
+            name: &req.name,
+            parent_id: req.parent_id,
+            reason: req.reason.as_deref().unwrap_or("imported"),
+            author: req.author.as_deref().unwrap_or("technician"),
+            policy: &graph,
+        })?)
+    })
+    .await?;
+    Ok(Json(version))
+}
+
+/// A policy version's graph as a file to save.
+#[utoipa::path(get, path = "/api/v1/policies/{id}/export", tag = "policies",
+    params(("id" = i64, Path, description = "the policy version's id")),
+    responses((status = 200, description = "the policy graph, as an attachment"),
+        (status = 404, body = ErrorBody)))]
+pub(super) async fn export_policy(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<axum::response::Response, ApiError> {
+    use axum::response::IntoResponse;
+    let id = id_of("policy version", &id)?;
+    let v = s.data.catalogue().policy_version(id)?;
+    let path = s.data.root().join(&v.file);
+    let text = tokio::fs::read_to_string(&path)
+        .await
+        .map_err(|e| ApiError::Internal(format!("reading {}: {e}", path.display())))?;
+    Ok((
+        [
+            (
+                axum::http::header::CONTENT_TYPE,
+                "application/json".to_string(),
+            ),
+            (
+                axum::http::header::CONTENT_DISPOSITION,
+                format!("attachment; filename=\"{}-v{}.json\"", v.name, v.version),
+            ),
+        ],
+        text,
+    )
+        .into_response())
+}
+
+/// How two policy versions differ: nodes by id (added, removed, and for each kept node the
+/// fields that changed), edges added and removed.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub(super) struct PolicyDiff {
+    from: i64,
+    to: i64,
+    nodes_added: Vec<String>,
+    nodes_removed: Vec<String>,
+    /// Node id → the names of its fields that differ.
+    #[schema(value_type = Object)]
+    nodes_changed: std::collections::BTreeMap<String, Vec<String>>,
+    /// Edges as `from -on-> to`.
+    edges_added: Vec<String>,
+    edges_removed: Vec<String>,
+    /// Whether the start node changed.
+    start_changed: bool,
+}
+
+fn policy_json(s: &AppState, id: i64) -> Result<serde_json::Value, ApiError> {
+    let v = s.data.catalogue().policy_version(id)?;
+    let path = s.data.root().join(&v.file);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| ApiError::Internal(format!("reading {}: {e}", path.display())))?;
+    serde_json::from_str(&text).map_err(|e| ApiError::Internal(format!("{}: {e}", path.display())))
+}
+
+fn diff(a: &serde_json::Value, b: &serde_json::Value, from: i64, to: i64) -> PolicyDiff {
+    use std::collections::BTreeMap;
+    let nodes = |g: &serde_json::Value| -> BTreeMap<String, serde_json::Value> {
+        g["nodes"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|n| Some((n["id"].as_str()?.to_string(), n.clone())))
+            .collect()
+    };
+    let edges = |g: &serde_json::Value| -> std::collections::BTreeSet<String> {
+        g["edges"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|e| {
+                format!(
+                    "{} -{}-> {}",
+                    e["from"].as_str().unwrap_or("?"),
+                    e["on"].as_str().unwrap_or("?"),
+                    e["to"].as_str().unwrap_or("?")
+                )
+            })
+            .collect()
+    };
+    let (na, nb) = (nodes(a), nodes(b));
+    let (ea, eb) = (edges(a), edges(b));
+    let mut changed = BTreeMap::new();
+    for (id, x) in &na {
+        if let Some(y) = nb.get(id) {
+            let fields: Vec<String> = x
+                .as_object()
+                .into_iter()
+                .flatten()
+                .filter(|(k, v)| y.get(k.as_str()) != Some(v))
+                .map(|(k, _)| k.clone())
+                .collect();
+            if !fields.is_empty() {
+                changed.insert(id.clone(), fields);
+            }
+        }
+    }
+    PolicyDiff {
+        from,
+        to,
+        nodes_added: nb
+            .keys()
+            .filter(|k| !na.contains_key(*k))
+            .cloned()
+            .collect(),
+        nodes_removed: na
+            .keys()
+            .filter(|k| !nb.contains_key(*k))
+            .cloned()
+            .collect(),
+        nodes_changed: changed,
+        edges_added: eb.difference(&ea).cloned().collect(),
+        edges_removed: ea.difference(&eb).cloned().collect(),
+        start_changed: a["start"] != b["start"],
+    }
+}
+
+/// How version `id` differs from version `other`.
+#[utoipa::path(get, path = "/api/v1/policies/{id}/diff/{other}", tag = "policies",
+    params(("id" = i64, Path, description = "the version diffed from"),
+        ("other" = i64, Path, description = "the version diffed to")),
+    responses((status = 200, body = PolicyDiff), (status = 404, body = ErrorBody)))]
+pub(super) async fn diff_policies(
+    State(s): State<AppState>,
+    Path((id, other)): Path<(String, String)>,
+) -> Result<Json<PolicyDiff>, ApiError> {
+    let (from, to) = (
+        id_of("policy version", &id)?,
+        id_of("policy version", &other)?,
+    );
+    let (a, b) = (policy_json(&s, from)?, policy_json(&s, to)?);
+    Ok(Json(diff(&a, &b, from, to)))
+}
