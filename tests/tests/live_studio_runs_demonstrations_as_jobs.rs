@@ -285,3 +285,141 @@ async fn a_demonstration_runs_as_a_job_on_the_live_cell_and_is_catalogued() {
     assert_eq!(jobs.as_array().map(Vec::len), Some(2), "{jobs}");
     cell.shutdown();
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_demonstration_given_by_guiding_the_arm_is_recorded_until_finished() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (state, cell) = studio_tests::app_state_paced(
+        dir.path(),
+        "cell.xml",
+        TOKEN,
+        "127.0.0.1:8080",
+        robot_bridge::Pacing::Accelerated { factor: 4 },
+    );
+    let app = router(state);
+    let (code, e, _) = call(
+        &app,
+        "POST",
+        "/api/v1/demonstrations/guided",
+        Some(r#"{"name":"g0"}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::CONFLICT, "nothing loaded: {e}");
+    let (code, _, _) = call(
+        &app,
+        "POST",
+        "/api/v1/cell/load",
+        Some(r#"{"task":"insertion_puzzle"}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::OK);
+    let (code, e, _) = call(&app, "POST", "/api/v1/demonstrations/guided/finish", None).await;
+    assert_eq!(code, StatusCode::CONFLICT, "none recording: {e}");
+
+    let (code, job, _) = call(
+        &app,
+        "POST",
+        "/api/v1/demonstrations/guided",
+        Some(r#"{"name":"g1"}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::ACCEPTED, "{job}");
+    let id = job["id"].as_u64().expect("id");
+    assert_eq!(job["kind"], "guided_demonstration");
+    // Another job cannot start while the technician guides.
+    let (code, e, _) = call(
+        &app,
+        "POST",
+        "/api/v1/demonstrations",
+        Some(r#"{"name":"s1"}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::CONFLICT, "{e}");
+
+    // The technician's hand moves the arm 3 cm down and 2 cm aside, a pose every 4 ms (16 ms
+    // of the ×4 cell's time: the guiding watchdog holds the arm after 100 ms without one).
+    let (_, status, _) = call(&app, "GET", "/api/v1/status", None).await;
+    let p: Vec<f64> = serde_json::from_value(status["ee_position_m"].clone()).expect("position");
+    let q: Vec<f64> =
+        serde_json::from_value(status["ee_orientation_xyzw"].clone()).expect("quaternion");
+    let rotation = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        q[3], q[0], q[1], q[2],
+    ));
+    for k in 1..=150 {
+        let s = k as f64 / 150.0;
+        let hand = nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(p[0], p[1] + 0.02 * s, p[2] - 0.03 * s),
+            rotation,
+        );
+        let cmd = serde_json::to_string(&robot_bridge::Command::Guide {
+            base_from_hand: hand,
+        })
+        .expect("JSON");
+        let (code, e, _) = call(&app, "POST", "/api/v1/cell/command", Some(&cmd)).await;
+        if code != StatusCode::OK {
+            let (_, st, _) = call(&app, "GET", "/api/v1/status", None).await;
+            panic!("step {k}: {e}; status {}", st["stop_text"]);
+        }
+        tokio::time::sleep(Duration::from_millis(4)).await;
+    }
+    let (_, status, _) = call(&app, "GET", "/api/v1/status", None).await;
+    assert_eq!(status["mode"], "guided", "{status}");
+    // The technician lets go, then finishes.
+    let (code, _, _) = call(
+        &app,
+        "POST",
+        "/api/v1/cell/command",
+        Some(r#"{"type":"hold"}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::OK);
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    let (_, status, _) = call(&app, "GET", "/api/v1/status", None).await;
+    let z: f64 = status["ee_position_m"][2].as_f64().expect("z");
+    assert!(
+        p[2] - z > 0.02,
+        "the arm followed the hand down: {:.3} → {z:.3}",
+        p[2]
+    );
+
+    let (code, _, _) = call(&app, "POST", "/api/v1/demonstrations/guided/finish", None).await;
+    assert_eq!(code, StatusCode::OK);
+    let job = wait_job(&app, id).await;
+    assert_eq!(job["state"], "succeeded", "{job}");
+    let demo = &job["result"]["demonstration"];
+    assert_eq!(demo["style"], "guided by hand");
+    assert_eq!(
+        demo["stages"]["inserted"], false,
+        "the part never went in: {demo}"
+    );
+    let rec = &job["result"]["recording"];
+    assert_eq!(rec["status"], "complete");
+    let file = dir.path().join("recordings/g1.mcap");
+    let readout = studio_server::recording::read_recording(&file).expect("reads");
+    let first = readout
+        .demonstration
+        .waypoints
+        .first()
+        .expect("samples")
+        .base_from_ee
+        .translation
+        .z;
+    let last = readout
+        .demonstration
+        .waypoints
+        .last()
+        .expect("samples")
+        .base_from_ee
+        .translation
+        .z;
+    assert!(
+        first - last > 0.02,
+        "the recording has the motion: {first:.3} → {last:.3}"
+    );
+    let (_, status, _) = call(&app, "GET", "/api/v1/status", None).await;
+    assert_eq!(
+        status["mode"], "hold",
+        "the arm holds where it was let go: {status}"
+    );
+    cell.shutdown();
+}

@@ -37,6 +37,8 @@ use super::{cell, control, error, events, recordings, status, stream, studio};
         recordings::download,
         studio::list_demonstrations,
         studio::start_demonstration,
+        studio::start_guided,
+        studio::finish_guided,
         studio::segmentation,
         studio::edit_segmentation,
         studio::undo_segmentation,

@@ -41,6 +41,8 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("GET", "/api/v1/recordings/{name}/mcap"),
     ("GET", "/api/v1/demonstrations"),
     ("POST", "/api/v1/demonstrations"),
+    ("POST", "/api/v1/demonstrations/guided"),
+    ("POST", "/api/v1/demonstrations/guided/finish"),
     ("GET", "/api/v1/demonstrations/{id}/segmentation"),
     ("POST", "/api/v1/demonstrations/{id}/segmentation/edits"),
     ("POST", "/api/v1/demonstrations/{id}/segmentation/undo"),
@@ -92,6 +94,14 @@ pub fn router(state: AppState) -> Router {
         .route(
             "/api/v1/demonstrations",
             c(post(studio::start_demonstration)),
+        )
+        .route(
+            "/api/v1/demonstrations/guided",
+            c(post(studio::start_guided)),
+        )
+        .route(
+            "/api/v1/demonstrations/guided/finish",
+            c(post(studio::finish_guided)),
         )
         .route(
             "/api/v1/demonstrations/{id}/segmentation",

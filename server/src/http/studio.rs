@@ -10,7 +10,7 @@ use super::state::AppState;
 use crate::session::JobInfo;
 use crate::store::{CorrectionRow, DemonstrationRow, ExecutionRow, PolicyVersion};
 use crate::studio::{
-    AugmentRequest, DemonstrationRequest, ExecutionRequest, LoadRequest, LoadedInfo,
+    AugmentRequest, DemonstrationRequest, ExecutionRequest, GuidedRequest, LoadRequest, LoadedInfo,
     SegmentationView,
 };
 
@@ -530,4 +530,28 @@ pub(super) async fn diff_policies(
     );
     let (a, b) = (policy_json(&s, from)?, policy_json(&s, to)?);
     Ok(Json(diff(&a, &b, from, to)))
+}
+
+/// Starts recording a demonstration given by guiding the arm (202): send the teaching hand's
+/// pose as `{"type":"guide","base_from_hand":…}` commands while it records, then finish it.
+#[utoipa::path(post, path = "/api/v1/demonstrations/guided", tag = "demonstrations",
+    request_body = GuidedRequest,
+    responses((status = 202, body = JobInfo), (status = 400, body = ErrorBody),
+        (status = 409, body = ErrorBody)))]
+pub(super) async fn start_guided(
+    State(s): State<AppState>,
+    body: Body,
+) -> Result<(axum::http::StatusCode, Json<JobInfo>), ApiError> {
+    let req: GuidedRequest = parse_json("guided demonstration", body)?;
+    let studio = s.studio.clone();
+    let job = blocking(move || Ok(studio.start_guided(&req)?)).await?;
+    Ok((axum::http::StatusCode::ACCEPTED, Json(job)))
+}
+
+/// Finishes the guided demonstration recording now: its job ends with the demonstration
+/// listed (409 when none records).
+#[utoipa::path(post, path = "/api/v1/demonstrations/guided/finish", tag = "demonstrations",
+    responses((status = 200, body = JobInfo), (status = 409, body = ErrorBody)))]
+pub(super) async fn finish_guided(State(s): State<AppState>) -> Result<Json<JobInfo>, ApiError> {
+    Ok(Json(s.studio.finish_guided()?))
 }

@@ -7,6 +7,9 @@
 //! with its seed and style.
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use robot_bridge::{Flow, RobotState, SetpointSource};
 
 use serde::Deserialize;
 
@@ -69,20 +72,66 @@ pub(super) fn start(studio: &Studio, req: &DemonstrationRequest) -> Result<JobIn
         Demonstrator::progress,
         MAX_DEMO_SECS,
     );
+    launch(
+        studio,
+        DemoJob {
+            name: req.name.clone(),
+            seed: req.seed,
+            style: style_text,
+            kind: "demonstration",
+            source: Box::new(source),
+            progress,
+            problem_of: |source| {
+                let tracked = source.downcast::<Tracked<Demonstrator>>().ok()?;
+                if tracked.timed_out {
+                    Some(format!("the program did not end within {MAX_DEMO_SECS} s"))
+                } else {
+                    tracked.inner.problem.clone()
+                }
+            },
+        },
+    )
+}
+
+/// A demonstration job: what it records and drives the robot with.
+struct DemoJob {
+    name: String,
+    seed: u64,
+    /// How it was given, for the catalogue.
+    style: String,
+    kind: &'static str,
+    source: Box<dyn robot_bridge::LiveSource>,
+    progress: Arc<JobProgress>,
+    /// What went wrong, read off the source when it is back.
+    problem_of: fn(Box<dyn std::any::Any + Send>) -> Option<String>,
+}
+
+/// Records and starts `job` on the loaded task (whose cell is staged).
+fn launch(studio: &Studio, job: DemoJob) -> Result<JobInfo, StudioError> {
+    let loaded = studio.loaded().ok_or(StudioError::NoTask)?;
+    let task = loaded.task.clone();
+    let DemoJob {
+        name,
+        seed,
+        style: style_text,
+        kind,
+        source,
+        progress,
+        problem_of,
+    } = job;
     let variant = task.variant(&loaded.variant)?.clone();
     let scene = task.scene(&variant).display().to_string();
     let options = RecorderOptions::with_metadata([
         ("kind", "demonstration".to_string()),
         ("task", task.file.name.clone()),
         ("variant", variant.name.clone()),
-        ("seed", req.seed.to_string()),
+        ("seed", seed.to_string()),
         ("scene", scene.clone()),
         ("profile", task.file.profile.clone()),
         ("style", style_text.clone()),
     ]);
     let data = Arc::clone(&studio.data);
-    let name = req.name.clone();
-    let seed = req.seed;
+    let recording = name.clone();
     let on_end = Box::new(move |end: JobEnd, ctx: &crate::session::JobContext| {
         let finished = ctx
             .stop_recording()
@@ -91,10 +140,7 @@ pub(super) fn start(studio: &Studio, req: &DemonstrationRequest) -> Result<JobIn
         let row = data
             .finish_recording(&finished.path, finished.samples, finished.events)
             .map_err(|e| format!("listing the recording: {e}"))?;
-        let tracked = end
-            .source
-            .downcast::<Tracked<Demonstrator>>()
-            .map_err(|_| "the job's source is not a demonstration")?;
+        let problem = problem_of(end.source);
         let stages = ctx
             .with_cell(|cell| {
                 variant
@@ -105,11 +151,6 @@ pub(super) fn start(studio: &Studio, req: &DemonstrationRequest) -> Result<JobIn
             })
             .map_err(|e| format!("judging the demonstration: {e}"))?;
         let stages = serde_json::Value::Object(stages);
-        let problem = if tracked.timed_out {
-            Some(format!("the program did not end within {MAX_DEMO_SECS} s"))
-        } else {
-            tracked.inner.problem.clone()
-        };
         let demo = data
             .catalogue()
             .add_demonstration(NewDemonstration {
@@ -136,15 +177,15 @@ pub(super) fn start(studio: &Studio, req: &DemonstrationRequest) -> Result<JobIn
     let root = studio.data.root().to_path_buf();
     let mut started = None;
     studio.data.catalogue().begin_recording(
-        &req.name,
+        &recording,
         RecordingKind::Demonstration,
         Some(&scene),
         |file| -> Result<(), StudioError> {
             let path = root.join(file);
             session.start_recording(&path, options)?;
             match session.start_job(JobSpec {
-                kind: "demonstration",
-                source: Box::new(source),
+                kind,
+                source,
                 progress,
                 on_end,
             }) {
@@ -162,4 +203,112 @@ pub(super) fn start(studio: &Studio, req: &DemonstrationRequest) -> Result<JobIn
         },
     )?;
     started.ok_or_else(|| StudioError::Internal("the job did not start".into()))
+}
+
+/// A demonstration given by guiding the arm: the client moves the teaching hand
+/// (`{"type":"guide","base_from_hand":…}` commands) while it records, and finishes it.
+#[derive(Debug, Clone, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GuidedRequest {
+    /// The recording's name (letters, digits, '-', '_').
+    pub name: String,
+}
+
+/// The longest a guided demonstration records, s.
+pub const MAX_GUIDED_SECS: f64 = 600.0;
+
+/// The in-loop source of a guided demonstration: it sends nothing (the client's guide
+/// commands move the arm) and ends when the technician finishes.
+#[derive(Debug)]
+pub struct Guiding {
+    finish: Arc<AtomicBool>,
+    started_secs: Option<f64>,
+    /// How long it has recorded, s.
+    pub secs: f64,
+}
+
+impl SetpointSource for Guiding {
+    fn poll(
+        &mut self,
+        state: &RobotState,
+        _send: &mut dyn FnMut(robot_bridge::Command) -> robot_bridge::Result<()>,
+    ) -> Flow {
+        let t0 = *self.started_secs.get_or_insert(state.time_secs);
+        self.secs = state.time_secs - t0;
+        if self.finish.load(Ordering::Relaxed) {
+            Flow::Finished
+        } else {
+            Flow::Continue
+        }
+    }
+}
+
+pub(super) fn start_guided(studio: &Studio, req: &GuidedRequest) -> Result<JobInfo, StudioError> {
+    if studio.loaded().is_none() {
+        return Err(StudioError::NoTask);
+    }
+    if studio.data.catalogue().recording(&req.name).is_ok() {
+        return Err(StoreError::Exists {
+            what: "recording",
+            name: req.name.clone(),
+        }
+        .into());
+    }
+    studio.reset()?;
+    let finish = Arc::new(AtomicBool::new(false));
+    let progress = Arc::new(JobProgress::default());
+    let source = Tracked::new(
+        Guiding {
+            finish: Arc::clone(&finish),
+            started_secs: None,
+            secs: 0.0,
+        },
+        Arc::clone(&progress),
+        |g: &Guiding| (g.secs as usize, 0),
+        MAX_GUIDED_SECS,
+    );
+    let info = launch(
+        studio,
+        DemoJob {
+            name: req.name.clone(),
+            seed: 0,
+            style: "guided by hand".into(),
+            kind: "guided_demonstration",
+            source: Box::new(source),
+            progress,
+            problem_of: |source| {
+                let tracked = source.downcast::<Tracked<Guiding>>().ok()?;
+                tracked.timed_out.then(|| {
+                    format!("the guided demonstration ran past {MAX_GUIDED_SECS} s unfinished")
+                })
+            },
+        },
+    )?;
+    *studio.guiding.lock().unwrap_or_else(|p| p.into_inner()) = Some((info.id, finish));
+    Ok(info)
+}
+
+pub(super) fn finish_guided(studio: &Studio) -> Result<JobInfo, StudioError> {
+    let running = studio
+        .guiding
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .take();
+    match running {
+        Some((id, finish))
+            if studio
+                .session
+                .job(id)
+                .is_some_and(|j| j.state == crate::session::JobState::Running) =>
+        {
+            finish.store(true, Ordering::Relaxed);
+            studio
+                .session
+                .job(id)
+                .ok_or_else(|| StudioError::Internal(format!("job {id} is gone")))
+        }
+        _ => Err(StudioError::Conflict(
+            "no guided demonstration is recording".into(),
+        )),
+    }
 }

@@ -12,7 +12,7 @@ mod execute;
 mod segmentation;
 
 pub use augment::AugmentRequest;
-pub use demonstrate::DemonstrationRequest;
+pub use demonstrate::{DemonstrationRequest, GuidedRequest, MAX_GUIDED_SECS};
 pub use execute::ExecutionRequest;
 pub use segmentation::{PLOT_POINTS, PlotData, SegmentationView};
 
@@ -120,6 +120,8 @@ pub struct Studio {
     pub data: Arc<DataDir>,
     tasks_dir: PathBuf,
     loaded: Mutex<Option<Loaded>>,
+    /// The guided demonstration recording now: its job and its finish flag.
+    guiding: Mutex<Option<(u64, Arc<std::sync::atomic::AtomicBool>)>>,
 }
 
 impl Studio {
@@ -130,6 +132,7 @@ impl Studio {
             data,
             tasks_dir: tasks_dir.to_path_buf(),
             loaded: Mutex::new(None),
+            guiding: Mutex::new(None),
         }
     }
 
@@ -197,6 +200,20 @@ impl Studio {
     /// Runs a policy version on the live cell as a job (see [`execute`]).
     pub fn execute(&self, req: &ExecutionRequest) -> Result<crate::session::JobInfo, StudioError> {
         execute::start(self, req)
+    }
+
+    /// Starts recording a demonstration given by guiding the arm, as a job that runs until
+    /// [`Studio::finish_guided`].
+    pub fn start_guided(
+        &self,
+        req: &GuidedRequest,
+    ) -> Result<crate::session::JobInfo, StudioError> {
+        demonstrate::start_guided(self, req)
+    }
+
+    /// Finishes the guided demonstration: the recording is closed and listed.
+    pub fn finish_guided(&self) -> Result<crate::session::JobInfo, StudioError> {
+        demonstrate::finish_guided(self)
     }
 
     /// Runs the loaded task's scripted demonstration as a job, recorded (see
