@@ -137,6 +137,62 @@ async fn status_commands_estop_recover_and_recordings() {
         "{e}"
     );
 
+    // A command of the wrong shape is named by its path inside the command.
+    let setpoint = serde_json::to_value(robot_bridge::Command::Setpoint(robot_bridge::Setpoint {
+        base_from_goal: nalgebra::Isometry3::translation(0.4, 0.0, 0.4),
+        gains: robot_bridge::Gains::TABLE_I,
+    }))
+    .expect("JSON");
+    let mut bad_gains = setpoint.clone();
+    let first_gain = bad_gains["gains"]
+        .as_object()
+        .and_then(|g| g.keys().next().cloned())
+        .expect("gains have fields");
+    bad_gains["gains"][&first_gain] = serde_json::json!("stiff");
+    let (code, e) = call(
+        &app,
+        "POST",
+        "/api/v1/cell/command",
+        Some(&setpoint.to_string()),
+    )
+    .await;
+    assert_eq!(code, StatusCode::OK, "a whole setpoint goes through: {e}");
+    let (code, e) = call(
+        &app,
+        "POST",
+        "/api/v1/cell/command",
+        Some(r#"{"type":"hold"}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::OK, "{e}");
+    for (body, says) in [
+        (
+            r#"{"type":"gripper","g":"x"}"#.to_string(),
+            "command (gripper): g: invalid type".to_string(),
+        ),
+        (
+            r#"{"type":"gripper","g":0.5,"extra":1}"#.to_string(),
+            "unknown field `extra`".to_string(),
+        ),
+        (
+            r#"{"type":"hold","g":1}"#.to_string(),
+            "command (hold)".to_string(),
+        ),
+        (r#"{"g":0.5}"#.to_string(), "type: missing".to_string()),
+        (r#"[1,2]"#.to_string(), "JSON object".to_string()),
+        (
+            bad_gains.to_string(),
+            format!("command (setpoint): gains.{first_gain}: invalid type"),
+        ),
+    ] {
+        let (code, e) = call(&app, "POST", "/api/v1/cell/command", Some(&body)).await;
+        assert_eq!(code, StatusCode::BAD_REQUEST, "{body}: {e}");
+        assert!(
+            e["error"].as_str().is_some_and(|m| m.contains(&says)),
+            "{says}: {e}"
+        );
+    }
+
     // Recording: bad names are refused; a run is recorded and closed.
     let (code, _) = call(
         &app,

@@ -294,7 +294,8 @@ async fn a_demonstration_given_by_guiding_the_arm_is_recorded_until_finished() {
         "cell.xml",
         TOKEN,
         "127.0.0.1:8080",
-        robot_bridge::Pacing::Accelerated { factor: 4 },
+        // Real time, as a technician guides: the guiding watchdog's 100 ms is wall time here.
+        robot_bridge::Pacing::RealTime,
     );
     let app = router(state);
     let (code, e, _) = call(
@@ -336,8 +337,8 @@ async fn a_demonstration_given_by_guiding_the_arm_is_recorded_until_finished() {
     .await;
     assert_eq!(code, StatusCode::CONFLICT, "{e}");
 
-    // The technician's hand moves the arm 3 cm down and 2 cm aside, a pose every 4 ms (16 ms
-    // of the ×4 cell's time: the guiding watchdog holds the arm after 100 ms without one).
+    // The technician's hand moves the arm 3 cm down and 2 cm aside, a pose every 10 ms (the
+    // guiding watchdog holds the arm after 100 ms without one).
     let (_, status, _) = call(&app, "GET", "/api/v1/status", None).await;
     let p: Vec<f64> = serde_json::from_value(status["ee_position_m"].clone()).expect("position");
     let q: Vec<f64> =
@@ -360,7 +361,7 @@ async fn a_demonstration_given_by_guiding_the_arm_is_recorded_until_finished() {
             let (_, st, _) = call(&app, "GET", "/api/v1/status", None).await;
             panic!("step {k}: {e}; status {}", st["stop_text"]);
         }
-        tokio::time::sleep(Duration::from_millis(4)).await;
+        tokio::time::sleep(Duration::from_millis(10)).await;
     }
     let (_, status, _) = call(&app, "GET", "/api/v1/status", None).await;
     assert_eq!(status["mode"], "guided", "{status}");
