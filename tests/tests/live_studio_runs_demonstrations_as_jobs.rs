@@ -145,6 +145,28 @@ async fn a_demonstration_runs_as_a_job_on_the_live_cell_and_is_catalogued() {
         "{status}"
     );
 
+    // The fixtures move by a given shift, or by one drawn from the task's distribution.
+    let (code, moved, _) = call(
+        &app,
+        "POST",
+        "/api/v1/cell/perturb",
+        Some(r#"{"fixture_shift":[0.01,0.0,0.0]}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::OK, "{moved}");
+    assert!(
+        (moved["translation_m"][0].as_f64().unwrap_or(0.0) - 0.01).abs() < 1e-9,
+        "{moved}"
+    );
+    for body in [
+        r#"{}"#,
+        r#"{"fixture_shift":[0,0,0],"seed":1}"#,
+        r#"{"seed":"x"}"#,
+    ] {
+        let (code, e, _) = call(&app, "POST", "/api/v1/cell/perturb", Some(body)).await;
+        assert_eq!(code, StatusCode::BAD_REQUEST, "{body}: {e}");
+    }
+
     // The demonstration starts as a job.
     let (code, job, _) = call(
         &app,
@@ -162,6 +184,7 @@ async fn a_demonstration_runs_as_a_job_on_the_live_cell_and_is_catalogued() {
         ("/api/v1/demonstrations", Some(r#"{"name":"d2"}"#)),
         ("/api/v1/cell/load", Some(r#"{"task":"drawer"}"#)),
         ("/api/v1/cell/reset", None),
+        ("/api/v1/cell/perturb", Some(r#"{"seed":1}"#)),
     ] {
         let (code, e, _) = call(&app, "POST", path, body).await;
         assert_eq!(code, StatusCode::CONFLICT, "{path}: {e}");

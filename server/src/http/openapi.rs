@@ -29,6 +29,7 @@ use super::{cell, control, error, events, recordings, status, stream, studio};
         cell::recover,
         studio::load,
         studio::reset,
+        studio::perturb,
         studio::tasks,
         recordings::list_recordings,
         recordings::start_recording,

@@ -33,6 +33,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("POST", "/api/v1/cell/recover"),
     ("POST", "/api/v1/cell/load"),
     ("POST", "/api/v1/cell/reset"),
+    ("POST", "/api/v1/cell/perturb"),
     ("GET", "/api/v1/tasks"),
     ("GET", "/api/v1/recordings"),
     ("POST", "/api/v1/recordings"),
@@ -81,6 +82,7 @@ pub fn router(state: AppState) -> Router {
         .route("/api/v1/cell/recover", c(post(cell::recover)))
         .route("/api/v1/cell/load", c(post(studio::load)))
         .route("/api/v1/cell/reset", c(post(studio::reset)))
+        .route("/api/v1/cell/perturb", c(post(studio::perturb)))
         .route("/api/v1/tasks", get(studio::tasks))
         .route("/api/v1/recordings", get(recordings::list_recordings))
         .route("/api/v1/recordings", c(post(recordings::start_recording)))

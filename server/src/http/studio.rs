@@ -11,7 +11,7 @@ use crate::session::JobInfo;
 use crate::store::{CorrectionRow, DemonstrationRow, ExecutionRow, PolicyVersion};
 use crate::studio::{
     AugmentRequest, DemonstrationRequest, ExecutionRequest, GuidedRequest, LoadRequest, LoadedInfo,
-    SegmentationView,
+    PerturbRequest, Perturbed, SegmentationView,
 };
 
 type Body = Result<axum::body::Bytes, axum::extract::rejection::BytesRejection>;
@@ -89,6 +89,20 @@ pub(super) async fn load(
     let req: LoadRequest = parse_json("load", body)?;
     let studio = s.studio.clone();
     Ok(Json(blocking(move || Ok(studio.load(&req)?)).await?))
+}
+
+/// Moves the loaded task's fixtures: by `fixture_shift`, or drawn from the task's fixture
+/// distribution by `seed` (409 while a job runs or with nothing loaded).
+#[utoipa::path(post, path = "/api/v1/cell/perturb", tag = "cell", request_body = PerturbRequest,
+    responses((status = 200, body = Perturbed), (status = 400, body = ErrorBody),
+        (status = 409, body = ErrorBody)))]
+pub(super) async fn perturb(
+    State(s): State<AppState>,
+    body: Body,
+) -> Result<Json<Perturbed>, ApiError> {
+    let req: PerturbRequest = parse_json("perturb", body)?;
+    let studio = s.studio.clone();
+    Ok(Json(blocking(move || Ok(studio.perturb(&req)?)).await?))
 }
 
 /// Stages the loaded task's start again (the part back in the hand).

@@ -97,6 +97,25 @@ impl Loaded {
     }
 }
 
+/// How to move the loaded task's fixtures: by a given shift, or drawn from the task file's
+/// fixture distribution by a seed (exactly one of the two).
+#[derive(Debug, Clone, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PerturbRequest {
+    /// `[dx m, dy m, dyaw °]`, base frame, about the first fixture body.
+    pub fixture_shift: Option<[f64; 3]>,
+    /// Draw the shift from `initial.fixture_offset` with this seed.
+    pub seed: Option<u64>,
+}
+
+/// The rigid transform applied to every fixture body (base frame: a rotation about z, then
+/// this translation).
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct Perturbed {
+    pub translation_m: [f64; 3],
+    pub yaw_deg: f64,
+}
+
 /// What to load.
 #[derive(Debug, Clone, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -185,6 +204,42 @@ impl Studio {
         let l = self.loaded().ok_or(StudioError::NoTask)?;
         stage(&self.session, &l.task, &l.variant, l.seed, l.sensor)?;
         Ok(l.info())
+    }
+
+    /// Moves the loaded task's fixtures (between two ticks; refused while a job runs).
+    pub fn perturb(&self, req: &PerturbRequest) -> Result<Perturbed, StudioError> {
+        let l = self.loaded().ok_or(StudioError::NoTask)?;
+        let task = l.task.clone();
+        let shift = match (req.fixture_shift, req.seed) {
+            (Some(s), None) => {
+                if !s.iter().all(|x| x.is_finite()) {
+                    return Err(StudioError::Invalid(
+                        "perturb: fixture_shift: every value must be a finite number".into(),
+                    ));
+                }
+                let [dx, dy, dyaw] = s;
+                self.session
+                    .with_cell(|cell| {
+                        crate::tasks::shift_fixtures(&task, cell, dx, dy, dyaw.to_radians())
+                    })?
+                    .map_err(|e| StudioError::Invalid(format!("perturb: {e:#}")))?
+            }
+            (None, Some(seed)) => self
+                .session
+                .with_cell(|cell| crate::tasks::perturb_fixtures(&task, cell, seed))?
+                .map_err(|e| StudioError::Invalid(format!("perturb: {e:#}")))?,
+            _ => {
+                return Err(StudioError::Invalid(
+                    "perturb: give exactly one of fixture_shift and seed".into(),
+                ));
+            }
+        };
+        let t = shift.translation.vector;
+        let (_, _, yaw) = shift.rotation.euler_angles();
+        Ok(Perturbed {
+            translation_m: [t.x, t.y, t.z],
+            yaw_deg: yaw.to_degrees(),
+        })
     }
 
     /// Augments from demonstration `demo_id`'s approved segmentation, as a job (see
