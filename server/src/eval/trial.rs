@@ -52,6 +52,22 @@ pub struct StageResult {
     pub value: Option<f64>,
 }
 
+impl StageResult {
+    /// Every success stage of `variant`, judged on `cell`'s ground truth (read only by the
+    /// success check, after a run has ended).
+    pub fn judge_all(variant: &crate::tasks::Variant, cell: &robot_bridge::SimCell) -> Vec<Self> {
+        variant
+            .success
+            .iter()
+            .map(|s| StageResult {
+                stage: s.stage.clone(),
+                reached: s.holds(cell),
+                value: s.value(cell),
+            })
+            .collect()
+    }
+}
+
 /// What one trial did.
 #[derive(Debug, Clone, Serialize)]
 pub struct TrialOutcome {
@@ -175,15 +191,7 @@ pub fn run_trial(
         session.stop_recording()?;
     }
     let cell = session.cell();
-    let stages: Vec<StageResult> = v
-        .success
-        .iter()
-        .map(|s| StageResult {
-            stage: s.stage.clone(),
-            reached: s.holds(cell),
-            value: s.value(cell),
-        })
-        .collect();
+    let stages = StageResult::judge_all(v, cell);
     let correction = match source.stepper.status() {
         Status::NeedsCorrection(r) => Some(r.clone()),
         _ => None,

@@ -143,11 +143,6 @@ pub(super) async fn jobs(State(s): State<AppState>) -> Json<Vec<JobInfo>> {
     Json(s.cell.jobs())
 }
 
-fn job_id(raw: &str) -> Result<u64, ApiError> {
-    raw.parse()
-        .map_err(|_| ApiError::BadRequest(format!("job id '{raw}' is not a number")))
-}
-
 #[utoipa::path(get, path = "/api/v1/jobs/{id}", tag = "jobs",
     params(("id" = u64, Path, description = "the job's id")),
     responses((status = 200, body = JobInfo), (status = 400, body = ErrorBody),
@@ -156,7 +151,7 @@ pub(super) async fn job(
     State(s): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<JobInfo>, ApiError> {
-    let id = job_id(&id)?;
+    let id: u64 = id_of("job", &id)?;
     s.cell
         .job(id)
         .map(Json)
@@ -172,12 +167,26 @@ pub(super) async fn cancel_job(
     State(s): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<JobInfo>, ApiError> {
-    Ok(Json(s.cell.cancel_job(job_id(&id)?)?))
+    Ok(Json(s.cell.cancel_job(id_of("job", &id)?)?))
 }
 
-fn id_of(what: &str, raw: &str) -> Result<i64, ApiError> {
+/// A path's id, or a 400 naming what it should have been.
+fn id_of<T: std::str::FromStr>(what: &str, raw: &str) -> Result<T, ApiError> {
     raw.parse()
         .map_err(|_| ApiError::BadRequest(format!("{what} id '{raw}' is not a number")))
+}
+
+/// Policy version `raw`'s row and the text of its file.
+async fn policy_file(s: &AppState, raw: &str) -> Result<(PolicyVersion, String), ApiError> {
+    let v = s
+        .data
+        .catalogue()
+        .policy_version(id_of("policy version", raw)?)?;
+    let path = s.data.root().join(&v.file);
+    let text = tokio::fs::read_to_string(&path)
+        .await
+        .map_err(|e| ApiError::Internal(format!("reading {}: {e}", path.display())))?;
+    Ok((v, text))
 }
 
 /// Which revision to show.
@@ -304,12 +313,7 @@ pub(super) async fn policy(
     Path(id): Path<String>,
 ) -> Result<axum::response::Response, ApiError> {
     use axum::response::IntoResponse;
-    let id = id_of("policy version", &id)?;
-    let v = s.data.catalogue().policy_version(id)?;
-    let path = s.data.root().join(&v.file);
-    let text = tokio::fs::read_to_string(&path)
-        .await
-        .map_err(|e| ApiError::Internal(format!("reading {}: {e}", path.display())))?;
+    let (_, text) = policy_file(&s, &id).await?;
     Ok((
         [(axum::http::header::CONTENT_TYPE, "application/json")],
         text,
@@ -419,12 +423,7 @@ pub(super) async fn export_policy(
     Path(id): Path<String>,
 ) -> Result<axum::response::Response, ApiError> {
     use axum::response::IntoResponse;
-    let id = id_of("policy version", &id)?;
-    let v = s.data.catalogue().policy_version(id)?;
-    let path = s.data.root().join(&v.file);
-    let text = tokio::fs::read_to_string(&path)
-        .await
-        .map_err(|e| ApiError::Internal(format!("reading {}: {e}", path.display())))?;
+    let (v, text) = policy_file(&s, &id).await?;
     Ok((
         [
             (
@@ -459,12 +458,11 @@ pub(super) struct PolicyDiff {
     start_changed: bool,
 }
 
-fn policy_json(s: &AppState, id: i64) -> Result<serde_json::Value, ApiError> {
-    let v = s.data.catalogue().policy_version(id)?;
-    let path = s.data.root().join(&v.file);
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| ApiError::Internal(format!("reading {}: {e}", path.display())))?;
-    serde_json::from_str(&text).map_err(|e| ApiError::Internal(format!("{}: {e}", path.display())))
+async fn policy_json(s: &AppState, raw: &str) -> Result<(i64, serde_json::Value), ApiError> {
+    let (v, text) = policy_file(s, raw).await?;
+    let json =
+        serde_json::from_str(&text).map_err(|e| ApiError::Internal(format!("{}: {e}", v.file)))?;
+    Ok((v.id, json))
 }
 
 fn diff(a: &serde_json::Value, b: &serde_json::Value, from: i64, to: i64) -> PolicyDiff {
@@ -538,11 +536,8 @@ pub(super) async fn diff_policies(
     State(s): State<AppState>,
     Path((id, other)): Path<(String, String)>,
 ) -> Result<Json<PolicyDiff>, ApiError> {
-    let (from, to) = (
-        id_of("policy version", &id)?,
-        id_of("policy version", &other)?,
-    );
-    let (a, b) = (policy_json(&s, from)?, policy_json(&s, to)?);
+    let (from, a) = policy_json(&s, &id).await?;
+    let (to, b) = policy_json(&s, &other).await?;
     Ok(Json(diff(&a, &b, from, to)))
 }
 

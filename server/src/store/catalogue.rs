@@ -451,6 +451,20 @@ impl Catalogue {
             .map_err(sql_error(&self.path))
     }
 
+    /// Every row `sql` selects with `params`, read by `row`.
+    fn query_all<T, P: rusqlite::Params>(
+        &self,
+        sql: &str,
+        params: P,
+        row: impl FnMut(&rusqlite::Row<'_>) -> rusqlite::Result<T>,
+    ) -> Result<Vec<T>> {
+        let err = sql_error(&self.path);
+        let conn = self.lock();
+        let mut q = conn.prepare(sql).map_err(&err)?;
+        let rows = q.query_map(params, row).map_err(&err)?;
+        rows.collect::<rusqlite::Result<Vec<_>>>().map_err(&err)
+    }
+
     fn lock(&self) -> MutexGuard<'_, Connection> {
         // A panic while holding the connection leaves no half transaction (it rolls back on
         // drop), so the connection is still good.
@@ -459,15 +473,11 @@ impl Catalogue {
 
     /// Every recording, oldest first.
     pub fn recordings(&self) -> Result<Vec<Recording>> {
-        let err = sql_error(&self.path);
-        let conn = self.lock();
-        let mut q = conn
-            .prepare(&format!(
-                "SELECT {RECORDING_COLUMNS} FROM recordings ORDER BY id"
-            ))
-            .map_err(&err)?;
-        let rows = q.query_map([], recording_row).map_err(&err)?;
-        rows.collect::<rusqlite::Result<Vec<_>>>().map_err(&err)
+        self.query_all(
+            &format!("SELECT {RECORDING_COLUMNS} FROM recordings ORDER BY id"),
+            [],
+            recording_row,
+        )
     }
 
     /// The recording named `name`.
@@ -620,17 +630,12 @@ impl Catalogue {
 
     /// Every demonstration, oldest first.
     pub fn demonstrations(&self) -> Result<Vec<DemonstrationRow>> {
-        let err = sql_error(&self.path);
-        let conn = self.lock();
-        let mut q = conn
-            .prepare(
-                "SELECT d.id, r.name, d.task, d.variant, d.seed, d.style, d.stages, d.problem,
+        self.query_all(
+            "SELECT d.id, r.name, d.task, d.variant, d.seed, d.style, d.stages, d.problem,
                         d.created_at
                  FROM demonstrations d JOIN recordings r ON r.id = d.recording_id ORDER BY d.id",
-            )
-            .map_err(&err)?;
-        let rows = q
-            .query_map([], |r| {
+            [],
+            |r| {
                 let stages: String = r.get(6)?;
                 Ok(DemonstrationRow {
                     id: r.get(0)?,
@@ -643,9 +648,8 @@ impl Catalogue {
                     problem: r.get(7)?,
                     created_at: r.get(8)?,
                 })
-            })
-            .map_err(&err)?;
-        rows.collect::<rusqlite::Result<Vec<_>>>().map_err(&err)
+            },
+        )
     }
 
     /// The demonstration `id`.
@@ -661,16 +665,14 @@ impl Catalogue {
 
     /// Every revision of demonstration `demo`'s segmentation, oldest first.
     pub fn segmentation_revisions(&self, demo: i64) -> Result<Vec<SegmentationRevision>> {
-        let err = sql_error(&self.path);
-        let conn = self.lock();
-        let mut q = conn
-            .prepare(&format!(
+        self.query_all(
+            &format!(
                 "SELECT {SEGMENTATION_COLUMNS} FROM segmentations WHERE demonstration_id = ?1
                  ORDER BY revision"
-            ))
-            .map_err(&err)?;
-        let rows = q.query_map([demo], segmentation_row).map_err(&err)?;
-        rows.collect::<rusqlite::Result<Vec<_>>>().map_err(&err)
+            ),
+            [demo],
+            segmentation_row,
+        )
     }
 
     /// Adds the next revision of demonstration `demo`'s segmentation, made by `edit`, when
@@ -849,16 +851,14 @@ impl Catalogue {
 
     /// Every execution, oldest first.
     pub fn executions(&self) -> Result<Vec<ExecutionRow>> {
-        let err = sql_error(&self.path);
-        let conn = self.lock();
-        let mut q = conn
-            .prepare(&format!(
+        self.query_all(
+            &format!(
                 "SELECT {EXECUTION_COLUMNS} FROM executions e
                  LEFT JOIN recordings r ON r.id = e.recording_id ORDER BY e.id"
-            ))
-            .map_err(&err)?;
-        let rows = q.query_map([], execution_row).map_err(&err)?;
-        rows.collect::<rusqlite::Result<Vec<_>>>().map_err(&err)
+            ),
+            [],
+            execution_row,
+        )
     }
 
     /// Lists a correction request of execution `execution_id`.
@@ -886,30 +886,22 @@ impl Catalogue {
 
     /// Every correction request, oldest first.
     pub fn correction_requests(&self) -> Result<Vec<CorrectionRow>> {
-        let err = sql_error(&self.path);
-        let conn = self.lock();
-        let mut q = conn
-            .prepare(&format!(
-                "SELECT {CORRECTION_COLUMNS} FROM correction_requests ORDER BY id"
-            ))
-            .map_err(&err)?;
-        let rows = q.query_map([], correction_row).map_err(&err)?;
-        rows.collect::<rusqlite::Result<Vec<_>>>().map_err(&err)
+        self.query_all(
+            &format!("SELECT {CORRECTION_COLUMNS} FROM correction_requests ORDER BY id"),
+            [],
+            correction_row,
+        )
     }
 
     /// Marks executions still running (the studio stopped under them) interrupted.
     pub(super) fn interrupt_running_executions(&self) -> Result<Vec<i64>> {
-        let err = sql_error(&self.path);
-        let conn = self.lock();
-        let mut q = conn
-            .prepare(
-                "UPDATE executions SET status = 'interrupted',
+        self.query_all(
+            "UPDATE executions SET status = 'interrupted',
                  failure = 'the studio stopped while it ran'
                  WHERE status = 'running' RETURNING id",
-            )
-            .map_err(&err)?;
-        let ids = q.query_map([], |r| r.get(0)).map_err(&err)?;
-        ids.collect::<rusqlite::Result<Vec<_>>>().map_err(&err)
+            [],
+            |r| r.get(0),
+        )
     }
 
     /// The policy version `id`.
@@ -930,15 +922,13 @@ impl Catalogue {
 
     /// Policy versions, oldest first; of one name when `name` is given.
     pub fn policy_versions(&self, name: Option<&str>) -> Result<Vec<PolicyVersion>> {
-        let err = sql_error(&self.path);
-        let conn = self.lock();
-        let mut q = conn
-            .prepare(&format!(
+        self.query_all(
+            &format!(
                 "SELECT {POLICY_COLUMNS} FROM policies WHERE ?1 IS NULL OR name = ?1 ORDER BY id"
-            ))
-            .map_err(&err)?;
-        let rows = q.query_map([name], policy_row).map_err(&err)?;
-        rows.collect::<rusqlite::Result<Vec<_>>>().map_err(&err)
+            ),
+            [name],
+            policy_row,
+        )
     }
 
     pub(super) fn add_policy_version(

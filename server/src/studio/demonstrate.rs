@@ -142,15 +142,14 @@ fn launch(studio: &Studio, job: DemoJob) -> Result<JobInfo, StudioError> {
             .map_err(|e| format!("listing the recording: {e}"))?;
         let problem = problem_of(end.source);
         let stages = ctx
-            .with_cell(|cell| {
-                variant
-                    .success
-                    .iter()
-                    .map(|s| (s.stage.clone(), serde_json::Value::Bool(s.holds(cell))))
-                    .collect::<serde_json::Map<_, _>>()
-            })
+            .with_cell(|cell| crate::eval::StageResult::judge_all(&variant, cell))
             .map_err(|e| format!("judging the demonstration: {e}"))?;
-        let stages = serde_json::Value::Object(stages);
+        let stages = serde_json::Value::Object(
+            stages
+                .into_iter()
+                .map(|s| (s.stage, serde_json::Value::Bool(s.reached)))
+                .collect(),
+        );
         let demo = data
             .catalogue()
             .add_demonstration(NewDemonstration {
@@ -173,36 +172,18 @@ fn launch(studio: &Studio, job: DemoJob) -> Result<JobInfo, StudioError> {
             None => Ok(value),
         }
     });
-    let session = Arc::clone(&studio.session);
-    let root = studio.data.root().to_path_buf();
-    let mut started = None;
-    studio.data.catalogue().begin_recording(
+    studio.start_recorded_job(
         &recording,
         RecordingKind::Demonstration,
-        Some(&scene),
-        |file| -> Result<(), StudioError> {
-            let path = root.join(file);
-            session.start_recording(&path, options)?;
-            match session.start_job(JobSpec {
-                kind,
-                source,
-                progress,
-                on_end,
-            }) {
-                Ok(info) => {
-                    started = Some(info);
-                    Ok(())
-                }
-                Err(e) => {
-                    if let Ok(Some(f)) = session.stop_recording() {
-                        let _ = std::fs::remove_file(&f.path);
-                    }
-                    Err(e.into())
-                }
-            }
+        &scene,
+        options,
+        JobSpec {
+            kind,
+            source,
+            progress,
+            on_end,
         },
-    )?;
-    started.ok_or_else(|| StudioError::Internal("the job did not start".into()))
+    )
 }
 
 /// A demonstration given by guiding the arm: the client moves the teaching hand

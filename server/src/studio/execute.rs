@@ -130,14 +130,11 @@ pub(super) fn start(studio: &Studio, req: &ExecutionRequest) -> Result<JobInfo, 
         ("policy_sha256", version.sha256.clone()),
     ]);
     let (policy_id, seed) = (req.policy_id, req.seed);
-    let session = Arc::clone(&studio.session);
-    let root = studio.data.root().to_path_buf();
     let scene = loaded.task.scene(&v).display().to_string();
     // Listed first (a refused start deletes it again: nothing refers to it yet).
     let exec_id = c
         .add_execution(policy_id, &task_name, &variant, seed, &setup, None)?
         .id;
-    let mut started: Option<JobInfo> = None;
     let on_end = Box::new(move |end: JobEnd, ctx: &crate::session::JobContext| {
         let src = end
             .source
@@ -152,16 +149,11 @@ pub(super) fn start(studio: &Studio, req: &ExecutionRequest) -> Result<JobInfo, 
         }
         let (stages, stop, sim_secs) = ctx
             .with_cell(|cell| {
-                let stages: Vec<StageResult> = v
-                    .success
-                    .iter()
-                    .map(|s| StageResult {
-                        stage: s.stage.clone(),
-                        reached: s.holds(cell),
-                        value: s.value(cell),
-                    })
-                    .collect();
-                (stages, cell.state().stop, cell.state().time_secs)
+                (
+                    StageResult::judge_all(&v, cell),
+                    cell.state().stop,
+                    cell.state().time_secs,
+                )
             })
             .map_err(|e| format!("judging the execution: {e}"))?;
         let correction = match exec.stepper.status() {
@@ -231,38 +223,25 @@ pub(super) fn start(studio: &Studio, req: &ExecutionRequest) -> Result<JobInfo, 
             _ => Ok(value),
         }
     });
-    let begun = studio.data.catalogue().begin_recording(
+    let begun = studio.start_recorded_job(
         &name,
         RecordingKind::Execution,
-        Some(&scene),
-        |file| -> Result<(), StudioError> {
-            session.start_recording(&root.join(file), options)?;
-            match session.start_job(JobSpec {
-                kind: "execution",
-                source: Box::new(source),
-                progress: jp,
-                on_end,
-            }) {
-                Ok(info) => {
-                    started = Some(info);
-                    Ok(())
-                }
-                Err(e) => {
-                    if let Ok(Some(f)) = session.stop_recording() {
-                        let _ = std::fs::remove_file(&f.path);
-                    }
-                    Err(e.into())
-                }
-            }
+        &scene,
+        options,
+        JobSpec {
+            kind: "execution",
+            source: Box::new(source),
+            progress: jp,
+            on_end,
         },
     );
-    if let Err(e) = begun {
+    if begun.is_err() {
         studio.data.catalogue().delete_execution(exec_id)?;
-        return Err(e);
+        return begun;
     }
     studio
         .data
         .catalogue()
         .link_execution_recording(exec_id, &name)?;
-    started.ok_or_else(|| StudioError::Internal("the job did not start".into()))
+    begun
 }

@@ -242,6 +242,31 @@ impl Studio {
         })
     }
 
+    /// Records the live cell as `name` (listed as `kind`) and starts `job` on it, together:
+    /// the recording's row, its file and the job start in one catalogue transaction — when
+    /// the job cannot start, the file is removed and nothing is listed.
+    fn start_recorded_job(
+        &self,
+        name: &str,
+        kind: crate::store::RecordingKind,
+        scene: &str,
+        options: crate::recording::RecorderOptions,
+        job: crate::session::JobSpec,
+    ) -> Result<crate::session::JobInfo, StudioError> {
+        let root = self.data.root().to_path_buf();
+        self.data
+            .catalogue()
+            .begin_recording(name, kind, Some(scene), |file| {
+                self.session.start_recording(&root.join(file), options)?;
+                self.session.start_job(job).map_err(|e| {
+                    if let Ok(Some(f)) = self.session.stop_recording() {
+                        let _ = std::fs::remove_file(&f.path);
+                    }
+                    StudioError::from(e)
+                })
+            })
+    }
+
     /// Augments from demonstration `demo_id`'s approved segmentation, as a job (see
     /// [`augment`]); its result is the new policy version.
     pub fn augment(
