@@ -30,6 +30,7 @@ use super::{cell, control, error, events, recordings, status, stream, studio};
         studio::load,
         studio::reset,
         studio::perturb,
+        studio::guide,
         studio::tasks,
         recordings::list_recordings,
         recordings::start_recording,

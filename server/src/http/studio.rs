@@ -10,8 +10,8 @@ use super::state::AppState;
 use crate::session::JobInfo;
 use crate::store::{CorrectionRow, DemonstrationRow, ExecutionRow, PolicyVersion};
 use crate::studio::{
-    AugmentRequest, DemonstrationRequest, ExecutionRequest, GuidedRequest, LoadRequest, LoadedInfo,
-    PerturbRequest, Perturbed, SegmentationView,
+    AugmentRequest, DemonstrationRequest, ExecutionRequest, GuideRequest, GuidedRequest,
+    LoadRequest, LoadedInfo, PerturbRequest, Perturbed, SegmentationView,
 };
 
 type Body = Result<axum::body::Bytes, axum::extract::rejection::BytesRejection>;
@@ -563,4 +563,26 @@ pub(super) async fn start_guided(
     responses((status = 200, body = JobInfo), (status = 409, body = ErrorBody)))]
 pub(super) async fn finish_guided(State(s): State<AppState>) -> Result<Json<JobInfo>, ApiError> {
     Ok(Json(s.studio.finish_guided()?))
+}
+
+/// Moves the teaching hand by a velocity (held 0.3 s: re-send it to keep moving) or towards a
+/// pose, or lets go (`stop`). With no job running it starts a `guiding` job (202); during a
+/// guided demonstration or guiding it steers that job (200). 409 while another job drives the
+/// robot; 400 naming the field of a velocity over the limit or a pose out of reach.
+#[utoipa::path(post, path = "/api/v1/cell/guide", tag = "cell",
+    request_body = GuideRequest,
+    responses((status = 200, body = JobInfo), (status = 202, body = JobInfo),
+        (status = 400, body = ErrorBody), (status = 409, body = ErrorBody)))]
+pub(super) async fn guide(
+    State(s): State<AppState>,
+    body: Body,
+) -> Result<(axum::http::StatusCode, Json<JobInfo>), ApiError> {
+    let req: GuideRequest = parse_json("guide", body)?;
+    let (job, started) = s.studio.guide(&req)?;
+    let code = if started {
+        axum::http::StatusCode::ACCEPTED
+    } else {
+        axum::http::StatusCode::OK
+    };
+    Ok((code, Json(job)))
 }

@@ -9,10 +9,9 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use robot_bridge::{Flow, RobotState, SetpointSource};
-
 use serde::Deserialize;
 
+use super::guide::{GuideHandle, Guiding, Inbox};
 use super::{Studio, StudioError};
 use crate::drive::Demonstrator;
 use crate::recording::RecorderOptions;
@@ -186,8 +185,9 @@ fn launch(studio: &Studio, job: DemoJob) -> Result<JobInfo, StudioError> {
     )
 }
 
-/// A demonstration given by guiding the arm: the client moves the teaching hand
-/// (`{"type":"guide","base_from_hand":…}` commands) while it records, and finishes it.
+/// A demonstration given by guiding the arm: the client moves the teaching hand — by velocity
+/// or pose targets (`POST /api/v1/cell/guide`, see [`super::guide`]) or by streaming
+/// `{"type":"guide","base_from_hand":…}` commands — while it records, and finishes it.
 #[derive(Debug, Clone, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GuidedRequest {
@@ -197,32 +197,6 @@ pub struct GuidedRequest {
 
 /// The longest a guided demonstration records, s.
 pub const MAX_GUIDED_SECS: f64 = 600.0;
-
-/// The in-loop source of a guided demonstration: it sends nothing (the client's guide
-/// commands move the arm) and ends when the technician finishes.
-#[derive(Debug)]
-pub struct Guiding {
-    finish: Arc<AtomicBool>,
-    started_secs: Option<f64>,
-    /// How long it has recorded, s.
-    pub secs: f64,
-}
-
-impl SetpointSource for Guiding {
-    fn poll(
-        &mut self,
-        state: &RobotState,
-        _send: &mut dyn FnMut(robot_bridge::Command) -> robot_bridge::Result<()>,
-    ) -> Flow {
-        let t0 = *self.started_secs.get_or_insert(state.time_secs);
-        self.secs = state.time_secs - t0;
-        if self.finish.load(Ordering::Relaxed) {
-            Flow::Finished
-        } else {
-            Flow::Continue
-        }
-    }
-}
 
 pub(super) fn start_guided(studio: &Studio, req: &GuidedRequest) -> Result<JobInfo, StudioError> {
     if studio.loaded().is_none() {
@@ -237,13 +211,15 @@ pub(super) fn start_guided(studio: &Studio, req: &GuidedRequest) -> Result<JobIn
     }
     studio.reset()?;
     let finish = Arc::new(AtomicBool::new(false));
+    let inbox = Arc::new(Inbox::new(16));
     let progress = Arc::new(JobProgress::default());
     let source = Tracked::new(
-        Guiding {
-            finish: Arc::clone(&finish),
-            started_secs: None,
-            secs: 0.0,
-        },
+        Guiding::new(
+            Arc::clone(&inbox),
+            Arc::clone(&finish),
+            None,
+            studio.workspace(),
+        ),
         Arc::clone(&progress),
         |g: &Guiding| (g.secs as usize, 0),
         MAX_GUIDED_SECS,
@@ -265,28 +241,31 @@ pub(super) fn start_guided(studio: &Studio, req: &GuidedRequest) -> Result<JobIn
             },
         },
     )?;
-    *studio.guiding.lock().unwrap_or_else(|p| p.into_inner()) = Some((info.id, finish));
+    *studio.lock_guiding() = Some(GuideHandle {
+        job: info.id,
+        inbox,
+        finish,
+        recording: true,
+    });
     Ok(info)
 }
 
 pub(super) fn finish_guided(studio: &Studio) -> Result<JobInfo, StudioError> {
-    let running = studio
-        .guiding
-        .lock()
-        .unwrap_or_else(|p| p.into_inner())
-        .take();
-    match running {
-        Some((id, finish))
-            if studio
-                .session
-                .job(id)
-                .is_some_and(|j| j.state == crate::session::JobState::Running) =>
+    let mut guiding = studio.lock_guiding();
+    match guiding.as_ref() {
+        Some(h)
+            if h.recording
+                && studio
+                    .session
+                    .job(h.job)
+                    .is_some_and(|j| j.state == crate::session::JobState::Running) =>
         {
-            finish.store(true, Ordering::Relaxed);
+            let h = guiding.take().expect("matched");
+            h.finish.store(true, Ordering::Relaxed);
             studio
                 .session
-                .job(id)
-                .ok_or_else(|| StudioError::Internal(format!("job {id} is gone")))
+                .job(h.job)
+                .ok_or_else(|| StudioError::Internal(format!("job {} is gone", h.job)))
         }
         _ => Err(StudioError::Conflict(
             "no guided demonstration is recording".into(),

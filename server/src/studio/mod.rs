@@ -9,11 +9,13 @@
 mod augment;
 mod demonstrate;
 mod execute;
+mod guide;
 mod segmentation;
 
 pub use augment::AugmentRequest;
 pub use demonstrate::{DemonstrationRequest, GuidedRequest, MAX_GUIDED_SECS};
 pub use execute::ExecutionRequest;
+pub use guide::{GuideFrame, GuidePose, GuideRequest, Guiding};
 pub use segmentation::{PLOT_POINTS, PlotData, SegmentationView};
 
 use std::path::{Path, PathBuf};
@@ -139,8 +141,10 @@ pub struct Studio {
     pub data: Arc<DataDir>,
     tasks_dir: PathBuf,
     loaded: Mutex<Option<Loaded>>,
-    /// The guided demonstration recording now: its job and its finish flag.
-    guiding: Mutex<Option<(u64, Arc<std::sync::atomic::AtomicBool>)>>,
+    /// The guiding job running now (a guided demonstration or plain guiding).
+    guiding: Mutex<Option<guide::GuideHandle>>,
+    /// The live cell's workspace box (min, max corners, m): where guiding keeps the hand.
+    workspace: Mutex<([f64; 3], [f64; 3])>,
 }
 
 impl Studio {
@@ -152,6 +156,7 @@ impl Studio {
             tasks_dir: tasks_dir.to_path_buf(),
             loaded: Mutex::new(None),
             guiding: Mutex::new(None),
+            workspace: Mutex::new(default_workspace()),
         }
     }
 
@@ -170,6 +175,25 @@ impl Studio {
         self.lock_loaded().clone()
     }
 
+    fn lock_guiding(&self) -> std::sync::MutexGuard<'_, Option<guide::GuideHandle>> {
+        self.guiding.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The live cell's workspace box, as its supervisor has it.
+    fn workspace(&self) -> ([f64; 3], [f64; 3]) {
+        *self.workspace.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Moves the teaching hand by a velocity or pose target (see [`guide`]): to the guiding
+    /// job running, or one started for it. Returns the job and whether this request started
+    /// it.
+    pub fn guide(
+        &self,
+        req: &GuideRequest,
+    ) -> Result<(crate::session::JobInfo, bool), StudioError> {
+        guide::guide(self, req)
+    }
+
     fn lock_loaded(&self) -> std::sync::MutexGuard<'_, Option<Loaded>> {
         self.loaded.lock().unwrap_or_else(|p| p.into_inner())
     }
@@ -184,7 +208,7 @@ impl Studio {
             .unwrap_or_else(|| task.file.demo.variant.clone());
         task.variant(&variant)?;
         let (hand_stiffness_n_per_m, profile) =
-            stage(&self.session, &task, &variant, req.seed, req.sensor)?;
+            self.stage(&task, &variant, req.seed, req.sensor)?;
         let loaded = Loaded {
             task,
             variant,
@@ -202,7 +226,7 @@ impl Studio {
     /// Stages the loaded task's episode again (the part back in the hand at the start).
     pub fn reset(&self) -> Result<LoadedInfo, StudioError> {
         let l = self.loaded().ok_or(StudioError::NoTask)?;
-        stage(&self.session, &l.task, &l.variant, l.seed, l.sensor)?;
+        self.stage(&l.task, &l.variant, l.seed, l.sensor)?;
         Ok(l.info())
     }
 
@@ -306,20 +330,32 @@ impl Studio {
     }
 }
 
-/// Stages `task`'s `variant` episode under the live loop; returns the teaching hand's
-/// stiffness and the cell's profile.
-fn stage(
-    session: &Session<Live>,
-    task: &Task,
-    variant: &str,
-    seed: u64,
-    sensor: Sensor,
-) -> Result<(f64, lfd::Profile), StudioError> {
-    let v = task.variant(variant)?;
-    let cell = task_cell_at(task, v, None, sensor.model(seed))
-        .map_err(|e| StudioError::Internal(format!("staging {variant}: {e:#}")))?;
-    let hand = cell.config().hand.stiffness_n_per_m;
-    let profile = *cell.profile();
-    session.replace_cell(cell)?;
-    Ok((hand, profile))
+/// The supervisor's workspace box of a cell made with the default configuration (the one the
+/// server starts with).
+fn default_workspace() -> ([f64; 3], [f64; 3]) {
+    let s = robot_bridge::SupervisorConfig::default();
+    (s.workspace_min_m, s.workspace_max_m)
+}
+
+impl Studio {
+    /// Stages `task`'s `variant` episode under the live loop; returns the teaching hand's
+    /// stiffness and the cell's profile.
+    fn stage(
+        &self,
+        task: &Task,
+        variant: &str,
+        seed: u64,
+        sensor: Sensor,
+    ) -> Result<(f64, lfd::Profile), StudioError> {
+        let v = task.variant(variant)?;
+        let cell = task_cell_at(task, v, None, sensor.model(seed))
+            .map_err(|e| StudioError::Internal(format!("staging {variant}: {e:#}")))?;
+        let hand = cell.config().hand.stiffness_n_per_m;
+        let profile = *cell.profile();
+        let supervisor = &cell.config().supervisor;
+        let workspace = (supervisor.workspace_min_m, supervisor.workspace_max_m);
+        self.session.replace_cell(cell)?;
+        *self.workspace.lock().unwrap_or_else(|p| p.into_inner()) = workspace;
+        Ok((hand, profile))
+    }
 }
