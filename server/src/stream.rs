@@ -90,6 +90,11 @@ pub enum Body {
     CorrectionRequest { request: serde_json::Value },
     /// A new policy version was stored.
     Policy { policy: serde_json::Value },
+    /// Who holds control of the robot changed, or someone asked for it.
+    Control {
+        holder: Option<String>,
+        requested_by: Option<String>,
+    },
     /// The client asked for events older than the history keeps.
     Gap { oldest_kept: u64 },
 }

@@ -243,6 +243,25 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
         assert!(inbox.iter().all(|m| m["v"] == 1), "versioned");
     }
 
+    // Who holds control reaches every client.
+    let (code, granted) = json(
+        &addr,
+        "POST",
+        "/api/v1/control",
+        &token,
+        Some(r#"{"client":"e2e bench"}"#),
+    );
+    assert_eq!(code, 200, "{granted}");
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(
+        inbox
+            .lock()
+            .expect("inbox")
+            .iter()
+            .any(|m| m["type"] == "control" && m["holder"] == "e2e bench"),
+        "a control message on the stream"
+    );
+
     // Restart: everything above is in the catalogue.
     terminate(&mut child);
     let (mut child, addr, token, _) = serve_with(

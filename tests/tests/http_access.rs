@@ -386,10 +386,76 @@ async fn one_client_controls_the_robot_others_watch_and_anyone_can_stop_it() {
     let (code, e) = post(&app, "/api/v1/control/release", "", Some(&mine)).await;
     assert_eq!(code, StatusCode::OK, "{e}");
     assert!(e["holder"].is_null(), "{e}");
-    // Handed over: the laptop takes it now, and the bench's old token no longer commands.
+    // Released: the laptop takes it now, and the bench's old token no longer commands.
     let (code, granted) = post(&app, "/api/v1/control", r#"{"client":"laptop"}"#, None).await;
     assert_eq!(code, StatusCode::OK, "{granted}");
+    let laptop = granted["control_token"]
+        .as_str()
+        .expect("token")
+        .to_string();
     let (code, e) = post(&app, "/api/v1/cell/command", gripper, Some(&mine)).await;
+    assert_eq!(code, StatusCode::FORBIDDEN, "{e}");
+
+    // Hand-over: the bench asks; its token is not valid until the laptop hands over.
+    let (code, e) = post(&app, "/api/v1/control/hand-over", "", Some(&laptop)).await;
+    assert_eq!(code, StatusCode::CONFLICT, "nobody asked yet: {e}");
+    let (code, asked) = post(
+        &app,
+        "/api/v1/control/request",
+        r#"{"client":"bench"}"#,
+        None,
+    )
+    .await;
+    assert_eq!(code, StatusCode::ACCEPTED, "{asked}");
+    let bench = asked["control_token"].as_str().expect("token").to_string();
+    let (code, e) = post(
+        &app,
+        "/api/v1/control/request",
+        r#"{"client":"cart"}"#,
+        None,
+    )
+    .await;
+    assert_eq!(
+        code,
+        StatusCode::CONFLICT,
+        "one request waits at a time: {e}"
+    );
+    let (code, e) = post(&app, "/api/v1/cell/command", gripper, Some(&bench)).await;
+    assert_eq!(code, StatusCode::FORBIDDEN, "not handed over yet: {e}");
+    let (code, _, st) = send(
+        &app,
+        request("GET", "/api/v1/control")
+            .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"))
+            .body(Body::empty())
+            .expect("request"),
+    )
+    .await;
+    assert_eq!(code, StatusCode::OK);
+    assert!(st.contains(r#""requested_by":"bench""#), "{st}");
+    // Only the holder answers.
+    let (code, e) = post(&app, "/api/v1/control/hand-over", "", Some(&bench)).await;
+    assert_eq!(code, StatusCode::FORBIDDEN, "{e}");
+    let (code, e) = post(&app, "/api/v1/control/decline", "", Some(&laptop)).await;
+    assert_eq!(code, StatusCode::OK, "{e}");
+    assert!(e["requested_by"].is_null(), "{e}");
+    let (code, e) = post(&app, "/api/v1/control/hand-over", "", Some(&laptop)).await;
+    assert_eq!(code, StatusCode::CONFLICT, "declined, nothing waits: {e}");
+    // Asked again and handed over: the bench commands, the laptop watches.
+    let (code, asked) = post(
+        &app,
+        "/api/v1/control/request",
+        r#"{"client":"bench"}"#,
+        None,
+    )
+    .await;
+    assert_eq!(code, StatusCode::ACCEPTED, "{asked}");
+    let bench = asked["control_token"].as_str().expect("token").to_string();
+    let (code, e) = post(&app, "/api/v1/control/hand-over", "", Some(&laptop)).await;
+    assert_eq!(code, StatusCode::OK, "{e}");
+    assert_eq!(e["holder"], "bench", "{e}");
+    let (code, e) = post(&app, "/api/v1/cell/command", gripper, Some(&bench)).await;
+    assert_eq!(code, StatusCode::OK, "{e}");
+    let (code, e) = post(&app, "/api/v1/cell/command", gripper, Some(&laptop)).await;
     assert_eq!(code, StatusCode::FORBIDDEN, "{e}");
     cell.shutdown();
 }

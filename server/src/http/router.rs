@@ -28,6 +28,9 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("GET", "/api/v1/control"),
     ("POST", "/api/v1/control"),
     ("POST", "/api/v1/control/release"),
+    ("POST", "/api/v1/control/request"),
+    ("POST", "/api/v1/control/hand-over"),
+    ("POST", "/api/v1/control/decline"),
     ("POST", "/api/v1/cell/command"),
     ("POST", "/api/v1/cell/estop"),
     ("POST", "/api/v1/cell/recover"),
@@ -78,6 +81,9 @@ pub fn router(state: AppState) -> Router {
         .route("/api/v1/events", get(events::events))
         .route("/api/v1/control", get(control::state).post(control::take))
         .route("/api/v1/control/release", post(control::release))
+        .route("/api/v1/control/request", post(control::request))
+        .route("/api/v1/control/hand-over", post(control::hand_over))
+        .route("/api/v1/control/decline", post(control::decline))
         .route("/api/v1/cell/command", c(post(cell::command)))
         .route("/api/v1/cell/estop", post(cell::estop))
         .route("/api/v1/cell/recover", c(post(cell::recover)))
