@@ -90,6 +90,8 @@ pub enum Body {
     CorrectionRequest { request: serde_json::Value },
     /// A new policy version was stored.
     Policy { policy: serde_json::Value },
+    /// An evaluation started, moved on by a trial, or ended (with its report).
+    Evaluation { evaluation: serde_json::Value },
     /// Who holds control of the robot changed, or someone asked for it.
     Control {
         holder: Option<String>,
@@ -327,6 +329,32 @@ pub fn spawn_feeders(hub: Arc<Hub>, session: Arc<Session<Live>>) {
                 }
                 hub.publish(Body::Job { job });
             }
+        }
+    });
+}
+
+/// Starts the feeder of evaluation messages: one when an evaluation starts, after each of its
+/// trials, and when it ends (its catalogue row with the report).
+pub fn spawn_evaluation_feeder(hub: Arc<Hub>, studio: Arc<crate::studio::Studio>) {
+    tokio::spawn(async move {
+        let mut tick = tokio::time::interval(Duration::from_millis(200));
+        let mut last: Option<(i64, u32)> = None;
+        loop {
+            tick.tick().await;
+            let now = studio.running_evaluation();
+            if now == last {
+                continue;
+            }
+            let mut ids: Vec<i64> = last.into_iter().chain(now).map(|(id, _)| id).collect();
+            ids.dedup();
+            for id in ids {
+                match studio.evaluation(id).map(serde_json::to_value) {
+                    Ok(Ok(evaluation)) => hub.publish(Body::Evaluation { evaluation }),
+                    Ok(Err(e)) => tracing::warn!("evaluation {id} as JSON: {e}"),
+                    Err(e) => tracing::warn!("evaluation {id}: {e}"),
+                }
+            }
+            last = now;
         }
     });
 }

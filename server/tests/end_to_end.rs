@@ -190,7 +190,59 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
         );
     }
 
-    // Run it on green: it succeeds and is stored.
+    // An evaluation on headless cells beside the live one: refused plans store nothing.
+    for (body, code_wanted, says) in [
+        (r#"{"policy_id":99}"#.to_string(), 404, "policy"),
+        (
+            format!(r#"{{"policy_id":{policy},"trials":0}}"#),
+            400,
+            "trials",
+        ),
+        (
+            format!(r#"{{"policy_id":{policy},"variants":["nosuch"]}}"#),
+            400,
+            "nosuch",
+        ),
+        (
+            format!(r#"{{"policy_id":{policy},"trails":2}}"#),
+            400,
+            "trails",
+        ),
+    ] {
+        let (code, e) = json(&addr, "POST", "/api/v1/evaluations", &token, Some(&body));
+        assert_eq!(code, code_wanted, "{body}: {e}");
+        assert!(
+            e["error"].as_str().unwrap_or("").contains(says),
+            "{body}: {e}"
+        );
+    }
+    let (_, evals) = json(&addr, "GET", "/api/v1/evaluations", &token, None);
+    assert_eq!(count(&evals), 0, "{evals}");
+    let (code, eval) = json(
+        &addr,
+        "POST",
+        "/api/v1/evaluations",
+        &token,
+        Some(&format!(
+            r#"{{"policy_id":{policy},"variants":["green"],"trials":2,"first_seed":1001}}"#
+        )),
+    );
+    assert_eq!(code, 202, "{eval}");
+    let eval_id = eval["id"].as_i64().expect("an evaluation id");
+    assert_eq!(
+        (eval["status"].as_str(), eval["total"].as_u64()),
+        (Some("running"), Some(2))
+    );
+    let (code, e) = json(
+        &addr,
+        "POST",
+        "/api/v1/evaluations",
+        &token,
+        Some(&format!(r#"{{"policy_id":{policy},"trials":1}}"#)),
+    );
+    assert_eq!(code, 409, "one evaluation at a time: {e}");
+
+    // Meanwhile, run it on green on the live cell: it succeeds and is stored.
     let id = start_job(
         &addr,
         &token,
@@ -198,6 +250,94 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
         &format!(r#"{{"policy_id":{policy},"variant":"green","seed":1000}}"#),
     );
     let job = wait_job(&addr, &token, id);
+    let t0 = Instant::now();
+    let eval = loop {
+        let (code, e) = json(
+            &addr,
+            "GET",
+            &format!("/api/v1/evaluations/{eval_id}"),
+            &token,
+            None,
+        );
+        assert_eq!(code, 200, "{e}");
+        if e["status"] != "running" {
+            break e;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(120), "{e}");
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    assert_eq!(eval["status"], "succeeded", "{eval}");
+    assert_eq!(eval["done"], 2, "{eval}");
+    assert_eq!(eval["report"]["results"][0]["variant"], "green", "{eval}");
+    assert_eq!(eval["report"]["results"][0]["trials"], 2, "{eval}");
+    assert!(
+        eval["report"]["provenance"]["policy_sha256"].is_string(),
+        "{eval}"
+    );
+    // Cancelled before its next trial.
+    let (code, e) = json(
+        &addr,
+        "POST",
+        "/api/v1/evaluations",
+        &token,
+        Some(&format!(
+            r#"{{"policy_id":{policy},"variants":["orange"],"trials":20}}"#
+        )),
+    );
+    assert_eq!(code, 202, "{e}");
+    let cancel_id = e["id"].as_i64().expect("id");
+    let (code, e) = json(
+        &addr,
+        "POST",
+        &format!("/api/v1/evaluations/{cancel_id}/cancel"),
+        &token,
+        Some("{}"),
+    );
+    assert_eq!(code, 200, "{e}");
+    let t0 = Instant::now();
+    let cancelled = loop {
+        let (_, e) = json(
+            &addr,
+            "GET",
+            &format!("/api/v1/evaluations/{cancel_id}"),
+            &token,
+            None,
+        );
+        if e["status"] != "running" {
+            break e;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(60), "{e}");
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    assert_eq!(cancelled["status"], "cancelled", "{cancelled}");
+    assert!(
+        cancelled["failure"]
+            .as_str()
+            .unwrap_or("")
+            .contains("of 20 trials"),
+        "{cancelled}"
+    );
+    let (code, e) = json(
+        &addr,
+        "POST",
+        &format!("/api/v1/evaluations/{cancel_id}/cancel"),
+        &token,
+        Some("{}"),
+    );
+    assert_eq!(code, 409, "{e}");
+    {
+        let inbox = inbox.lock().expect("inbox");
+        let statuses: Vec<&str> = inbox
+            .iter()
+            .filter(|m| m["type"] == "evaluation" && m["evaluation"]["id"] == eval_id)
+            .filter_map(|m| m["evaluation"]["status"].as_str())
+            .collect();
+        assert_eq!(
+            (statuses.first(), statuses.last()),
+            (Some(&"running"), Some(&"succeeded")),
+            "the evaluation on the stream: {statuses:?}"
+        );
+    }
     assert_eq!(job["state"], "succeeded", "{job}");
     let exec = &job["result"]["execution"];
     assert_eq!(exec["status"], "succeeded", "{exec}");
@@ -323,5 +463,14 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
     assert_eq!(count(&corrections), 1);
     assert_eq!(corrections[0]["execution_id"], 2);
     assert_eq!(corrections[0]["status"], "open");
+    let (_, evals) = json(&addr, "GET", "/api/v1/evaluations", &token, None);
+    let states: Vec<&str> = evals
+        .as_array()
+        .expect("a list")
+        .iter()
+        .map(|e| e["status"].as_str().unwrap_or(""))
+        .collect();
+    assert_eq!(states, vec!["succeeded", "cancelled"]);
+    assert_eq!(evals[0]["report"]["results"][0]["trials"], 2);
     terminate(&mut child);
 }

@@ -7,7 +7,7 @@ mod report;
 mod trial;
 
 pub use method::{Method, baseline_policy, policy_for, read_policy};
-pub use plan::{EvalPlan, evaluate};
+pub use plan::{Cancelled, EvalPlan, evaluate, evaluate_until};
 pub use report::{EvalReport, ForceAt, Provenance, VariantReport, summarise};
 pub use trial::{
     MAX_TRIAL_SECS, StageResult, TrialOptions, TrialOutcome, check_policy_for_task, judge,

@@ -1,6 +1,7 @@
 //! An evaluation plan — variants × seeds under one method — and running it, trials at once on
 //! scoped threads when asked, outcomes put back in plan order.
 
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
 use lfd::policy::PolicyGraph;
@@ -67,11 +68,31 @@ impl EvalPlan {
     }
 }
 
+/// An evaluation stopped from outside before its last trial (see [`evaluate_until`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("cancelled after {done} of {total} trials")]
+pub struct Cancelled {
+    pub done: usize,
+    pub total: usize,
+}
+
 /// Runs every trial of `plan` with `policy`, calling `progress` after each.
 pub fn evaluate(
     task: &Task,
     policy: &PolicyGraph,
     plan: &EvalPlan,
+    progress: impl FnMut(&TrialOutcome),
+) -> anyhow::Result<EvalReport> {
+    evaluate_until(task, policy, plan, &AtomicBool::new(false), progress)
+}
+
+/// [`evaluate`], stopped when `cancel` is set: no trial starts after it (those running end),
+/// and the error is [`Cancelled`].
+pub fn evaluate_until(
+    task: &Task,
+    policy: &PolicyGraph,
+    plan: &EvalPlan,
+    cancel: &AtomicBool,
     mut progress: impl FnMut(&TrialOutcome),
 ) -> anyhow::Result<EvalReport> {
     plan.check(task)?;
@@ -88,14 +109,20 @@ pub fn evaluate(
     let mut outcomes: Vec<TrialOutcome> = Vec::with_capacity(work.len());
     if plan.jobs <= 1 || work.len() <= 1 {
         for w in &work {
+            if cancel.load(Ordering::Relaxed) {
+                return Err(Cancelled {
+                    done: outcomes.len(),
+                    total: work.len(),
+                }
+                .into());
+            }
             let o = trial(*w)?;
             progress(&o);
             outcomes.push(o);
         }
     } else {
         // Workers take the next trial in order; outcomes come back as they finish and are put
-        // back in plan order. The first error stops the workers taking more.
-        use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+        // back in plan order. The first error (or a cancel) stops the workers taking more.
         let next = AtomicUsize::new(0);
         let failed = AtomicBool::new(false);
         let mut slots: Vec<Option<TrialOutcome>> = (0..work.len()).map(|_| None).collect();
@@ -106,7 +133,7 @@ pub fn evaluate(
                 let tx = tx.clone();
                 let (next, failed, work, trial) = (&next, &failed, &work, &trial);
                 s.spawn(move || {
-                    while !failed.load(Ordering::Relaxed) {
+                    while !failed.load(Ordering::Relaxed) && !cancel.load(Ordering::Relaxed) {
                         let i = next.fetch_add(1, Ordering::Relaxed);
                         let Some(w) = work.get(i) else { break };
                         let r = trial(*w);
@@ -134,6 +161,13 @@ pub fn evaluate(
         });
         if let Some(e) = first_error {
             return Err(e);
+        }
+        if slots.iter().any(Option::is_none) {
+            return Err(Cancelled {
+                done: slots.iter().flatten().count(),
+                total: work.len(),
+            }
+            .into());
         }
         outcomes.extend(slots.into_iter().flatten());
     }

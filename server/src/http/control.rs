@@ -1,10 +1,11 @@
 //! The control token (Franka Desk's): one client at a time holds control of the robot; the
-//! others watch. Every request that moves the robot or changes the cell — commands, recovery,
-//! loading, demonstrations, augmentation, executions, recordings, cancelling a job — is
-//! refused with 403 for a client that does not hold it while another does (it sends the token
-//! it was given as `X-Control-Token`). The e-stop is never refused. While nobody holds
-//! control, any client with the server's token may command (a single technician need not
-//! take it). Taking it while another holds it is refused with 409 naming the holder.
+//! others watch. Every request that moves the robot, changes the cell or starts work —
+//! commands, guiding, recovery, loading, demonstrations, augmentation, executions,
+//! evaluations, recordings, cancelling a job — is refused with 403 for a client that does not
+//! hold it while another does (it sends the token it was given as `X-Control-Token`). The
+//! e-stop is never refused. While nobody holds control, any client with the server's token may
+//! command (a single technician need not take it). Taking it while another holds it is
+//! refused with 409 naming the holder.
 //!
 //! **Hand-over**: a client asks for control (`POST /api/v1/control/request`) and gets a control
 //! token that is not valid yet; the holder sees the request (`GET /api/v1/control`, and a

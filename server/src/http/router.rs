@@ -58,6 +58,10 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("GET", "/api/v1/policies/{id}"),
     ("GET", "/api/v1/policies/{id}/export"),
     ("GET", "/api/v1/policies/{id}/diff/{other}"),
+    ("GET", "/api/v1/evaluations"),
+    ("POST", "/api/v1/evaluations"),
+    ("GET", "/api/v1/evaluations/{id}"),
+    ("POST", "/api/v1/evaluations/{id}/cancel"),
     ("GET", "/api/v1/executions"),
     ("POST", "/api/v1/executions"),
     ("GET", "/api/v1/executions/{id}"),
@@ -144,6 +148,13 @@ pub fn router(state: AppState) -> Router {
         .route(
             "/api/v1/policies/{id}/diff/{other}",
             get(studio::diff_policies),
+        )
+        .route("/api/v1/evaluations", get(studio::evaluations))
+        .route("/api/v1/evaluations", c(post(studio::start_evaluation)))
+        .route("/api/v1/evaluations/{id}", get(studio::evaluation))
+        .route(
+            "/api/v1/evaluations/{id}/cancel",
+            c(post(studio::cancel_evaluation)),
         )
         .route("/api/v1/executions", get(studio::executions))
         .route("/api/v1/executions", c(post(studio::start_execution)))

@@ -43,5 +43,6 @@ impl AppState {
     /// Starts the tasks that feed the stream (on the current tokio runtime).
     pub fn start_stream(&self) {
         crate::stream::spawn_feeders(Arc::clone(&self.hub), Arc::clone(&self.cell));
+        crate::stream::spawn_evaluation_feeder(Arc::clone(&self.hub), Arc::clone(&self.studio));
     }
 }

@@ -10,8 +10,9 @@ use super::state::AppState;
 use crate::session::JobInfo;
 use crate::store::{CorrectionRow, DemonstrationRow, ExecutionRow, PolicyVersion};
 use crate::studio::{
-    AugmentRequest, DemonstrationRequest, ExecutionRequest, GuideRequest, GuidedRequest,
-    LoadRequest, LoadedInfo, PerturbRequest, Perturbed, SegmentationView,
+    AugmentRequest, DemonstrationRequest, EvaluationInfo, EvaluationRequest, ExecutionRequest,
+    GuideRequest, GuidedRequest, LoadRequest, LoadedInfo, PerturbRequest, Perturbed,
+    SegmentationView,
 };
 
 type Body = Result<axum::body::Bytes, axum::extract::rejection::BytesRejection>;
@@ -585,4 +586,55 @@ pub(super) async fn guide(
         axum::http::StatusCode::OK
     };
     Ok((code, Json(job)))
+}
+
+/// Evaluations of policy versions on headless cells, oldest first (with progress while one
+/// runs).
+#[utoipa::path(get, path = "/api/v1/evaluations", tag = "evaluations",
+    responses((status = 200, body = [EvaluationInfo])))]
+pub(super) async fn evaluations(
+    State(s): State<AppState>,
+) -> Result<Json<Vec<EvaluationInfo>>, ApiError> {
+    Ok(Json(s.studio.evaluations()?))
+}
+
+/// Starts evaluating a policy version on headless cells beside the live one (202): variants ×
+/// seeds from 1000, the report stored when it ends. 409 while another evaluation runs; 400
+/// naming the field of a bad plan; 404 for an unknown policy.
+#[utoipa::path(post, path = "/api/v1/evaluations", tag = "evaluations",
+    request_body = EvaluationRequest,
+    responses((status = 202, body = EvaluationInfo), (status = 400, body = ErrorBody),
+        (status = 404, body = ErrorBody), (status = 409, body = ErrorBody)))]
+pub(super) async fn start_evaluation(
+    State(s): State<AppState>,
+    body: Body,
+) -> Result<(axum::http::StatusCode, Json<EvaluationInfo>), ApiError> {
+    let req: EvaluationRequest = parse_json("evaluation", body)?;
+    let studio = s.studio.clone();
+    let info = blocking(move || Ok(studio.evaluate(&req)?)).await?;
+    Ok((axum::http::StatusCode::ACCEPTED, Json(info)))
+}
+
+#[utoipa::path(get, path = "/api/v1/evaluations/{id}", tag = "evaluations",
+    params(("id" = i64, Path, description = "the evaluation's id")),
+    responses((status = 200, body = EvaluationInfo), (status = 400, body = ErrorBody),
+        (status = 404, body = ErrorBody)))]
+pub(super) async fn evaluation(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<EvaluationInfo>, ApiError> {
+    Ok(Json(s.studio.evaluation(id_of("evaluation", &id)?)?))
+}
+
+/// Stops an evaluation before its next trial (the trials running finish); it ends
+/// `cancelled`. 409 when it is not running.
+#[utoipa::path(post, path = "/api/v1/evaluations/{id}/cancel", tag = "evaluations",
+    params(("id" = i64, Path, description = "the evaluation's id")),
+    responses((status = 200, body = EvaluationInfo), (status = 404, body = ErrorBody),
+        (status = 409, body = ErrorBody)))]
+pub(super) async fn cancel_evaluation(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<EvaluationInfo>, ApiError> {
+    Ok(Json(s.studio.cancel_evaluation(id_of("evaluation", &id)?)?))
 }

@@ -99,6 +99,20 @@ const MIGRATIONS: &[M<'static>] = &[
         created_at   TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
     );",
     ),
+    M::up(
+        "CREATE TABLE evaluations (
+        id           INTEGER PRIMARY KEY,
+        policy_id    INTEGER NOT NULL REFERENCES policies(id),
+        task         TEXT NOT NULL,
+        plan         TEXT NOT NULL,
+        status       TEXT NOT NULL
+                     CHECK (status IN ('running', 'succeeded', 'failed', 'cancelled', 'interrupted')),
+        failure      TEXT,
+        report       TEXT,
+        started_at   TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
+        finished_at  TEXT
+    );",
+    ),
 ];
 
 /// What a recording is of.
@@ -272,6 +286,44 @@ pub struct ExecutionRow {
     pub outcome: Option<serde_json::Value>,
     pub started_at: String,
     pub finished_at: Option<String>,
+}
+
+/// An evaluation of a policy version on headless cells: its plan, and its report when done.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct EvaluationRow {
+    pub id: i64,
+    pub policy_id: i64,
+    pub task: String,
+    /// Variants, trials, first seed, sensor.
+    #[schema(value_type = Object)]
+    pub plan: serde_json::Value,
+    /// `running`, `succeeded`, `failed`, `cancelled`, `interrupted`.
+    pub status: String,
+    /// Why it failed or stopped, in words.
+    pub failure: Option<String>,
+    /// The evaluation report (`studio eval --json`'s).
+    #[schema(value_type = Option<Object>)]
+    pub report: Option<serde_json::Value>,
+    pub started_at: String,
+    pub finished_at: Option<String>,
+}
+
+const EVALUATION_COLUMNS: &str =
+    "id, policy_id, task, plan, status, failure, report, started_at, finished_at";
+
+fn evaluation_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<EvaluationRow> {
+    let json = |s: Option<String>| s.and_then(|s| serde_json::from_str(&s).ok());
+    Ok(EvaluationRow {
+        id: r.get(0)?,
+        policy_id: r.get(1)?,
+        task: r.get(2)?,
+        plan: json(r.get(3)?).unwrap_or(serde_json::Value::Null),
+        status: r.get(4)?,
+        failure: r.get(5)?,
+        report: json(r.get(6)?),
+        started_at: r.get(7)?,
+        finished_at: r.get(8)?,
+    })
 }
 
 /// A correction the executor asked for: what it expected and what it observed.
@@ -890,6 +942,80 @@ impl Catalogue {
             &format!("SELECT {CORRECTION_COLUMNS} FROM correction_requests ORDER BY id"),
             [],
             correction_row,
+        )
+    }
+
+    /// Lists an evaluation of policy version `policy_id` as running.
+    pub fn add_evaluation(
+        &self,
+        policy_id: i64,
+        task: &str,
+        plan: &serde_json::Value,
+    ) -> Result<EvaluationRow> {
+        let err = sql_error(&self.path);
+        let conn = self.lock();
+        conn.query_row(
+            &format!(
+                "INSERT INTO evaluations (policy_id, task, plan, status)
+                 VALUES (?1, ?2, ?3, 'running') RETURNING {EVALUATION_COLUMNS}"
+            ),
+            params![policy_id, task, plan.to_string()],
+            evaluation_row,
+        )
+        .map_err(&err)
+    }
+
+    /// Ends evaluation `id` with `status`, why it failed, and its report.
+    pub fn finish_evaluation(
+        &self,
+        id: i64,
+        status: &str,
+        failure: Option<&str>,
+        report: Option<&serde_json::Value>,
+    ) -> Result<EvaluationRow> {
+        self.lock()
+            .execute(
+                "UPDATE evaluations SET status = ?2, failure = ?3, report = ?4,
+                 finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE id = ?1",
+                params![id, status, failure, report.map(|r| r.to_string())],
+            )
+            .map_err(sql_error(&self.path))?;
+        self.evaluation(id)
+    }
+
+    /// Evaluation `id`.
+    pub fn evaluation(&self, id: i64) -> Result<EvaluationRow> {
+        self.lock()
+            .query_row(
+                &format!("SELECT {EVALUATION_COLUMNS} FROM evaluations WHERE id = ?1"),
+                [id],
+                evaluation_row,
+            )
+            .optional()
+            .map_err(sql_error(&self.path))?
+            .ok_or_else(|| StoreError::NotFound {
+                what: "evaluation",
+                name: id.to_string(),
+            })
+    }
+
+    /// Every evaluation, oldest first.
+    pub fn evaluations(&self) -> Result<Vec<EvaluationRow>> {
+        self.query_all(
+            &format!("SELECT {EVALUATION_COLUMNS} FROM evaluations ORDER BY id"),
+            [],
+            evaluation_row,
+        )
+    }
+
+    /// Marks evaluations still running (the studio stopped under them) interrupted.
+    pub(super) fn interrupt_running_evaluations(&self) -> Result<Vec<i64>> {
+        self.query_all(
+            "UPDATE evaluations SET status = 'interrupted',
+                 failure = 'the studio stopped while it ran'
+                 WHERE status = 'running' RETURNING id",
+            [],
+            |r| r.get(0),
         )
     }
 

@@ -24,8 +24,9 @@ mod catalogue;
 mod files;
 
 pub use catalogue::{
-    Catalogue, CorrectionRow, DemonstrationRow, ExecutionRow, NewDemonstration, NewPolicyVersion,
-    PolicyVersion, Recording, RecordingKind, RecordingStatus, SegmentationRevision,
+    Catalogue, CorrectionRow, DemonstrationRow, EvaluationRow, ExecutionRow, NewDemonstration,
+    NewPolicyVersion, PolicyVersion, Recording, RecordingKind, RecordingStatus,
+    SegmentationRevision,
 };
 pub use files::{check_name, write_atomically};
 
@@ -81,6 +82,8 @@ pub struct Recovered {
     pub adopted: Vec<String>,
     /// Executions that were running: now `interrupted`.
     pub executions: Vec<i64>,
+    /// Evaluations that were running: now `interrupted`.
+    pub evaluations: Vec<i64>,
 }
 
 /// An open data folder: its layout, its lock and its catalogue.
@@ -208,14 +211,17 @@ impl DataDir {
             recovered.adopted.push(name);
         }
         recovered.executions = self.catalogue.interrupt_running_executions()?;
+        recovered.evaluations = self.catalogue.interrupt_running_evaluations()?;
         if !recovered.interrupted.is_empty()
             || !recovered.adopted.is_empty()
             || !recovered.executions.is_empty()
+            || !recovered.evaluations.is_empty()
         {
             tracing::warn!(
                 interrupted = ?recovered.interrupted,
                 adopted = ?recovered.adopted,
                 executions = ?recovered.executions,
+                evaluations = ?recovered.evaluations,
                 "the last stop was not clean: recordings marked interrupted"
             );
         }

@@ -33,8 +33,8 @@ fn opening_makes_the_layout_and_migrates_the_schema() {
     assert!(dir.recordings().is_dir() && dir.policies().is_dir());
     assert_eq!(
         dir.catalogue().schema_version().expect("version"),
-        4,
-        "four migrations so far"
+        5,
+        "five migrations so far"
     );
     drop(dir);
     // Opening again migrates nothing and finds nothing to mend.
@@ -258,4 +258,44 @@ fn an_atomic_write_never_replaces_a_file_and_leaves_no_temporary() {
     assert!(matches!(e, StoreError::Exists { .. }), "{e}");
     assert_eq!(std::fs::read(&path).expect("reads"), b"one");
     assert_eq!(files_in(tmp.path()), vec!["x.json"]);
+}
+
+#[test]
+fn an_evaluation_running_when_the_studio_stopped_is_found_interrupted() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let (done, running) = {
+        let (dir, _) = DataDir::open(tmp.path()).expect("opens");
+        let v = dir
+            .add_policy_version(NewPolicyVersion {
+                name: "p",
+                parent_id: None,
+                reason: "taught",
+                author: "tech",
+                policy: &policy(),
+            })
+            .expect("a version");
+        let plan = serde_json::json!({ "trials": 2 });
+        let c = dir.catalogue();
+        let done = c.add_evaluation(v.id, "t", &plan).expect("listed").id;
+        let report = serde_json::json!({ "results": [] });
+        c.finish_evaluation(done, "succeeded", None, Some(&report))
+            .expect("finished");
+        let running = c.add_evaluation(v.id, "t", &plan).expect("listed");
+        assert_eq!(running.status, "running");
+        (done, running.id)
+    };
+    let (dir, recovered) = DataDir::open(tmp.path()).expect("reopens");
+    assert_eq!(recovered.evaluations, vec![running]);
+    let c = dir.catalogue();
+    assert_eq!(c.evaluation(done).expect("kept").status, "succeeded");
+    let r = c.evaluation(running).expect("kept");
+    assert_eq!(r.status, "interrupted");
+    assert!(r.failure.is_some_and(|f| f.contains("stopped")));
+    assert!(matches!(
+        c.evaluation(99),
+        Err(StoreError::NotFound {
+            what: "evaluation",
+            ..
+        })
+    ));
 }

@@ -6,7 +6,6 @@
 use std::sync::Arc;
 
 use lfd::executor::{Executor, ExecutorConfig, Status};
-use lfd::policy::PolicyGraph;
 use robot_bridge::Robot;
 use serde::{Deserialize, Serialize};
 
@@ -60,11 +59,7 @@ fn progress(s: &StepperSource<Executor>) -> (usize, usize) {
 
 pub(super) fn start(studio: &Studio, req: &ExecutionRequest) -> Result<JobInfo, StudioError> {
     let c = studio.data.catalogue();
-    let version = c.policy_version(req.policy_id)?;
-    let text = std::fs::read_to_string(studio.data.root().join(&version.file))
-        .map_err(|e| StudioError::Internal(format!("reading {}: {e}", version.file)))?;
-    let policy = PolicyGraph::from_json(&text)
-        .map_err(|e| StudioError::Internal(format!("{}: {e}", version.file)))?;
+    let (version, policy) = studio.policy_graph(req.policy_id)?;
     let task_name = policy
         .task
         .clone()

@@ -8,12 +8,14 @@
 
 mod augment;
 mod demonstrate;
+mod evaluate;
 mod execute;
 mod guide;
 mod segmentation;
 
 pub use augment::AugmentRequest;
 pub use demonstrate::{DemonstrationRequest, GuidedRequest, MAX_GUIDED_SECS};
+pub use evaluate::{EvaluationInfo, EvaluationRequest, Evaluations};
 pub use execute::ExecutionRequest;
 pub use guide::{GuideFrame, GuidePose, GuideRequest, Guiding};
 pub use segmentation::{PLOT_POINTS, PlotData, SegmentationView};
@@ -145,6 +147,8 @@ pub struct Studio {
     guiding: Mutex<Option<guide::GuideHandle>>,
     /// The live cell's workspace box (min, max corners, m): where guiding keeps the hand.
     workspace: Mutex<([f64; 3], [f64; 3])>,
+    /// The evaluation running on headless cells beside the live one.
+    evaluations: Arc<Evaluations>,
 }
 
 impl Studio {
@@ -157,6 +161,7 @@ impl Studio {
             loaded: Mutex::new(None),
             guiding: Mutex::new(None),
             workspace: Mutex::new(default_workspace()),
+            evaluations: Arc::default(),
         }
     }
 
@@ -168,6 +173,19 @@ impl Studio {
     /// Every task that loads (and the errors of those that do not).
     pub fn tasks(&self) -> Vec<Result<Task, TaskError>> {
         load_tasks(&self.tasks_dir)
+    }
+
+    /// Policy version `id`: its catalogue row and its graph, read from its file.
+    pub fn policy_graph(
+        &self,
+        id: i64,
+    ) -> Result<(crate::store::PolicyVersion, lfd::policy::PolicyGraph), StudioError> {
+        let version = self.data.catalogue().policy_version(id)?;
+        let text = std::fs::read_to_string(self.data.root().join(&version.file))
+            .map_err(|e| StudioError::Internal(format!("reading {}: {e}", version.file)))?;
+        let policy = lfd::policy::PolicyGraph::from_json(&text)
+            .map_err(|e| StudioError::Internal(format!("{}: {e}", version.file)))?;
+        Ok((version, policy))
     }
 
     /// What is loaded.
