@@ -9,5 +9,5 @@ mod tvd;
 
 pub use control::{ControlBench, control};
 pub use pacing::{PacingBench, PacingRun, pacing};
-pub use stream::{StreamBench, StreamPhase, stream};
+pub use stream::{StreamBench, StreamPhase, WINDOW_SECS as STREAM_WINDOW_SECS, stream};
 pub use tvd::{TvdBench, demonstration_60s, tvd};

@@ -150,19 +150,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             if clients == 0 || clients > 500 {
                 anyhow::bail!("--clients: {clients} is not in 1..=500");
             }
-            eprintln!("stream: {secs} s with no viewer, then {secs} s with {clients} viewers");
+            eprintln!(
+                "stream: {secs} s with no viewer and {secs} s with {clients} viewers, in \
+                 alternating windows of {} s",
+                bench::STREAM_WINDOW_SECS
+            );
             let b = bench::stream(clients, secs)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&b)?);
             } else {
                 println!(
-                    "overruns: {} with no viewer, {} with {} ({} ticks each); event → client \
-                     p50 {:.1} ms, p99 {:.1} ms, max {:.1} ms; delivered {:.1} %; telemetry \
-                     {:.1} Hz per client; RSS {:?} KiB",
+                    "overruns: {} with no viewer {:?}, {} with {} {:?} ({} ticks each; \
+                     permutation p = {:.3}); event → client p50 {:.1} ms, p99 {:.1} ms, max \
+                     {:.1} ms; delivered {:.1} %; telemetry {:.1} Hz per client; RSS {:?} KiB",
                     b.idle.overruns,
+                    b.idle.overruns_per_window,
                     b.viewed.overruns,
                     b.viewed.clients,
+                    b.viewed.overruns_per_window,
                     b.viewed.ticks,
+                    b.overruns_p_value,
                     b.latency_p50_ms,
                     b.latency_p99_ms,
                     b.latency_max_ms,
