@@ -383,6 +383,117 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
         assert!(inbox.iter().all(|m| m["v"] == 1), "versioned");
     }
 
+    // The technician records a correction from the failed state, where the robot holds.
+    let (_, corrections) = json(&addr, "GET", "/api/v1/corrections", &token, None);
+    let correction = corrections[0]["id"].as_i64().expect("a correction request");
+    let record = format!("/api/v1/corrections/{correction}/recording");
+    // Moved away first (a 2 cm/s jog upwards, the dead-man ends it): refused, nothing stored.
+    let (code, g) = json(
+        &addr,
+        "POST",
+        "/api/v1/cell/guide",
+        &token,
+        Some(r#"{"linear_m_s":[0,0,0.02]}"#),
+    );
+    assert_eq!(code, 202, "{g}");
+    let guiding = g["id"].as_u64().expect("a guiding job");
+    std::thread::sleep(Duration::from_millis(600));
+    let (code, e) = json(&addr, "POST", &record, &token, Some("{}"));
+    assert_eq!(code, 409, "{e}");
+    let (code, e) = json(
+        &addr,
+        "POST",
+        "/api/v1/cell/guide",
+        &token,
+        Some(r#"{"stop":true}"#),
+    );
+    assert_eq!(code, 200, "{e}");
+    wait_job(&addr, &token, guiding);
+    let (_, recs) = json(&addr, "GET", "/api/v1/recordings", &token, None);
+    let recordings_before = count(&recs);
+    let (code, e) = json(&addr, "POST", &record, &token, Some("{}"));
+    assert_eq!(code, 409, "still away: {e}");
+    assert!(
+        e["error"]
+            .as_str()
+            .unwrap_or("")
+            .contains("no longer where"),
+        "{e}"
+    );
+    // Back by a pose target to where it stopped.
+    let r = &corrections[0]["request"];
+    let q: Vec<f64> = serde_json::from_value(r["quaternion_xyzw"].clone()).expect("quaternion");
+    let (roll, pitch, yaw) = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        q[3], q[0], q[1], q[2],
+    ))
+    .euler_angles();
+    let back = serde_json::json!({ "pose": {
+        "position_m": r["position_m"],
+        "rpy_deg": [roll.to_degrees(), pitch.to_degrees(), yaw.to_degrees()],
+    }});
+    let (code, g) = json(
+        &addr,
+        "POST",
+        "/api/v1/cell/guide",
+        &token,
+        Some(&back.to_string()),
+    );
+    assert_eq!(code, 202, "{g}");
+    std::thread::sleep(Duration::from_millis(800));
+    json(
+        &addr,
+        "POST",
+        "/api/v1/cell/guide",
+        &token,
+        Some(r#"{"stop":true}"#),
+    );
+    wait_job(&addr, &token, g["id"].as_u64().expect("id"));
+    let (code, job) = json(&addr, "POST", &record, &token, Some("{}"));
+    assert_eq!(code, 202, "back at the failed state: {job}");
+    assert_eq!(job["kind"], "correction_recording");
+    let id = job["id"].as_u64().expect("a job");
+    let (code, g) = json(
+        &addr,
+        "POST",
+        "/api/v1/cell/guide",
+        &token,
+        Some(r#"{"linear_m_s":[0.01,0,0]}"#),
+    );
+    assert_eq!((code, g["id"].as_u64()), (200, Some(id)), "{g}");
+    let (code, e) = json(
+        &addr,
+        "POST",
+        "/api/v1/cell/guide",
+        &token,
+        Some(r#"{"stop":true}"#),
+    );
+    assert_eq!(code, 409, "a correction is finished, not stopped: {e}");
+    std::thread::sleep(Duration::from_millis(500));
+    let (code, e) = json(
+        &addr,
+        "POST",
+        &format!("{record}/finish"),
+        &token,
+        Some("{}"),
+    );
+    assert_eq!(code, 200, "{e}");
+    let job = wait_job(&addr, &token, id);
+    assert_eq!(job["state"], "succeeded", "{job}");
+    assert_eq!(job["result"]["correction"]["status"], "recorded", "{job}");
+    assert_eq!(
+        job["result"]["correction"]["recording"], "correction-1",
+        "{job}"
+    );
+    assert_eq!(job["result"]["recording"]["kind"], "correction", "{job}");
+    let (code, e) = json(&addr, "POST", &record, &token, Some("{}"));
+    assert_eq!(code, 409, "recorded already: {e}");
+    let (_, recs) = json(&addr, "GET", "/api/v1/recordings", &token, None);
+    assert_eq!(
+        count(&recs),
+        recordings_before + 1,
+        "the refusals stored nothing"
+    );
+
     // Who holds control reaches every client.
     let (code, granted) = json(
         &addr,
@@ -426,7 +537,8 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
         vec![
             ("d1", "complete"),
             ("execution-1", "complete"),
-            ("execution-2", "complete")
+            ("execution-2", "complete"),
+            ("correction-1", "complete")
         ]
     );
     let (_, demos) = json(&addr, "GET", "/api/v1/demonstrations", &token, None);
@@ -462,7 +574,8 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
     let (_, corrections) = json(&addr, "GET", "/api/v1/corrections", &token, None);
     assert_eq!(count(&corrections), 1);
     assert_eq!(corrections[0]["execution_id"], 2);
-    assert_eq!(corrections[0]["status"], "open");
+    assert_eq!(corrections[0]["status"], "recorded");
+    assert_eq!(corrections[0]["recording"], "correction-1");
     let (_, evals) = json(&addr, "GET", "/api/v1/evaluations", &token, None);
     let states: Vec<&str> = evals
         .as_array()

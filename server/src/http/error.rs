@@ -40,7 +40,7 @@ impl From<crate::store::StoreError> for ApiError {
     fn from(e: crate::store::StoreError) -> Self {
         use crate::store::StoreError as S;
         match e {
-            S::Exists { .. } | S::InUse(_) => ApiError::Conflict(e.to_string()),
+            S::Exists { .. } | S::InUse(_) | S::Conflict(_) => ApiError::Conflict(e.to_string()),
             S::NotFound { .. } => ApiError::NotFound(e.to_string()),
             S::Invalid(_) => ApiError::BadRequest(e.to_string()),
             S::Io { .. } | S::Sqlite { .. } | S::NotAFolder(_) => ApiError::Internal(e.to_string()),

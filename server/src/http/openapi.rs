@@ -62,6 +62,8 @@ use super::{cell, control, error, events, recordings, status, stream, studio};
         studio::executions,
         studio::execution,
         studio::corrections,
+        studio::record_correction,
+        studio::finish_correction,
         stream::stream,
         studio::jobs,
         studio::job,

@@ -66,6 +66,8 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("POST", "/api/v1/executions"),
     ("GET", "/api/v1/executions/{id}"),
     ("GET", "/api/v1/corrections"),
+    ("POST", "/api/v1/corrections/{id}/recording"),
+    ("POST", "/api/v1/corrections/{id}/recording/finish"),
     ("GET", "/api/v1/stream"),
     ("GET", "/api/v1/jobs"),
     ("GET", "/api/v1/jobs/{id}"),
@@ -160,6 +162,14 @@ pub fn router(state: AppState) -> Router {
         .route("/api/v1/executions", c(post(studio::start_execution)))
         .route("/api/v1/executions/{id}", get(studio::execution))
         .route("/api/v1/corrections", get(studio::corrections))
+        .route(
+            "/api/v1/corrections/{id}/recording",
+            c(post(studio::record_correction)),
+        )
+        .route(
+            "/api/v1/corrections/{id}/recording/finish",
+            c(post(studio::finish_correction)),
+        )
         .route("/api/v1/stream", get(stream::stream))
         .route("/api/v1/jobs", get(studio::jobs))
         .route("/api/v1/jobs/{id}", get(studio::job))

@@ -638,3 +638,38 @@ pub(super) async fn cancel_evaluation(
 ) -> Result<Json<EvaluationInfo>, ApiError> {
     Ok(Json(s.studio.cancel_evaluation(id_of("evaluation", &id)?)?))
 }
+
+/// Starts recording the technician's correction for an open request (202): a guided
+/// recording from the failed state, where the robot holds — move the hand with `POST
+/// /api/v1/cell/guide`, then finish. 409 when the request is not open, the robot is no longer
+/// at the failed state (beyond 1 cm / 5°) or stopped, or a job runs; 404 for an unknown
+/// request.
+#[utoipa::path(post, path = "/api/v1/corrections/{id}/recording", tag = "executions",
+    params(("id" = i64, Path, description = "the correction request's id")),
+    responses((status = 202, body = JobInfo), (status = 404, body = ErrorBody),
+        (status = 409, body = ErrorBody)))]
+pub(super) async fn record_correction(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<(axum::http::StatusCode, Json<JobInfo>), ApiError> {
+    let id = id_of("correction request", &id)?;
+    let studio = s.studio.clone();
+    let job = blocking(move || Ok(studio.record_correction(id)?)).await?;
+    Ok((axum::http::StatusCode::ACCEPTED, Json(job)))
+}
+
+/// Finishes the correction recording: its job ends with the recording listed and the request
+/// `recorded` (409 when none records for it).
+#[utoipa::path(post, path = "/api/v1/corrections/{id}/recording/finish", tag = "executions",
+    params(("id" = i64, Path, description = "the correction request's id")),
+    responses((status = 200, body = JobInfo), (status = 404, body = ErrorBody),
+        (status = 409, body = ErrorBody)))]
+pub(super) async fn finish_correction(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<JobInfo>, ApiError> {
+    Ok(Json(
+        s.studio
+            .finish_correction(id_of("correction request", &id)?)?,
+    ))
+}

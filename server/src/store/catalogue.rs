@@ -113,6 +113,9 @@ const MIGRATIONS: &[M<'static>] = &[
         finished_at  TEXT
     );",
     ),
+    M::up(
+        "ALTER TABLE correction_requests ADD COLUMN recording_id INTEGER REFERENCES recordings(id);",
+    ),
 ];
 
 /// What a recording is of.
@@ -342,6 +345,8 @@ pub struct CorrectionRow {
     /// `open`, `recorded`, `dismissed`.
     pub status: String,
     pub created_at: String,
+    /// The technician's correction recording, once one was recorded.
+    pub recording: Option<String>,
 }
 
 const EXECUTION_COLUMNS: &str = "e.id, e.policy_id, e.task, e.variant, e.seed, e.setup, r.name, \
@@ -365,8 +370,8 @@ fn execution_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<ExecutionRow> {
     })
 }
 
-const CORRECTION_COLUMNS: &str =
-    "id, execution_id, node, expected, observed, message, request, status, created_at";
+const CORRECTION_COLUMNS: &str = "id, execution_id, node, expected, observed, message, request, \
+    status, created_at, (SELECT name FROM recordings WHERE recordings.id = recording_id)";
 
 fn correction_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<CorrectionRow> {
     let request: String = r.get(6)?;
@@ -380,6 +385,7 @@ fn correction_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<CorrectionRow> {
         request: serde_json::from_str(&request).unwrap_or(serde_json::Value::Null),
         status: r.get(7)?,
         created_at: r.get(8)?,
+        recording: r.get(9)?,
     })
 }
 
@@ -934,6 +940,43 @@ impl Catalogue {
             correction_row,
         )
         .map_err(&err)
+    }
+
+    /// Correction request `id`.
+    pub fn correction_request(&self, id: i64) -> Result<CorrectionRow> {
+        self.lock()
+            .query_row(
+                &format!("SELECT {CORRECTION_COLUMNS} FROM correction_requests WHERE id = ?1"),
+                [id],
+                correction_row,
+            )
+            .optional()
+            .map_err(sql_error(&self.path))?
+            .ok_or_else(|| StoreError::NotFound {
+                what: "correction request",
+                name: id.to_string(),
+            })
+    }
+
+    /// Marks open correction request `id` recorded by the recording `name`.
+    pub fn mark_correction_recorded(&self, id: i64, name: &str) -> Result<CorrectionRow> {
+        let n = self
+            .lock()
+            .execute(
+                "UPDATE correction_requests SET status = 'recorded',
+                 recording_id = (SELECT id FROM recordings WHERE name = ?2)
+                 WHERE id = ?1 AND status = 'open'",
+                params![id, name],
+            )
+            .map_err(sql_error(&self.path))?;
+        let row = self.correction_request(id)?;
+        if n == 0 {
+            return Err(StoreError::Conflict(format!(
+                "correction request {id} is {}, not open",
+                row.status
+            )));
+        }
+        Ok(row)
     }
 
     /// Every correction request, oldest first.

@@ -62,6 +62,9 @@ pub enum StoreError {
     /// The request names something invalid (kept apart from I/O faults: a 4xx, not a 5xx).
     #[error("{0}")]
     Invalid(String),
+    /// The row is not in the state the request needs (a correction already recorded).
+    #[error("{0}")]
+    Conflict(String),
 }
 
 pub type Result<T, E = StoreError> = std::result::Result<T, E>;

@@ -33,8 +33,8 @@ fn opening_makes_the_layout_and_migrates_the_schema() {
     assert!(dir.recordings().is_dir() && dir.policies().is_dir());
     assert_eq!(
         dir.catalogue().schema_version().expect("version"),
-        5,
-        "five migrations so far"
+        6,
+        "six migrations so far"
     );
     drop(dir);
     // Opening again migrates nothing and finds nothing to mend.

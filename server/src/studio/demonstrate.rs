@@ -7,11 +7,11 @@
 //! with its seed and style.
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 use serde::Deserialize;
 
-use super::guide::{GuideHandle, Guiding, Inbox};
+use super::guide::{GuideHandle, Guiding, Inbox, Recorded};
 use super::{Studio, StudioError};
 use crate::drive::Demonstrator;
 use crate::recording::RecorderOptions;
@@ -245,30 +245,12 @@ pub(super) fn start_guided(studio: &Studio, req: &GuidedRequest) -> Result<JobIn
         job: info.id,
         inbox,
         finish,
-        recording: true,
+        recording: Some(Recorded::Demonstration),
     });
     Ok(info)
 }
 
 pub(super) fn finish_guided(studio: &Studio) -> Result<JobInfo, StudioError> {
-    let mut guiding = studio.lock_guiding();
-    match guiding.as_ref() {
-        Some(h)
-            if h.recording
-                && studio
-                    .session
-                    .job(h.job)
-                    .is_some_and(|j| j.state == crate::session::JobState::Running) =>
-        {
-            let h = guiding.take().expect("matched");
-            h.finish.store(true, Ordering::Relaxed);
-            studio
-                .session
-                .job(h.job)
-                .ok_or_else(|| StudioError::Internal(format!("job {} is gone", h.job)))
-        }
-        _ => Err(StudioError::Conflict(
-            "no guided demonstration is recording".into(),
-        )),
-    }
+    GuideHandle::finish_recording(&mut studio.lock_guiding(), studio, Recorded::Demonstration)
+        .ok_or_else(|| StudioError::Conflict("no guided demonstration is recording".into()))
 }

@@ -199,8 +199,37 @@ pub(super) struct GuideHandle {
     pub job: u64,
     pub inbox: Arc<Inbox>,
     pub finish: Arc<AtomicBool>,
-    /// Whether it records a demonstration (finished by the demonstration's finish).
-    pub recording: bool,
+    /// What it records, if anything (finished by that recording's finish, not by `stop`).
+    pub recording: Option<Recorded>,
+}
+
+/// What a guiding job records.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Recorded {
+    Demonstration,
+    /// A correction for this correction request.
+    Correction(i64),
+}
+
+impl GuideHandle {
+    /// Finishes the recording if this handle's job records `what` and runs; the job.
+    pub fn finish_recording(
+        guiding: &mut Option<GuideHandle>,
+        studio: &Studio,
+        what: Recorded,
+    ) -> Option<JobInfo> {
+        let h = guiding.as_ref()?;
+        let job = studio
+            .session
+            .job(h.job)
+            .filter(|j| j.state == crate::session::JobState::Running)?;
+        if h.recording != Some(what) {
+            return None;
+        }
+        h.finish.store(true, Ordering::Relaxed);
+        *guiding = None;
+        Some(job)
+    }
 }
 
 /// The in-loop source of guiding: the teaching hand's pose from the client's targets (see the
@@ -397,12 +426,21 @@ pub(super) fn guide(studio: &Studio, req: &GuideRequest) -> Result<(JobInfo, boo
             .job(h.job)
             .filter(|j| j.state == crate::session::JobState::Running);
         if let Some(job) = running {
-            if matches!(target, Target::Stop) && h.recording {
-                return Err(StudioError::Conflict(
-                    "a guided demonstration is recording: finish it (POST \
-                     /api/v1/demonstrations/guided/finish)"
-                        .into(),
-                ));
+            match (target, h.recording) {
+                (Target::Stop, Some(Recorded::Demonstration)) => {
+                    return Err(StudioError::Conflict(
+                        "a guided demonstration is recording: finish it (POST \
+                         /api/v1/demonstrations/guided/finish)"
+                            .into(),
+                    ));
+                }
+                (Target::Stop, Some(Recorded::Correction(id))) => {
+                    return Err(StudioError::Conflict(format!(
+                        "a correction is recording: finish it (POST \
+                         /api/v1/corrections/{id}/recording/finish)"
+                    )));
+                }
+                _ => {}
             }
             h.inbox.force_push(target);
             return Ok((job, false));
@@ -447,7 +485,7 @@ pub(super) fn guide(studio: &Studio, req: &GuideRequest) -> Result<(JobInfo, boo
         job: job.id,
         inbox,
         finish,
-        recording: false,
+        recording: None,
     });
     Ok((job, true))
 }

@@ -7,6 +7,7 @@
 //! starts. Every recording a job makes is listed in the catalogue with the job's outcome.
 
 mod augment;
+mod correct;
 mod demonstrate;
 mod evaluate;
 mod execute;
@@ -14,6 +15,7 @@ mod guide;
 mod segmentation;
 
 pub use augment::AugmentRequest;
+pub use correct::{AT_FAILED_STATE_DEG, AT_FAILED_STATE_M, MAX_CORRECTION_SECS};
 pub use demonstrate::{DemonstrationRequest, GuidedRequest, MAX_GUIDED_SECS};
 pub use evaluate::{EvaluationInfo, EvaluationRequest, Evaluations};
 pub use execute::ExecutionRequest;
@@ -331,6 +333,17 @@ impl Studio {
         req: &GuidedRequest,
     ) -> Result<crate::session::JobInfo, StudioError> {
         demonstrate::start_guided(self, req)
+    }
+
+    /// Starts recording the technician's correction for request `id`, guided from the failed
+    /// state where the robot holds (see [`correct`]).
+    pub fn record_correction(&self, id: i64) -> Result<crate::session::JobInfo, StudioError> {
+        correct::start(self, id)
+    }
+
+    /// Finishes the correction recording for request `id`: listed, the request `recorded`.
+    pub fn finish_correction(&self, id: i64) -> Result<crate::session::JobInfo, StudioError> {
+        correct::finish(self, id)
     }
 
     /// Finishes the guided demonstration: the recording is closed and listed.
