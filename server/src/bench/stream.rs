@@ -7,7 +7,7 @@
 //! end. Reported: the loop's overruns per window in each condition and a permutation test of
 //! their difference, the latency from a cell event (a gripper command sent every 100 ms, each
 //! with its own value) to its arrival at each client, the telemetry rate a client gets, and
-//! the server's resident memory over the viewed windows.
+//! the server's resident memory after each viewed window.
 
 use std::collections::HashMap;
 use std::net::TcpStream;
@@ -60,9 +60,10 @@ pub struct StreamBench {
     pub delivered_share: f64,
     /// Telemetry messages per second a client got (mean over clients).
     pub telemetry_hz: f64,
-    /// The server's resident memory at the start of the first viewed window, after the middle
-    /// one and after the last, KiB (the viewers connect and leave every window).
-    pub rss_kib: [u64; 3],
+    /// The server's resident memory before the first viewers connect, then after each viewed
+    /// window, KiB (the viewers connect and leave every window: a leak grows it window by
+    /// window).
+    pub rss_kib: Vec<u64>,
 }
 
 fn rss_kib() -> u64 {
@@ -202,16 +203,13 @@ pub fn stream(clients: usize, secs: f64) -> anyhow::Result<StreamBench> {
     let mut latencies = Vec::new();
     let mut hz = Vec::new();
     let mut viewed_events = 0usize;
-    let mut rss = [0u64; 3];
-    for w in 0..n_windows {
+    let mut rss = vec![rss_kib()];
+    for _ in 0..n_windows {
         add(&mut idle, window(window_secs, &mut k)?);
         let stop = Arc::new(AtomicBool::new(false));
         let readers = connect_viewers(clients, addr, &token, &stop, &sends)?;
         // Connected and reading before the window starts.
         std::thread::sleep(Duration::from_millis(300));
-        if w == 0 {
-            rss[0] = rss_kib();
-        }
         let first = k;
         add(&mut viewed, window(window_secs, &mut k)?);
         viewed_events += k - first;
@@ -224,11 +222,8 @@ pub fn stream(clients: usize, secs: f64) -> anyhow::Result<StreamBench> {
                 hz.push(h);
             }
         }
-        if w == n_windows / 2 {
-            rss[1] = rss_kib();
-        }
+        rss.push(rss_kib());
     }
-    rss[2] = rss_kib();
     cell.shutdown();
     latencies.sort_by(f64::total_cmp);
     Ok(StreamBench {
