@@ -99,10 +99,10 @@
                       <site name="ft" size="0.008" rgba="1 0.6 0 1"/>
                       <geom name="hand_body" type="box" size="0.025 0.1 0.03" pos="0 0 0.03"/>
                       <geom type="cylinder" size="0.04 0.004" pos="0 0 0.004" class="dark"/>
-                      <!-- Wrist RGB-D camera mount (rendered by the Vision issue): looks along +z. -->
+                      <!-- Wrist RGB-D camera mount: looks along +z (the scenes compile angles in radians). -->
                       <body name="camera_mount" pos="0.055 0 0.02">
                         <geom type="box" size="0.012 0.045 0.013" class="dark"/>
-                        <camera name="wrist_rgbd" pos="0.0 0 0.015" euler="180 0 -90" fovy="58"/>
+                        <camera name="wrist_rgbd" pos="0.0 0 0.015" euler="3.14159265 0 -1.57079633" fovy="58"/>
                       </body>
                       <site name="tcp" pos="0 0 0.1034" size="0.006" rgba="0 0.8 1 1"/>
 

@@ -37,9 +37,9 @@ pub enum Error {
     /// The control loop thread has ended.
     #[error("the control loop is not running")]
     LoopStopped,
-    /// The wrist camera is not available on this cell.
+    /// No camera frame could be rendered (no graphics adapter, an unknown camera…).
     #[error("no camera frame: {0}")]
-    NoCamera(&'static str),
+    Render(#[from] crate::render::RenderError),
 }
 
 /// Result with this crate's [`Error`].

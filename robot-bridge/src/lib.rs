@@ -7,11 +7,13 @@
 //!   why a robot stopped ([`StopReason`]);
 //! - [`control`]: the compliant controller, the safety supervisor, the force record;
 //! - [`sim`]: the MuJoCo cell;
-//! - [`runtime`]: the 1 kHz loop, its queues, telemetry and events.
+//! - [`runtime`]: the 1 kHz loop, its queues, telemetry and events;
+//! - [`render`]: the scene and its cameras drawn headless with wgpu (colour and depth).
 
 pub mod control;
 mod error;
 pub mod math;
+pub mod render;
 mod robot;
 pub mod runtime;
 pub mod sim;

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs what EC Studio needs and is missing, idempotently, on Debian/Ubuntu:
-#   - apt packages (compiler bits, fonts for plots, Python for the MuJoCo wheel and the mcap reader);
+#   - apt packages (compiler bits, fonts for plots, Python for the MuJoCo wheel and the mcap reader,
+#     Mesa's Vulkan drivers — lavapipe renders the cameras on the CPU where there is no GPU);
 #   - MuJoCo 3.17.0 from the PyPI wheel into .deps/mujoco (git-ignored);
 #   - a Python venv in .deps/venv with the PyPI `mcap` reader (an independent reader for tests).
 # Runs as root or through sudo. Safe to run again: each step checks before it acts.
@@ -15,7 +16,7 @@ as_root() { if [ "$(id -u)" -eq 0 ]; then "$@"; else sudo "$@"; fi; }
 
 # --- apt ---------------------------------------------------------------------------------------
 apt_pkgs=(pkg-config gcc g++ unzip python3 python3-venv python3-pip libfontconfig1-dev
-  libfreetype-dev fonts-dejavu-core)
+  libfreetype-dev fonts-dejavu-core mesa-vulkan-drivers libvulkan1)
 missing=()
 for p in "${apt_pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -13,6 +13,7 @@ pub mod paths;
 pub mod plot;
 pub mod recording;
 pub mod session;
+pub mod snapshot;
 pub mod store;
 pub mod stream;
 pub mod studio;

@@ -124,6 +124,8 @@ pub struct SimCell {
     /// Wall time of the last tick's control section (sense, supervise, control), ns. Deadline
     /// accounting only: no control decision reads the clock.
     pub(super) control_ns: u64,
+    /// The renderer of this cell's model, opened at the first frame asked for.
+    pub(super) renderer: Option<Box<crate::render::Renderer>>,
 }
 
 impl std::fmt::Debug for SimCell {
@@ -212,6 +214,7 @@ impl SimCell {
             ignored_reported: false,
             ft,
             control_ns: 0,
+            renderer: None,
             layout,
         };
         debug_assert_eq!(cell.snapshot_qpos.len(), nq);

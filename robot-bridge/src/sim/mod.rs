@@ -4,6 +4,7 @@
 //! (`ground_truth`) and the simulated person's hand for kinesthetic teaching
 //! (`teaching_hand`). Only this module touches MuJoCo.
 
+mod camera;
 mod cell;
 mod ft_sensor;
 mod ground_truth;
@@ -13,6 +14,7 @@ mod staging;
 mod teaching_hand;
 mod tick;
 
+pub use camera::WRIST_CAMERA;
 pub use cell::{CellConfig, EVENT_QUEUE_CAPACITY, HOME_Q, SimCell, SimFault};
 pub(crate) use ft_sensor::check_tare_window;
 pub use ft_sensor::{MAX_TARE_WINDOW_SECS, SensorModel};

@@ -6,7 +6,7 @@ use mujoco_rs::prelude::MjtWarning;
 use nalgebra::Vector3;
 
 use crate::control::{self, ControllerInput, ControllerState, JointVec, SupervisorInput};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::math::Vec6;
 use crate::robot::{
     ARM_DOF, CameraFrame, Command, ControlMode, GRIPPER_MAX_OPENING_M, Robot, RobotState,
@@ -14,6 +14,7 @@ use crate::robot::{
 use crate::runtime::{CellEvent, CellEventKind};
 use crate::stop::{NonFiniteSource, StopReason};
 
+use super::camera::WRIST_CAMERA;
 use super::cell::{SimCell, SimFault};
 
 impl SimCell {
@@ -348,8 +349,7 @@ impl Robot for SimCell {
     }
 
     fn camera_frame(&mut self) -> Result<CameraFrame> {
-        Err(Error::NoCamera(
-            "wrist camera rendering is not part of this build yet",
-        ))
+        let view = self.named_camera(WRIST_CAMERA, crate::render::WRIST_SIZE_PX)?;
+        Ok(self.render(&view)?)
     }
 }

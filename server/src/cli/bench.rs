@@ -1,5 +1,6 @@
 //! `studio bench`: the controller's compute per tick and the loop's real-time factor; the
-//! paced loop's lateness; what stream viewers cost; our TVD against the `tv1d` crate.
+//! paced loop's lateness; what stream viewers cost; a camera frame; our TVD against the
+//! `tv1d` crate.
 
 use crate::bench;
 
@@ -44,6 +45,14 @@ pub enum Args {
         /// Wall-clock seconds per phase (two phases).
         #[arg(long, default_value_t = 30.0)]
         secs: f64,
+    },
+    /// One 640×480 colour + depth frame of the wrist camera with read-back (median over
+    /// `--frames`), and the renderer's first frame.
+    Render {
+        #[arg(long)]
+        json: bool,
+        #[arg(long, default_value_t = 50)]
+        frames: usize,
     },
     /// Condat TVD ns/sample against the tv1d crate, and a 60 s segmentation.
     Tvd {
@@ -176,6 +185,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     100.0 * b.delivered_share,
                     b.telemetry_hz,
                     b.rss_kib
+                );
+            }
+        }
+        Args::Render { json, frames } => {
+            let b = bench::render(frames)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&b)?);
+            } else {
+                println!(
+                    "render {}×{} colour + depth with read-back on {}: median {:.2} ms (min \
+                     {:.2}, max {:.2}) over {} frames; first frame {:.0} ms",
+                    b.size_px.0,
+                    b.size_px.1,
+                    b.adapter,
+                    b.median_ms,
+                    b.min_ms,
+                    b.max_ms,
+                    b.frames,
+                    b.first_frame_ms
                 );
             }
         }

@@ -14,6 +14,7 @@ mod record;
 mod run;
 mod segment;
 mod serve;
+mod snapshot;
 mod tasks;
 mod teach;
 
@@ -59,6 +60,7 @@ enum Cmd {
     Run(run::Args),
     Eval(eval::Args),
     Record(record::Args),
+    Snapshot(snapshot::Args),
 }
 
 /// Runs the subcommand `cli` asks for.
@@ -76,5 +78,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Cmd::Run(a) => run::run(a),
         Cmd::Eval(a) => eval::run(a),
         Cmd::Record(a) => record::run(a),
+        Cmd::Snapshot(a) => snapshot::run(a),
     }
 }
