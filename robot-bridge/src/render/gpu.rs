@@ -1,5 +1,6 @@
-//! The headless wgpu side: one device, one pipeline (Lambert shading, a headlight and a key
-//! light), a colour target and a metric-depth target read back to the CPU each frame.
+//! The headless wgpu side: one device, one pipeline (Lambert shading per vertex under a
+//! headlight, a key light and the extra light), a colour target and a metric-depth target read
+//! back to the CPU each frame.
 //!
 //! Vulkan first (Mesa's lavapipe on a machine without a GPU), GL as the fallback; the GL
 //! backend cannot render to `R32Float`, so there the depth is written as its bits into an
@@ -44,20 +45,25 @@ struct Uniforms {
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
-    @location(0) world: vec3<f32>,
-    @location(1) normal: vec3<f32>,
-    @location(2) color: vec4<f32>,
-    @location(3) depth: f32,
+    @location(0) color: vec4<f32>,
+    @location(1) depth: f32,
 };
 
+// Lit per vertex (Gouraud): on a CPU rasteriser the fragment work is what costs, and the
+// meshes are fine enough for it.
 @vertex
 fn vs(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>,
       @location(2) color: vec4<f32>) -> VsOut {
     var o: VsOut;
     o.clip = u.clip_from_world * vec4<f32>(position, 1.0);
-    o.world = position;
-    o.normal = normal;
-    o.color = color;
+    var n = normalize(normal);
+    let to_eye = normalize(u.eye.xyz - position);
+    // Two-sided: a face seen from behind is lit as its front.
+    if (dot(n, to_eye) < 0.0) { n = -n; }
+    let head = 0.45 * max(dot(n, to_eye), 0.0);
+    let key = u.key_light.w * max(dot(n, normalize(u.key_light.xyz)), 0.0);
+    let extra = u.extra_light.w * max(dot(n, normalize(u.extra_light.xyz)), 0.0);
+    o.color = vec4<f32>(color.rgb * (0.25 + head + key + extra), 1.0);
     o.depth = -(u.view_from_world * vec4<f32>(position, 1.0)).z;
     return o;
 }
@@ -67,22 +73,10 @@ struct FsOut {
     @location(1) depth: f32,
 };
 
-fn shade(i: VsOut) -> vec4<f32> {
-    var n = normalize(i.normal);
-    let to_eye = normalize(u.eye.xyz - i.world);
-    // Two-sided: a face seen from behind is lit as its front.
-    if (dot(n, to_eye) < 0.0) { n = -n; }
-    let head = 0.45 * max(dot(n, to_eye), 0.0);
-    let key = u.key_light.w * max(dot(n, normalize(u.key_light.xyz)), 0.0);
-    let extra = u.extra_light.w * max(dot(n, normalize(u.extra_light.xyz)), 0.0);
-    let light = 0.25 + head + key + extra;
-    return vec4<f32>(i.color.rgb * light, 1.0);
-}
-
 @fragment
 fn fs_float(i: VsOut) -> FsOut {
     var o: FsOut;
-    o.color = shade(i);
+    o.color = i.color;
     o.depth = i.depth;
     return o;
 }
@@ -95,7 +89,7 @@ struct FsOutUint {
 @fragment
 fn fs_uint(i: VsOut) -> FsOutUint {
     var o: FsOutUint;
-    o.color = shade(i);
+    o.color = i.color;
     o.depth = bitcast<u32>(i.depth);
     return o;
 }
@@ -423,10 +417,7 @@ impl Gpu {
         self.queue.submit([encoder.finish()]);
         let rgba = read_back(&self.device, &t.color_read, size, t.padded_row)?;
         let raw = read_back(&self.device, &t.depth_read, size, t.padded_row)?;
-        let depth = raw
-            .chunks_exact(4)
-            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-            .collect();
+        let depth: Vec<f32> = bytemuck::pod_collect_to_vec(&raw);
         Ok((rgba, depth))
     }
 }

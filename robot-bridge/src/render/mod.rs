@@ -174,6 +174,8 @@ struct Shape {
     geom: usize,
     mesh: Mesh,
     color: [f32; 4],
+    /// The radius of its bounding sphere about the geom's origin, m.
+    radius: f32,
 }
 
 /// A renderer for one model: its geoms' meshes, made once, and the GPU.
@@ -182,6 +184,8 @@ pub struct Renderer {
     gpu: Gpu,
     shapes: Vec<Shape>,
     vertices: Vec<Vertex>,
+    /// The draw order of the last frame: (distance, shape).
+    order: Vec<(f64, usize)>,
 }
 
 /// sRGB → linear, per channel.
@@ -242,8 +246,14 @@ impl Renderer {
                 // Height fields and SDFs are not in the cell's assets.
                 _ => continue,
             };
+            let radius = mesh
+                .positions
+                .iter()
+                .map(|p| p.coords.norm())
+                .fold(0.0f32, f32::max);
             shapes.push(Shape {
                 geom: g,
+                radius,
                 mesh,
                 color: [linear(c[0]), linear(c[1]), linear(c[2]), c[3]],
             });
@@ -252,6 +262,7 @@ impl Renderer {
             gpu,
             shapes,
             vertices: Vec::new(),
+            order: Vec::new(),
         })
     }
 
@@ -270,7 +281,19 @@ impl Renderer {
         let xpos = data.geom_xpos();
         let xmat = data.geom_xmat();
         self.vertices.clear();
-        for s in &self.shapes {
+        // Front to back (by the nearest point of each geom's bounding sphere), so that the
+        // depth test rejects hidden fragments before they are shaded.
+        let eye = view.base_from_camera.translation.vector;
+        self.order.clear();
+        self.order.extend((0..self.shapes.len()).map(|i| {
+            let s = &self.shapes[i];
+            let p = xpos[s.geom];
+            let d = (Vector3::new(p[0], p[1], p[2]) - eye).norm() - f64::from(s.radius);
+            (d, i)
+        }));
+        self.order.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for &(_, i) in &self.order {
+            let s = &self.shapes[i];
             let p = xpos[s.geom];
             let m = xmat[s.geom];
             let r = nalgebra::Matrix3::new(
@@ -301,10 +324,10 @@ impl Renderer {
             view.size_px,
             [0.62, 0.7, 0.78],
         )?;
-        let rgb = rgba
-            .chunks_exact(4)
-            .flat_map(|p| [p[0], p[1], p[2]])
-            .collect();
+        let mut rgb = Vec::with_capacity(rgba.len() / 4 * 3);
+        for p in rgba.chunks_exact(4) {
+            rgb.extend_from_slice(&p[..3]);
+        }
         Ok(crate::CameraFrame {
             size_px: view.size_px,
             rgb,
