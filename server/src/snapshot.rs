@@ -102,3 +102,22 @@ pub fn depth_preview_png(frame: &CameraFrame) -> anyhow::Result<Vec<u8>> {
         .collect();
     encode(w, h, png::ColorType::Rgb, png::BitDepth::Eight, &data)
 }
+
+/// A 16-bit greyscale depth PNG's size and millimetres.
+pub fn read_depth_png(bytes: &[u8]) -> anyhow::Result<((u32, u32), Vec<u16>)> {
+    let d = png::Decoder::new(std::io::Cursor::new(bytes));
+    let mut r = d.read_info()?;
+    let mut buf = vec![0; r.output_buffer_size()];
+    let info = r.next_frame(&mut buf)?;
+    anyhow::ensure!(
+        info.color_type == png::ColorType::Grayscale && info.bit_depth == png::BitDepth::Sixteen,
+        "not a 16-bit greyscale PNG ({:?}, {:?})",
+        info.color_type,
+        info.bit_depth
+    );
+    let mm = buf[..info.buffer_size()]
+        .chunks_exact(2)
+        .map(|b| u16::from_be_bytes([b[0], b[1]]))
+        .collect();
+    Ok(((info.width, info.height), mm))
+}

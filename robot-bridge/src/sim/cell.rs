@@ -126,6 +126,8 @@ pub struct SimCell {
     pub(super) control_ns: u64,
     /// The renderer of this cell's model, opened at the first frame asked for.
     pub(super) renderer: Option<Box<crate::render::Renderer>>,
+    /// Where the tick publishes the joint positions for viewers, once one was made.
+    pub(super) pose_tap: Option<std::sync::Arc<super::camera::PoseTap>>,
 }
 
 impl std::fmt::Debug for SimCell {
@@ -215,6 +217,7 @@ impl SimCell {
             ft,
             control_ns: 0,
             renderer: None,
+            pose_tap: None,
             layout,
         };
         debug_assert_eq!(cell.snapshot_qpos.len(), nq);

@@ -14,7 +14,7 @@ mod staging;
 mod teaching_hand;
 mod tick;
 
-pub use camera::WRIST_CAMERA;
+pub use camera::{PoseTap, Viewer, WRIST_CAMERA};
 pub use cell::{CellConfig, EVENT_QUEUE_CAPACITY, HOME_Q, SimCell, SimFault};
 pub(crate) use ft_sensor::check_tare_window;
 pub use ft_sensor::{MAX_TARE_WINDOW_SECS, SensorModel};

@@ -230,6 +230,9 @@ impl Robot for SimCell {
         }
         let started = std::time::Instant::now();
         self.sense();
+        if let Some(tap) = &self.pose_tap {
+            tap.publish(self.data.qpos(), self.data.time());
+        }
 
         if corrupt_before && self.mode != ControlMode::Stopped {
             self.halt(StopReason::NonFinite {

@@ -34,6 +34,7 @@ use super::{cell, control, error, events, recordings, status, stream, studio};
         studio::reset,
         studio::perturb,
         studio::guide,
+        studio::snapshot,
         studio::tasks,
         recordings::list_recordings,
         recordings::start_recording,

@@ -38,6 +38,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("POST", "/api/v1/cell/reset"),
     ("POST", "/api/v1/cell/perturb"),
     ("POST", "/api/v1/cell/guide"),
+    ("GET", "/api/v1/cell/snapshot"),
     ("GET", "/api/v1/tasks"),
     ("GET", "/api/v1/recordings"),
     ("POST", "/api/v1/recordings"),
@@ -97,6 +98,7 @@ pub fn router(state: AppState) -> Router {
         .route("/api/v1/cell/reset", c(post(studio::reset)))
         .route("/api/v1/cell/perturb", c(post(studio::perturb)))
         .route("/api/v1/cell/guide", c(post(studio::guide)))
+        .route("/api/v1/cell/snapshot", get(studio::snapshot))
         .route("/api/v1/tasks", get(studio::tasks))
         .route("/api/v1/recordings", get(recordings::list_recordings))
         .route("/api/v1/recordings", c(post(recordings::start_recording)))

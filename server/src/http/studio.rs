@@ -673,3 +673,80 @@ pub(super) async fn finish_correction(
             .finish_correction(id_of("correction request", &id)?)?,
     ))
 }
+
+/// What picture to take.
+#[derive(Debug, serde::Deserialize, utoipa::IntoParams)]
+#[serde(deny_unknown_fields)]
+pub(super) struct SnapshotQuery {
+    /// `scene` (default: a free camera in front of the table), `wrist` (the wrist RGB-D
+    /// camera), or a camera the model names.
+    camera: Option<String>,
+    /// `default` or `extra` (the appendix's extra light from the side).
+    light: Option<String>,
+    /// `color` (default: an RGB PNG) or `depth` (a 16-bit greyscale PNG, millimetres; 0 = none).
+    image: Option<String>,
+    /// Width, px (default 640; 16–1920).
+    width: Option<u32>,
+    /// Height, px (default 480; 16–1080).
+    height: Option<u32>,
+}
+
+/// A picture of the live cell as it is now, drawn beside the 1 kHz loop (which it never
+/// pauses): PNG bytes, the robot time it shows in `X-Robot-Time`.
+#[utoipa::path(get, path = "/api/v1/cell/snapshot", tag = "cell", params(SnapshotQuery),
+    responses((status = 200, content_type = "image/png", body = Vec<u8>),
+        (status = 400, body = ErrorBody)))]
+pub(super) async fn snapshot(
+    State(s): State<AppState>,
+    q: Result<axum::extract::Query<SnapshotQuery>, axum::extract::rejection::QueryRejection>,
+) -> Result<axum::response::Response, ApiError> {
+    let axum::extract::Query(q) =
+        q.map_err(|e| ApiError::BadRequest(format!("snapshot: {}", e.body_text())))?;
+    let (w, h) = (q.width.unwrap_or(640), q.height.unwrap_or(480));
+    if !(16..=1920).contains(&w) || !(16..=1080).contains(&h) {
+        return Err(ApiError::BadRequest(format!(
+            "snapshot: {w}×{h} px is outside 16–1920 × 16–1080"
+        )));
+    }
+    let extra = match q.light.as_deref().unwrap_or("default") {
+        "default" => false,
+        "extra" => true,
+        other => {
+            return Err(ApiError::BadRequest(format!(
+                "snapshot: light '{other}' is not one of default, extra"
+            )));
+        }
+    };
+    let depth = match q.image.as_deref().unwrap_or("color") {
+        "color" => false,
+        "depth" => true,
+        other => {
+            return Err(ApiError::BadRequest(format!(
+                "snapshot: image '{other}' is not one of color, depth"
+            )));
+        }
+    };
+    let camera = q.camera.unwrap_or_else(|| "scene".into());
+    let studio = s.studio.clone();
+    let (png, time) = blocking(move || {
+        let (frame, time) = studio.snapshot(&camera, (w, h), extra)?;
+        let png = if depth {
+            crate::snapshot::depth_png(&frame)
+        } else {
+            crate::snapshot::color_png(&frame)
+        }
+        .map_err(|e| ApiError::Internal(format!("snapshot: {e}")))?;
+        Ok((png, time))
+    })
+    .await?;
+    Ok(axum::response::IntoResponse::into_response((
+        [
+            (axum::http::header::CONTENT_TYPE, "image/png".to_string()),
+            (
+                axum::http::header::HeaderName::from_static("x-robot-time"),
+                format!("{time:.3}"),
+            ),
+        ],
+        png,
+    )))
+}

@@ -100,8 +100,9 @@ pub(super) fn start(studio: &Studio, req: &ExecutionRequest) -> Result<JobInfo, 
     if let Some([dx, dy, dyaw_deg]) = req.fixture_shift {
         let task = loaded.task.clone();
         studio
-            .session
-            .with_cell(|cell| shift_fixtures(&task, cell, dx, dy, dyaw_deg.to_radians()))?
+            .with_cell_and_viewer(|cell| {
+                shift_fixtures(&task, cell, dx, dy, dyaw_deg.to_radians())
+            })?
             .map_err(|e| StudioError::Invalid(format!("fixture_shift: {e:#}")))?;
     }
     let mut config = ExecutorConfig::for_profile(&loaded.profile, req.seed);

@@ -151,6 +151,9 @@ pub struct Studio {
     workspace: Mutex<([f64; 3], [f64; 3])>,
     /// The evaluation running on headless cells beside the live one.
     evaluations: Arc<Evaluations>,
+    /// Draws the live cell for snapshots without pausing its loop (retaken whenever the cell
+    /// is staged or its fixtures move).
+    viewer: Mutex<Option<robot_bridge::sim::Viewer>>,
 }
 
 impl Studio {
@@ -164,6 +167,7 @@ impl Studio {
             guiding: Mutex::new(None),
             workspace: Mutex::new(default_workspace()),
             evaluations: Arc::default(),
+            viewer: Mutex::new(None),
         }
     }
 
@@ -175,6 +179,52 @@ impl Studio {
     /// Every task that loads (and the errors of those that do not).
     pub fn tasks(&self) -> Vec<Result<Task, TaskError>> {
         load_tasks(&self.tasks_dir)
+    }
+
+    /// Does `f` to the live cell between two ticks, then retakes the snapshot viewer (a
+    /// fixture may have moved).
+    pub(crate) fn with_cell_and_viewer<T>(
+        &self,
+        f: impl FnOnce(&mut robot_bridge::SimCell) -> T,
+    ) -> Result<T, StudioError> {
+        let (out, viewer) = self.session.with_cell(|cell| {
+            let out = f(cell);
+            (out, cell.viewer())
+        })?;
+        *self.viewer.lock().unwrap_or_else(|p| p.into_inner()) = Some(viewer);
+        Ok(out)
+    }
+
+    /// A picture of the live cell from `camera` (`scene`, `wrist` or a camera the model
+    /// names), drawn beside the loop (it never pauses); the frame and its robot time.
+    pub fn snapshot(
+        &self,
+        camera: &str,
+        size_px: (u32, u32),
+        extra_light: bool,
+    ) -> Result<(robot_bridge::CameraFrame, f64), StudioError> {
+        let mut slot = self.viewer.lock().unwrap_or_else(|p| p.into_inner());
+        if slot.is_none() {
+            // The cell the server started with, before anything was loaded.
+            *slot = Some(self.session.with_cell(|cell| cell.viewer())?);
+        }
+        let viewer = slot.as_mut().expect("set above");
+        let render = |e: robot_bridge::render::RenderError| match e {
+            robot_bridge::render::RenderError::NoSuchCamera(..)
+            | robot_bridge::render::RenderError::BadCamera(_) => {
+                StudioError::Invalid(format!("snapshot: {e}"))
+            }
+            other => StudioError::Internal(format!("snapshot: {other}")),
+        };
+        let mut view = match camera {
+            "scene" => crate::snapshot::scene_camera(size_px).map_err(render)?,
+            "wrist" => viewer
+                .named_camera(robot_bridge::sim::WRIST_CAMERA, size_px)
+                .map_err(render)?,
+            name => viewer.named_camera(name, size_px).map_err(render)?,
+        };
+        view.extra_light = extra_light;
+        viewer.render(&view).map_err(render)
     }
 
     /// Policy version `id`: its catalogue row and its graph, read from its file.
@@ -262,15 +312,13 @@ impl Studio {
                     ));
                 }
                 let [dx, dy, dyaw] = s;
-                self.session
-                    .with_cell(|cell| {
-                        crate::tasks::shift_fixtures(&task, cell, dx, dy, dyaw.to_radians())
-                    })?
-                    .map_err(|e| StudioError::Invalid(format!("perturb: {e:#}")))?
+                self.with_cell_and_viewer(|cell| {
+                    crate::tasks::shift_fixtures(&task, cell, dx, dy, dyaw.to_radians())
+                })?
+                .map_err(|e| StudioError::Invalid(format!("perturb: {e:#}")))?
             }
             (None, Some(seed)) => self
-                .session
-                .with_cell(|cell| crate::tasks::perturb_fixtures(&task, cell, seed))?
+                .with_cell_and_viewer(|cell| crate::tasks::perturb_fixtures(&task, cell, seed))?
                 .map_err(|e| StudioError::Invalid(format!("perturb: {e:#}")))?,
             _ => {
                 return Err(StudioError::Invalid(
@@ -385,7 +433,10 @@ impl Studio {
         let profile = *cell.profile();
         let supervisor = &cell.config().supervisor;
         let workspace = (supervisor.workspace_min_m, supervisor.workspace_max_m);
+        let mut cell = cell;
+        let viewer = cell.viewer();
         self.session.replace_cell(cell)?;
+        *self.viewer.lock().unwrap_or_else(|p| p.into_inner()) = Some(viewer);
         *self.workspace.lock().unwrap_or_else(|p| p.into_inner()) = workspace;
         Ok((hand, profile))
     }
