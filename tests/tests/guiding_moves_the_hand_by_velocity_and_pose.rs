@@ -6,12 +6,9 @@
 
 use std::time::{Duration, Instant};
 
-use axum::body::Body;
-use axum::http::{Request, StatusCode};
-use http_body_util::BodyExt;
+use axum::http::StatusCode;
 use nalgebra::{Quaternion, UnitQuaternion};
 use studio_server::http::router;
-use tower::ServiceExt;
 
 const TOKEN: &str = "guiding-test-token";
 
@@ -21,26 +18,8 @@ async fn call(
     uri: &str,
     body: Option<&str>,
 ) -> (StatusCode, serde_json::Value) {
-    let mut req = Request::builder()
-        .method(method)
-        .uri(uri)
-        .header("authorization", format!("Bearer {TOKEN}"));
-    if method != "GET" {
-        req = req.header("content-type", "application/json");
-    }
-    let req = req
-        .body(
-            body.map(|b| Body::from(b.to_string()))
-                .unwrap_or_else(Body::empty),
-        )
-        .expect("request");
-    let resp = app.clone().oneshot(req).await.expect("the router answers");
-    let status = resp.status();
-    let bytes = resp.into_body().collect().await.expect("body").to_bytes();
-    (
-        status,
-        serde_json::from_slice(&bytes).unwrap_or(serde_json::Value::Null),
-    )
+    let a = studio_tests::http::call(app, TOKEN, method, uri, body).await;
+    (a.status, a.json())
 }
 
 /// The TCP's position and orientation, as `/api/v1/status` reports them.

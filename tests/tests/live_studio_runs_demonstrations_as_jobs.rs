@@ -5,11 +5,8 @@
 
 use std::time::{Duration, Instant};
 
-use axum::body::Body;
-use axum::http::{Request, StatusCode};
-use http_body_util::BodyExt;
+use axum::http::StatusCode;
 use studio_server::http::router;
-use tower::ServiceExt;
 
 const TOKEN: &str = "live-studio-test-token";
 
@@ -19,24 +16,8 @@ async fn call(
     uri: &str,
     body: Option<&str>,
 ) -> (StatusCode, serde_json::Value, Vec<u8>) {
-    let mut req = Request::builder()
-        .method(method)
-        .uri(uri)
-        .header("authorization", format!("Bearer {TOKEN}"));
-    if method != "GET" {
-        req = req.header("content-type", "application/json");
-    }
-    let req = req
-        .body(
-            body.map(|b| Body::from(b.to_string()))
-                .unwrap_or_else(Body::empty),
-        )
-        .expect("request");
-    let resp = app.clone().oneshot(req).await.expect("the router answers");
-    let status = resp.status();
-    let bytes = resp.into_body().collect().await.expect("body").to_bytes();
-    let v = serde_json::from_slice(&bytes).unwrap_or(serde_json::Value::Null);
-    (status, v, bytes.to_vec())
+    let a = studio_tests::http::call(app, TOKEN, method, uri, body).await;
+    (a.status, a.json(), a.body)
 }
 
 /// Polls job `id` until it has ended; its final state.

@@ -2,12 +2,9 @@
 //! upload limit far above the request limit), exported as a file, and two versions diffed —
 //! and a refused import stores nothing.
 
-use axum::body::Body;
-use axum::http::{Request, StatusCode, header};
-use http_body_util::BodyExt;
+use axum::http::{StatusCode, header};
 use lfd::synthetic::{demonstration, phase};
 use studio_server::http::router;
-use tower::ServiceExt;
 
 const TOKEN: &str = "policies-test-token";
 
@@ -17,22 +14,10 @@ async fn call(
     uri: &str,
     body: Option<String>,
 ) -> (StatusCode, serde_json::Value, axum::http::HeaderMap) {
-    let mut req = Request::builder()
-        .method(method)
-        .uri(uri)
-        .header(header::AUTHORIZATION, format!("Bearer {TOKEN}"));
-    if method != "GET" {
-        req = req.header(header::CONTENT_TYPE, "application/json");
-    }
-    let req = req
-        .body(body.map(Body::from).unwrap_or_else(Body::empty))
-        .expect("request");
-    let resp = app.clone().oneshot(req).await.expect("the router answers");
-    let (status, headers) = (resp.status(), resp.headers().clone());
-    let bytes = resp.into_body().collect().await.expect("body").to_bytes();
-    let v = serde_json::from_slice(&bytes)
-        .unwrap_or_else(|_| serde_json::Value::String(String::from_utf8_lossy(&bytes).into()));
-    (status, v, headers)
+    let a = studio_tests::http::call(app, TOKEN, method, uri, body.as_deref()).await;
+    let v = serde_json::from_slice(&a.body)
+        .unwrap_or_else(|_| serde_json::Value::String(String::from_utf8_lossy(&a.body).into()));
+    (a.status, v, a.headers)
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -4,12 +4,9 @@
 
 use std::time::Duration;
 
-use axum::body::Body;
-use axum::http::{Request, StatusCode};
-use http_body_util::BodyExt;
+use axum::http::StatusCode;
 use studio_server::http::router;
 use studio_server::snapshot::{read_depth_png, read_rgb_png};
-use tower::ServiceExt;
 
 const TOKEN: &str = "snapshot-test-token";
 
@@ -19,24 +16,8 @@ async fn call(
     uri: &str,
     body: Option<&str>,
 ) -> (StatusCode, axum::http::HeaderMap, Vec<u8>) {
-    let mut req = Request::builder()
-        .method(method)
-        .uri(uri)
-        .header("authorization", format!("Bearer {TOKEN}"));
-    if method != "GET" {
-        req = req.header("content-type", "application/json");
-    }
-    let req = req
-        .body(
-            body.map(|b| Body::from(b.to_string()))
-                .unwrap_or_else(Body::empty),
-        )
-        .expect("request");
-    let resp = app.clone().oneshot(req).await.expect("the router answers");
-    let status = resp.status();
-    let headers = resp.headers().clone();
-    let bytes = resp.into_body().collect().await.expect("body").to_bytes();
-    (status, headers, bytes.to_vec())
+    let a = studio_tests::http::call(app, TOKEN, method, uri, body).await;
+    (a.status, a.headers, a.body)
 }
 
 fn robot_time(h: &axum::http::HeaderMap) -> f64 {
