@@ -43,6 +43,8 @@ fn allocations() -> u64 {
 #[test]
 fn the_loop_makes_no_allocation_per_tick() {
     let mut cell = studio_tests::cell("contact_surface.xml");
+    // A snapshot viewer makes the tick publish its joint positions too.
+    let _viewer = cell.viewer();
     let start = cell.state().base_from_ee;
     // A tour that also dips into the surface (contacts), and external commands via the queue.
     let mut tour = GoalTour::new(
