@@ -6,11 +6,12 @@ use nalgebra::Point3;
 use robot_bridge::CameraFrame;
 use robot_bridge::render::{CameraView, RenderError};
 
-/// The default scene camera: in front of the table, to the robot's right, looking at the work
-/// area (the puzzle board, the drawer's handle).
+/// The default scene camera: beside the table on the robot's right, seeing the arm from the
+/// side and the work area in front of it (the puzzle board; the drawer's front and handle,
+/// which face the robot).
 pub fn scene_camera(size_px: (u32, u32)) -> Result<CameraView, RenderError> {
     CameraView::looking_at(
-        Point3::new(1.35, -0.95, 0.95),
+        Point3::new(0.2, -1.3, 0.85),
         Point3::new(0.4, 0.0, 0.2),
         45.0,
         size_px,
