@@ -71,6 +71,29 @@ fn wait_job(addr: &str, token: &str, id: u64) -> serde_json::Value {
     }
 }
 
+/// Polls evaluation `id` until it is no longer running; its row.
+fn wait_evaluation(addr: &str, token: &str, id: i64) -> serde_json::Value {
+    let t0 = Instant::now();
+    loop {
+        let (code, e) = json(
+            addr,
+            "GET",
+            &format!("/api/v1/evaluations/{id}"),
+            token,
+            None,
+        );
+        assert_eq!(code, 200, "{e}");
+        if e["status"] != "running" {
+            return e;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "evaluation {id} never ended: {e}"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
 fn start_job(addr: &str, token: &str, path: &str, body: &str) -> u64 {
     let (code, job) = json(addr, "POST", path, token, Some(body));
     assert_eq!(code, 202, "{path} {body}: {job}");
@@ -250,22 +273,7 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
         &format!(r#"{{"policy_id":{policy},"variant":"green","seed":1000}}"#),
     );
     let job = wait_job(&addr, &token, id);
-    let t0 = Instant::now();
-    let eval = loop {
-        let (code, e) = json(
-            &addr,
-            "GET",
-            &format!("/api/v1/evaluations/{eval_id}"),
-            &token,
-            None,
-        );
-        assert_eq!(code, 200, "{e}");
-        if e["status"] != "running" {
-            break e;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(120), "{e}");
-        std::thread::sleep(Duration::from_millis(200));
-    };
+    let eval = wait_evaluation(&addr, &token, eval_id);
     assert_eq!(eval["status"], "succeeded", "{eval}");
     assert_eq!(eval["done"], 2, "{eval}");
     assert_eq!(eval["report"]["results"][0]["variant"], "green", "{eval}");
@@ -294,21 +302,7 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
         Some("{}"),
     );
     assert_eq!(code, 200, "{e}");
-    let t0 = Instant::now();
-    let cancelled = loop {
-        let (_, e) = json(
-            &addr,
-            "GET",
-            &format!("/api/v1/evaluations/{cancel_id}"),
-            &token,
-            None,
-        );
-        if e["status"] != "running" {
-            break e;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(60), "{e}");
-        std::thread::sleep(Duration::from_millis(100));
-    };
+    let cancelled = wait_evaluation(&addr, &token, cancel_id);
     assert_eq!(cancelled["status"], "cancelled", "{cancelled}");
     assert!(
         cancelled["failure"]

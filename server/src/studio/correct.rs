@@ -8,14 +8,13 @@
 //! demonstration, nothing is re-staged.
 
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
-use super::guide::{GuideHandle, Guiding, Inbox, Recorded};
-use super::{Studio, StudioError};
+use super::guide::{GuideHandle, Guiding, Recorded, guiding_source};
+use super::{Studio, StudioError, close_recording};
 use crate::recording::RecorderOptions;
-use crate::session::{JobEnd, JobInfo, JobProgress, JobSpec, Tracked};
+use crate::session::{JobEnd, JobInfo, JobSpec, Tracked};
 use crate::store::RecordingKind;
 
 /// How far the TCP may be from where the execution stopped, m.
@@ -92,30 +91,11 @@ pub(super) fn start(studio: &Studio, id: i64) -> Result<JobInfo, StudioError> {
         ("node", row.node.clone()),
         ("scene", scene.clone()),
     ]);
-    let finish = Arc::new(AtomicBool::new(false));
-    let inbox = Arc::new(Inbox::new(16));
-    let progress = Arc::new(JobProgress::default());
-    let source = Tracked::new(
-        Guiding::new(
-            Arc::clone(&inbox),
-            Arc::clone(&finish),
-            None,
-            studio.workspace(),
-        ),
-        Arc::clone(&progress),
-        |g: &Guiding| (g.secs as usize, 0),
-        MAX_CORRECTION_SECS,
-    );
+    let (source, progress, parts) = guiding_source(studio, None, MAX_CORRECTION_SECS);
     let data = Arc::clone(&studio.data);
     let recording = name.clone();
     let on_end = Box::new(move |end: JobEnd, ctx: &crate::session::JobContext| {
-        let finished = ctx
-            .stop_recording()
-            .map_err(|e| format!("closing the recording: {e}"))?
-            .ok_or("the recording was not running")?;
-        let rec = data
-            .finish_recording(&finished.path, finished.samples, finished.events)
-            .map_err(|e| format!("listing the recording: {e}"))?;
+        let rec = close_recording(ctx, &data)?;
         let timed_out = end
             .source
             .downcast::<Tracked<Guiding>>()
@@ -150,12 +130,7 @@ pub(super) fn start(studio: &Studio, id: i64) -> Result<JobInfo, StudioError> {
             on_end,
         },
     )?;
-    *guiding = Some(GuideHandle {
-        job: info.id,
-        inbox,
-        finish,
-        recording: Some(Recorded::Correction(id)),
-    });
+    *guiding = Some(parts.into_handle(info.id, Some(Recorded::Correction(id))));
     Ok(info)
 }
 

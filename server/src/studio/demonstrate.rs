@@ -7,12 +7,11 @@
 //! with its seed and style.
 
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 
 use serde::Deserialize;
 
-use super::guide::{GuideHandle, Guiding, Inbox, Recorded};
-use super::{Studio, StudioError};
+use super::guide::{GuideHandle, Guiding, Recorded, guiding_source};
+use super::{Studio, StudioError, close_recording};
 use crate::drive::Demonstrator;
 use crate::recording::RecorderOptions;
 use crate::session::{JobEnd, JobInfo, JobProgress, JobSpec, Tracked};
@@ -132,13 +131,7 @@ fn launch(studio: &Studio, job: DemoJob) -> Result<JobInfo, StudioError> {
     let data = Arc::clone(&studio.data);
     let recording = name.clone();
     let on_end = Box::new(move |end: JobEnd, ctx: &crate::session::JobContext| {
-        let finished = ctx
-            .stop_recording()
-            .map_err(|e| format!("closing the recording: {e}"))?
-            .ok_or("the recording was not running")?;
-        let row = data
-            .finish_recording(&finished.path, finished.samples, finished.events)
-            .map_err(|e| format!("listing the recording: {e}"))?;
+        let row = close_recording(ctx, &data)?;
         let problem = problem_of(end.source);
         let stages = ctx
             .with_cell(|cell| crate::eval::StageResult::judge_all(&variant, cell))
@@ -210,20 +203,7 @@ pub(super) fn start_guided(studio: &Studio, req: &GuidedRequest) -> Result<JobIn
         .into());
     }
     studio.reset()?;
-    let finish = Arc::new(AtomicBool::new(false));
-    let inbox = Arc::new(Inbox::new(16));
-    let progress = Arc::new(JobProgress::default());
-    let source = Tracked::new(
-        Guiding::new(
-            Arc::clone(&inbox),
-            Arc::clone(&finish),
-            None,
-            studio.workspace(),
-        ),
-        Arc::clone(&progress),
-        |g: &Guiding| (g.secs as usize, 0),
-        MAX_GUIDED_SECS,
-    );
+    let (source, progress, parts) = guiding_source(studio, None, MAX_GUIDED_SECS);
     let info = launch(
         studio,
         DemoJob {
@@ -241,12 +221,7 @@ pub(super) fn start_guided(studio: &Studio, req: &GuidedRequest) -> Result<JobIn
             },
         },
     )?;
-    *studio.lock_guiding() = Some(GuideHandle {
-        job: info.id,
-        inbox,
-        finish,
-        recording: Some(Recorded::Demonstration),
-    });
+    *studio.lock_guiding() = Some(parts.into_handle(info.id, Some(Recorded::Demonstration)));
     Ok(info)
 }
 

@@ -9,7 +9,7 @@ use lfd::executor::{Executor, ExecutorConfig, Status};
 use robot_bridge::Robot;
 use serde::{Deserialize, Serialize};
 
-use super::{LoadRequest, Studio, StudioError};
+use super::{LoadRequest, Studio, StudioError, close_recording};
 use crate::drive::StepperSource;
 use crate::eval::{MAX_TRIAL_SECS, Method, StageResult, judge};
 use crate::recording::RecorderOptions;
@@ -140,8 +140,9 @@ pub(super) fn start(studio: &Studio, req: &ExecutionRequest) -> Result<JobInfo, 
         for (t, e) in &exec.executor_events {
             let _ = ctx.write_log(*t, "executor", serde_json::to_string(e).unwrap_or_default());
         }
-        if let Ok(Some(f)) = ctx.stop_recording() {
-            let _ = data.finish_recording(&f.path, f.samples, f.events);
+        // The run is judged and listed even when its recording could not be closed.
+        if let Err(e) = close_recording(ctx, &data) {
+            tracing::error!(execution = exec_id, "{e}");
         }
         let (stages, stop, sim_secs) = ctx
             .with_cell(|cell| {

@@ -232,6 +232,48 @@ impl GuideHandle {
     }
 }
 
+/// The studio's ends of a guiding source not started yet: its inbox and its finish flag.
+pub(super) struct GuideParts {
+    pub inbox: Arc<Inbox>,
+    finish: Arc<AtomicBool>,
+}
+
+impl GuideParts {
+    /// The handle the studio keeps for job `job`, started with the source these belong to.
+    pub fn into_handle(self, job: u64, recording: Option<Recorded>) -> GuideHandle {
+        GuideHandle {
+            job,
+            inbox: self.inbox,
+            finish: self.finish,
+            recording,
+        }
+    }
+}
+
+/// A guiding source for a job — ended after `idle_end_secs` without a target when given, and
+/// after `max_secs` of robot time — its progress (seconds guided), and the studio's ends.
+pub(super) fn guiding_source(
+    studio: &Studio,
+    idle_end_secs: Option<f64>,
+    max_secs: f64,
+) -> (Tracked<Guiding>, Arc<JobProgress>, GuideParts) {
+    let inbox = Arc::new(Inbox::new(16));
+    let finish = Arc::new(AtomicBool::new(false));
+    let progress = Arc::new(JobProgress::default());
+    let source = Tracked::new(
+        Guiding::new(
+            Arc::clone(&inbox),
+            Arc::clone(&finish),
+            idle_end_secs,
+            studio.workspace(),
+        ),
+        Arc::clone(&progress),
+        |g: &Guiding| (g.secs as usize, 0),
+        max_secs,
+    );
+    (source, progress, GuideParts { inbox, finish })
+}
+
 /// The in-loop source of guiding: the teaching hand's pose from the client's targets (see the
 /// module documentation).
 #[derive(Debug)]
@@ -450,21 +492,8 @@ pub(super) fn guide(studio: &Studio, req: &GuideRequest) -> Result<(JobInfo, boo
     if matches!(target, Target::Stop) {
         return Err(StudioError::Conflict("nothing is being guided".into()));
     }
-    let inbox = Arc::new(Inbox::new(16));
-    inbox.force_push(target);
-    let finish = Arc::new(AtomicBool::new(false));
-    let progress = Arc::new(JobProgress::default());
-    let source = Tracked::new(
-        Guiding::new(
-            Arc::clone(&inbox),
-            Arc::clone(&finish),
-            Some(IDLE_END_SECS),
-            studio.workspace(),
-        ),
-        Arc::clone(&progress),
-        |g: &Guiding| (g.secs as usize, 0),
-        f64::INFINITY,
-    );
+    let (source, progress, parts) = guiding_source(studio, Some(IDLE_END_SECS), f64::INFINITY);
+    parts.inbox.force_push(target);
     let job = studio.session.start_job(JobSpec {
         kind: "guiding",
         source: Box::new(source),
@@ -481,11 +510,6 @@ pub(super) fn guide(studio: &Studio, req: &GuideRequest) -> Result<(JobInfo, boo
             }))
         }),
     })?;
-    *guiding = Some(GuideHandle {
-        job: job.id,
-        inbox,
-        finish,
-        recording: None,
-    });
+    *guiding = Some(parts.into_handle(job.id, None));
     Ok((job, true))
 }

@@ -409,6 +409,20 @@ impl Studio {
     }
 }
 
+/// Closes a job's recording and lists it complete: its catalogue row, or why not (for the
+/// job's failure).
+fn close_recording(
+    ctx: &crate::session::JobContext,
+    data: &DataDir,
+) -> Result<crate::store::Recording, String> {
+    let finished = ctx
+        .stop_recording()
+        .map_err(|e| format!("closing the recording: {e}"))?
+        .ok_or("the recording was not running")?;
+    data.finish_recording(&finished.path, finished.samples, finished.events)
+        .map_err(|e| format!("listing the recording: {e}"))
+}
+
 /// The supervisor's workspace box of a cell made with the default configuration (the one the
 /// server starts with).
 fn default_workspace() -> ([f64; 3], [f64; 3]) {
