@@ -67,6 +67,7 @@ async fn the_hand_follows_velocity_and_pose_targets_and_stops_when_they_stop() {
     let dir = tempfile::tempdir().expect("temp dir");
     let (state, cell) = studio_tests::app_state(dir.path(), "cell.xml", TOKEN, "127.0.0.1:8080");
     let app = router(state);
+    let (before, _, _) = pose(&app).await;
     let (code, _) = call(
         &app,
         "POST",
@@ -103,10 +104,24 @@ async fn the_hand_follows_velocity_and_pose_targets_and_stops_when_they_stop() {
     let (_, jobs) = call(&app, "GET", "/api/v1/jobs", None).await;
     assert_eq!(jobs.as_array().map(Vec::len), Some(0), "{jobs}");
 
-    // Up at 4 cm/s for 1 s, the key re-sent every 100 ms (from where the new cell's telemetry
-    // says the hand is).
-    tokio::time::sleep(Duration::from_millis(300)).await;
-    let (p0, r0, _) = pose(&app).await;
+    // Up at 4 cm/s for 1 s, the key re-sent every 100 ms — from where the new cell's telemetry
+    // says the hand is: the staged start pose, far from the bare cell's (the status reports
+    // the old cell's last sample until the new loop's first arrives).
+    let t0 = Instant::now();
+    let (p0, r0) = loop {
+        let (p, r, _) = pose(&app).await;
+        let moved =
+            ((p[0] - before[0]).powi(2) + (p[1] - before[1]).powi(2) + (p[2] - before[2]).powi(2))
+                .sqrt();
+        if moved > 0.05 {
+            break (p, r);
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "the new cell never reported"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
     let (code, job) = call(
         &app,
         "POST",
