@@ -70,6 +70,7 @@ fn sample() -> PolicyGraph {
                     angle_rad: 1.57,
                     residual_m: 0.002,
                     hand_start: None,
+                    about_tool_axis: false,
                 },
                 TransitionEvent::Done,
             ),

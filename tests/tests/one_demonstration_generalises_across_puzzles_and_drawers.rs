@@ -2,7 +2,8 @@
 //! variant, is `studio eval`): one scripted demonstration on the
 //! orange puzzle, segmented and augmented by the robot in the cell, becomes the paper's seven
 //! primitives with the right transitions, and the policy completes orange, green and blue from
-//! perturbed start poses, where trajectory transfer completes orange only; the drawer policy
+//! perturbed start poses and two puzzles the family's generator draws, where trajectory
+//! transfer completes orange only; the drawer policy
 //! taught on the silver handle opens both drawers. Every EC trial keeps the wrench limit: its
 //! contact force (20 ms low-pass, read every control tick) stays within F_m plus the
 //! controller's tolerance. Success is judged on ground truth after each run; the policy never
@@ -11,6 +12,7 @@
 use lfd::policy::{PolicyGraph, PrimitiveKind, TransitionEvent};
 use robot_bridge::CONTROLLER_TOLERANCE;
 use studio_server::eval::{Method, TrialOptions, TrialOutcome, baseline_policy, run_trial};
+use studio_server::tasks::generate::{PuzzleFamily, write_puzzle_family};
 use studio_server::tasks::{Task, load_task};
 
 fn task(name: &str) -> Task {
@@ -122,6 +124,38 @@ fn the_puzzle_policy_is_seven_primitives_and_completes_every_puzzle() {
                 failures.push(e);
             }
             assert!(o.force.max_force_n > 1.0, "the force record saw contact");
+        }
+    }
+    // Two puzzles of the family drawn by the generator (seeds below 100; reported figures
+    // use 1000 on): gaps anywhere in its ranges, the same policy, completion and the bound.
+    let family = tempfile::tempdir().expect("temp dir");
+    let (drawn, _) = write_puzzle_family(family.path(), &PuzzleFamily::default(), 60, 2)
+        .expect("the generator writes a task folder");
+    let generated = load_task(family.path()).expect("the generated task loads");
+    for (variant, p) in &drawn {
+        let o = run_trial(
+            &generated,
+            variant,
+            &report.policy,
+            Method::Ec,
+            3,
+            TrialOptions::default(),
+        )
+        .expect("the trial runs");
+        eprintln!(
+            "ec {variant} (gaps {:.0}° and {:.0}°) seed 3: success {} ({:?}), force {:.1} % of F_m in {:?}",
+            p.gap1_deg,
+            p.gap2_deg,
+            o.success,
+            o.failure,
+            100.0 * o.force.max_ratio,
+            o.force_node
+        );
+        if !o.success {
+            failures.push(format!("{variant} seed 3: {:?}", o.failure));
+        }
+        if let Err(e) = within_the_wrench_limit(&o) {
+            failures.push(e);
         }
     }
     assert!(failures.is_empty(), "{failures:?}");

@@ -166,6 +166,7 @@ impl Executor {
                 point_m,
                 angle_rad,
                 hand_start,
+                about_tool_axis,
                 ..
             } => {
                 let mut rc = c.rotation;
@@ -176,6 +177,15 @@ impl Executor {
                     let now_from_demo = obs.base_from_ee * h.pose().inverse();
                     u = now_from_demo.rotation * u;
                     p = (now_from_demo * nalgebra::Point3::from(p)).coords;
+                }
+                if *about_tool_axis {
+                    // The grasped part's own axis, where the hand is now: the tool's z
+                    // (pointing the way the fitted axis does) through the TCP.
+                    let z = obs.base_from_ee.rotation * Vector3::z();
+                    u = if z.dot(&u) < 0.0 { -z } else { z };
+                    p = obs.base_from_ee.translation.vector;
+                    rc.tracker = rc.tool_axis_tracker;
+                    rc.hold_when_giving_way = true;
                 }
                 Running::Rotation(Box::new(RotationPrimitive::new(rc, u, p, seed)))
             }

@@ -287,3 +287,62 @@ fn a_policy_that_lets_go_at_the_end_opens_the_gripper_then_backs_off_along_the_t
         0.29 - end.z
     );
 }
+
+/// The first commanded goal of a lone rotation node fitted with `axis` through `point`, from a
+/// hand at `start` turned 180° about x (tool z down, as in the puzzle).
+fn first_turn_goal(
+    about_tool_axis: bool,
+    axis: [f64; 3],
+    point: [f64; 3],
+) -> (Isometry3<f64>, Isometry3<f64>) {
+    let start = Isometry3::from_parts(
+        Translation3::new(0.45, 0.0, 0.1),
+        UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, -1.7),
+    );
+    let demo_start = TrajectoryPoint::new(0.0, &start, 0.2);
+    let g = graph(vec![node(
+        "p1",
+        PrimitiveKind::Rotation,
+        PrimitiveParams::Rotation {
+            axis,
+            point_m: point,
+            angle_rad: 1.5,
+            residual_m: 0.0,
+            hand_start: Some(demo_start),
+            about_tool_axis,
+        },
+        TransitionEvent::BreakingContact,
+    )]);
+    let mut exec = Executor::new(g, ExecutorConfig::default());
+    let obs = |t: f64| Observation {
+        time_secs: t,
+        base_from_ee: start,
+        wrench_ee: [0.0; 6],
+        wrench_base: [0.0; 6],
+        gripper_g: 0.2,
+    };
+    // The first sample's goal: the belief's mean, turned one step.
+    let goal = exec.step(&obs(0.0)).setpoint.base_from_goal;
+    (start, goal)
+}
+
+#[test]
+fn a_turn_about_the_tool_axis_turns_in_place_whatever_the_fit_says() {
+    // A fit 8° from the tool's z and 1.5 cm from the TCP, as a leaning demonstrator gives.
+    let tilted = UnitQuaternion::from_scaled_axis(Vector3::x() * 8f64.to_radians()) * Vector3::z();
+    let point = [0.465, 0.0, 0.1];
+    let (start, goal) = first_turn_goal(true, tilted.into(), point);
+    let moved = (goal.translation.vector - start.translation.vector).norm();
+    let turn = goal.rotation * start.rotation.inverse();
+    let (axis, angle) = turn.axis_angle().expect("it turns");
+    let tool_z = start.rotation * Vector3::z();
+    assert!(angle > 0.05, "turned only {angle:.3} rad");
+    assert!(moved < 1e-6, "the TCP was moved {:.2} mm", moved * 1e3);
+    assert!(
+        axis.dot(&tool_z).abs() > 1.0 - 1e-9,
+        "about {axis:?}, not the tool's z"
+    );
+    // The same node without the flag orbits the fitted point (the hand is carried with it).
+    let (_, orbit) = first_turn_goal(false, tilted.into(), point);
+    assert!((orbit.translation.vector - start.translation.vector).norm() > 5e-4);
+}

@@ -79,6 +79,13 @@ pub enum PrimitiveParams {
         /// where it is relative to the hand then (object-centric, like the plane).
         #[serde(default)]
         hand_start: Option<TrajectoryPoint>,
+        /// The turn is of the grasped part about its own axis (the tool's z through the TCP),
+        /// and the fitted axis is that axis seen through the demonstrator's lean (the fit lies
+        /// within 10° and 2 cm of it; `turns_about_the_tool_axis`). The executor then turns
+        /// about the tool's axis where the hand is, with a belief as tight as a grasp is
+        /// known.
+        #[serde(default)]
+        about_tool_axis: bool,
     },
 }
 

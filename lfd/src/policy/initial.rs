@@ -17,6 +17,42 @@ use crate::segmentation::{BoundarySource, SegmentLabel, Segmentation};
 /// The paper's angular-displacement threshold between translation and rotation, rad (30°).
 pub const ROTATION_THRESHOLD_RAD: f64 = std::f64::consts::PI / 6.0;
 
+/// How far the fitted axis may lean from the tool's own z, rad (10°), and how far its point
+/// may lie from the tool's axis line, m (2 cm), for a turn to count as the grasped part turning
+/// about its own axis ([`turns_about_the_tool_axis`]).
+pub const TOOL_AXIS_MAX_TILT_RAD: f64 = std::f64::consts::PI / 18.0;
+pub const TOOL_AXIS_MAX_OFFSET_M: f64 = 0.02;
+
+/// Whether a demonstrated turn is the grasped part turning about its own axis: the fitted
+/// revolute axis lies within [`TOOL_AXIS_MAX_TILT_RAD`] of the tool's z at the phase's start
+/// and passes within [`TOOL_AXIS_MAX_OFFSET_M`] of the TCP (a knob, a key, a bayonet, the
+/// puzzle's part; not a lever, a door or a portafilter held by its handle, whose axes lie
+/// decimetres from the hand).
+///
+/// Why it matters: a person turning a part leans on it, and the demonstrated hand then tilts
+/// a few degrees and orbits millimetres about the bore (the natural style's 13 N lean gives an
+/// axis 2–3° from the tool's z and a point 6–10 mm from the TCP). Turning by θ about an axis
+/// tilted α from the part's own tilts the part by up to 2α·sin(θ/2) — 5–6° after the puzzle's
+/// 180–270° turns, enough to catch the shaft on the next ledge 35 mm below — and orbiting
+/// about a point off the part drags it across the bore. The bore does not resist either (the
+/// part pivots in the fingers), so the tracker cannot learn them away: the observed motion is
+/// the commanded one. The part's own axis is known better than the lean-corrupted fit: the
+/// fingers centre the part to a few millimetres and the grasp holds its tilt to a degree or two.
+pub fn turns_about_the_tool_axis(
+    hand_start: &Isometry3<f64>,
+    axis: &[f64; 3],
+    point_m: &[f64; 3],
+) -> bool {
+    let Some(u) = nalgebra::Vector3::from(*axis).try_normalize(1e-9) else {
+        return false;
+    };
+    let u_tool = hand_start.rotation.inverse() * u;
+    let tilt = u_tool.z.abs().clamp(0.0, 1.0).acos();
+    let p_tool = hand_start.inverse() * nalgebra::Point3::from(*point_m);
+    let offset = (p_tool.x.powi(2) + p_tool.y.powi(2)).sqrt();
+    tilt < TOOL_AXIS_MAX_TILT_RAD && offset < TOOL_AXIS_MAX_OFFSET_M
+}
+
 /// The fitted models of every segment, in order.
 pub fn fit_segments(demo: &Demonstration, seg: &Segmentation) -> Vec<PhaseFit> {
     seg.segments
@@ -130,6 +166,9 @@ pub fn initial_policy(
                                 w.gripper_g.clamp(0.0, 1.0),
                             )
                         }),
+                        about_tool_axis: demo.waypoints.get(s.start).is_some_and(|w| {
+                            turns_about_the_tool_axis(&w.base_from_ee, &r.axis, &r.point_m)
+                        }),
                     },
                 ),
                 (_, _, Some(l)) => (
@@ -196,4 +235,57 @@ fn released_at_end(demo: &Demonstration, seg: &Segmentation) -> bool {
         return false;
     };
     at_start.gripper_g < 1.0 - RELEASE_MIN_G && end.gripper_g - at_start.gripper_g > RELEASE_MIN_G
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion, Vector3};
+
+    #[test]
+    fn a_turn_of_the_grasped_part_about_its_own_axis_is_told_from_a_hinge() {
+        // The hand pointing down, turned −100° about the vertical (the puzzle's start).
+        let hand = Isometry3::from_parts(
+            Translation3::new(0.45, 0.0, 0.1),
+            UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, -1.745),
+        );
+        let tilt = |deg: f64| {
+            let u =
+                UnitQuaternion::from_scaled_axis(Vector3::y() * deg.to_radians()) * Vector3::z();
+            [u.x, u.y, u.z]
+        };
+        // The natural demonstration's fit: 3° off the vertical, 9.5 mm from the TCP; either sign.
+        assert!(turns_about_the_tool_axis(
+            &hand,
+            &tilt(3.0),
+            &[0.4595, 0.0, 0.2]
+        ));
+        assert!(turns_about_the_tool_axis(
+            &hand,
+            &tilt(183.0),
+            &[0.45, 0.005, 0.0]
+        ));
+        // A lever's hinge 10 cm from the hand, a knob turned about an axis 20° off the tool.
+        assert!(!turns_about_the_tool_axis(
+            &hand,
+            &tilt(0.0),
+            &[0.55, 0.0, 0.1]
+        ));
+        assert!(!turns_about_the_tool_axis(
+            &hand,
+            &tilt(20.0),
+            &[0.45, 0.0, 0.1]
+        ));
+        // A door's axis, horizontal.
+        assert!(!turns_about_the_tool_axis(
+            &hand,
+            &tilt(90.0),
+            &[0.45, 0.0, 0.1]
+        ));
+        assert!(!turns_about_the_tool_axis(
+            &hand,
+            &[0.0, 0.0, 0.0],
+            &[0.45, 0.0, 0.1]
+        ));
+    }
 }

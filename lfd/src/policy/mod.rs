@@ -11,5 +11,6 @@ pub use graph::{
     SourceSegment, TaughtFrom, TrajectoryPoint, TransitionEvent, policy_graph_schema,
 };
 pub use initial::{
-    ROTATION_THRESHOLD_RAD, TRAJECTORY_PERIOD_SECS, fit_segments, initial_policy, sample_trajectory,
+    ROTATION_THRESHOLD_RAD, TOOL_AXIS_MAX_OFFSET_M, TOOL_AXIS_MAX_TILT_RAD, TRAJECTORY_PERIOD_SECS,
+    fit_segments, initial_policy, sample_trajectory, turns_about_the_tool_axis,
 };

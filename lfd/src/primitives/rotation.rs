@@ -4,8 +4,12 @@
 //! Table I stiffness), then updates the belief from the observed pose. It ends with
 //! **making-contact** after `mce_attempts` samples without an update, and with
 //! **breaking-contact** when the hand moves more than `bce_m` along the axis from where it
-//! started (the constraint that held it there gave way: a part dropping through a gap). With `adapt = false` the belief is never updated:
-//! a fixed-axis replay of the fitted model, for comparison.
+//! started (the constraint that held it there gave way: a part dropping through a gap). About
+//! a known axis (`hold_when_giving_way`), once the hand has moved a quarter of that along it
+//! the turn stops where the hand is, so a part falling through a gap drops straight instead of
+//! jamming against the gap's far side.
+//! With `adapt = false` the belief is never updated: a fixed-axis replay of the fitted model,
+//! for comparison.
 
 use ec_params::{Gains, Thresholds};
 use nalgebra::{Isometry3, Vector3};
@@ -39,6 +43,19 @@ pub struct RotationConfig {
     /// paper's exploration: skipping updates widens the search.
     pub explore_after_attempts: f64,
     pub tracker: RevoluteConfig,
+    /// The tracker for a turn about the grasped part's own axis (the policy's
+    /// `about_tool_axis`): the model is known as well as a grasp is — its point to a
+    /// centimetre, its direction to 3° — and the bore does not resist the hand's wandering,
+    /// so the belief starts tight and its process noise is small; else the hand, drifting
+    /// under the contact's few newtons, would be read as a new axis and followed
+    /// ([`RevoluteConfig::about_the_tool_axis`]).
+    pub tool_axis_tracker: RevoluteConfig,
+    /// Stop turning where the hand is once it has moved a quarter of `bce_m` along the axis
+    /// (the constraint is giving way: a part falling through a gap drops straight instead of
+    /// jamming against the gap's far side). Only for an axis that is known from the start —
+    /// the executor sets it for turns about the tool's axis — since motion along an axis still
+    /// 20° wrong is the model's error, not the constraint giving way.
+    pub hold_when_giving_way: bool,
     pub compliance: Gains,
 }
 
@@ -54,10 +71,17 @@ impl Default for RotationConfig {
             adapt: true,
             explore_after_attempts: 3.0,
             tracker: RevoluteConfig::default(),
+            tool_axis_tracker: RevoluteConfig::about_the_tool_axis(),
+            hold_when_giving_way: false,
             compliance: Gains::TABLE_I,
         }
     }
 }
+
+/// The fraction of `bce_m` the hand may move along the axis before the turn stops where the
+/// hand is (the constraint is giving way; breaking-contact follows at the whole of it). It
+/// turns again if the hand comes back within half of that.
+const GIVING_WAY_OF_BCE: f64 = 0.25;
 
 #[derive(Debug, Clone)]
 struct Running {
@@ -66,6 +90,10 @@ struct Running {
     sample_started_secs: f64,
     q_cmd: f64,
     goal: Isometry3<f64>,
+    /// The constraint has begun to give way (the hand moved along the axis): the turn stops
+    /// where the hand is, so the part drops straight instead of jamming its lug on the gap's
+    /// far side.
+    giving_way: bool,
 }
 
 /// The rotation primitive's state.
@@ -125,7 +153,24 @@ impl Primitive for RotationPrimitive {
                 sample_started_secs: obs.time_secs,
                 q_cmd,
                 goal,
+                giving_way: false,
             });
+        }
+        if let Some(r) = self.running.as_mut()
+            && self.ended.is_none()
+            && c.hold_when_giving_way
+        {
+            // Checked every poll, not every sample: a part falls through a gap in a tenth of a
+            // second, and the command would turn on by up to `max_lead_steps` meanwhile.
+            let along = (obs.base_from_ee.translation.vector - r.base_from_init.translation.vector)
+                .dot(&self.axis.normalize())
+                .abs();
+            if !r.giving_way && along > GIVING_WAY_OF_BCE * c.bce_m {
+                r.giving_way = true;
+                r.goal = Isometry3::from_parts(r.goal.translation, obs.base_from_ee.rotation);
+            } else if r.giving_way && along < 0.5 * GIVING_WAY_OF_BCE * c.bce_m {
+                r.giving_way = false;
+            }
         }
         if let Some(r) = self.running.as_mut()
             && self.ended.is_none()
@@ -159,10 +204,12 @@ impl Primitive for RotationPrimitive {
                 };
                 // Keep pushing: the command advances every sample, up to `max_lead_steps` ahead
                 // of the belief, so a blocked start still moves the hand enough to be learnt.
-                let lead = c.max_lead_steps * c.step_rad;
-                let ahead = (r.q_cmd + c.direction * c.step_rad - q_now) * c.direction;
-                r.q_cmd = q_now + c.direction * ahead.min(lead);
-                r.goal = turned(&r.base_from_init, &su, &sp, r.q_cmd);
+                if !r.giving_way {
+                    let lead = c.max_lead_steps * c.step_rad;
+                    let ahead = (r.q_cmd + c.direction * c.step_rad - q_now) * c.direction;
+                    r.q_cmd = q_now + c.direction * ahead.min(lead);
+                    r.goal = turned(&r.base_from_init, &su, &sp, r.q_cmd);
+                }
             }
         }
         Step::toward(
@@ -217,6 +264,63 @@ mod tests {
             q += (want - q).clamp(-0.003, 0.003);
         }
         (q, worst)
+    }
+
+    #[test]
+    fn stops_turning_once_the_part_drops_along_the_axis() {
+        // A part turned about the vertical until, at 0.6 rad, its lug meets a gap: it cannot
+        // turn further and drops along the axis at 2 cm/s.
+        let axis = Vector3::z();
+        let start = Isometry3::from_parts(
+            Translation3::new(0.45, 0.0, 0.1),
+            UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0),
+        );
+        let point = start.translation.vector;
+        let config = RotationConfig {
+            hold_when_giving_way: true,
+            ..RotationConfig::default()
+        };
+        let mut prim = RotationPrimitive::new(config, axis, point, 5);
+        let (mut q, mut drop, mut dropped_at) = (0.0f64, 0.0f64, None);
+        let mut worst_lead = 0.0f64;
+        let mut event = None;
+        for k in 0..3000 {
+            let t = k as f64 * 0.01;
+            let pose = Translation3::from(axis * -drop) * turned(&start, &axis, &point, q);
+            let step = prim.step(&Observation {
+                time_secs: t,
+                base_from_ee: pose,
+                wrench_ee: [0.0; 6],
+                wrench_base: [0.0; 6],
+                gripper_g: 0.2,
+            });
+            if step.event.is_some() {
+                event = step.event;
+                break;
+            }
+            let goal = step.setpoint.base_from_goal;
+            let want = (goal.rotation * start.rotation.inverse())
+                .scaled_axis()
+                .dot(&axis);
+            match dropped_at {
+                None if q >= 0.6 => dropped_at = Some(t),
+                None => q += (want - q).clamp(-0.003, 0.003),
+                Some(t0) => {
+                    drop += 0.0002;
+                    if t > t0 + 0.3 {
+                        worst_lead = worst_lead.max(want - q);
+                    }
+                }
+            }
+        }
+        assert_eq!(event, Some(TransitionEvent::BreakingContact));
+        // Once the hand is 2 mm down the turn is held where the hand is: no torque left to jam
+        // the lug against the gap's far side (before, the command ran up to 3 steps ahead).
+        assert!(
+            worst_lead < 0.01,
+            "the command stayed {:.1}° ahead of the blocked part",
+            worst_lead.to_degrees()
+        );
     }
 
     #[test]

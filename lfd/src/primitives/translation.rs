@@ -2,7 +2,8 @@
 //! prismatic tracker. Every sampling period it moves compliantly along a direction sampled
 //! from the tracker (goal `step_m` ahead, translational stiffness only), then updates the
 //! tracker with the motion observed. It ends with **making-contact** after `mce_attempts`
-//! samples without an update (the motion is blocked), and with **breaking-contact** when the
+//! samples without an update (the motion is blocked; a blocked sample ends once the hand is at
+//! rest against the block, not after its whole period), and with **breaking-contact** when the
 //! hand moves more than `bce_m` across the tracked direction within a few samples (the
 //! constraint gave way; slow drift while the tracker converges stays under it).
 //!
@@ -80,6 +81,28 @@ struct Running {
     /// the hand into the new motion, would absorb the very motion that breaks the contact (a
     /// drawer unlatching: 11 mm across in the first sample, 1 mm in the third).
     reference: Vector3<f64>,
+    /// Where the hand last moved more than `REST_M` from, and when.
+    still_from: Vector3<f64>,
+    still_since: f64,
+}
+
+/// A sampled motion has been executed before its period is out when its goal has reached its
+/// target and the hand has moved less than `REST_M` for `REST_SECS` (blocked: pressing at
+/// `F_m`), but not before `MIN_SAMPLE_SECS`. Waiting out the period adds nothing but time
+/// pressing: Table I's 30 attempts × 0.3 s kept the puzzle's part on a ledge at 5 N for 9 s,
+/// long enough for the hand, free in rotation, to tip it 3° about its off-centre lug. A motion
+/// slower than `REST_M / REST_SECS` (3.75 mm/s) could not have made the tracker's 3 mm in a
+/// period anyway.
+const REST_M: f64 = 0.0003;
+const REST_SECS: f64 = 0.08;
+const MIN_SAMPLE_SECS: f64 = 0.1;
+
+impl Running {
+    fn executed(&self, now_secs: f64) -> bool {
+        now_secs - self.sample_started_secs >= MIN_SAMPLE_SECS
+            && (self.target.translation.vector - self.goal.translation.vector).norm() < 1e-4
+            && now_secs - self.still_since >= REST_SECS
+    }
 }
 
 /// The least decay per sample of the motion across the tracked direction: the last ~3 samples
@@ -145,14 +168,22 @@ impl Primitive for TranslationPrimitive {
                 started_secs: obs.time_secs,
                 across_m: 0.0,
                 reference: self.initial_direction.normalize(),
+                still_from: p,
+                still_since: obs.time_secs,
             });
         }
         let period = self.config.sample_period_secs;
         let (mce, bce) = (self.config.mce_attempts, self.config.bce_m);
         let mut next_goal = None;
         if let Some(r) = self.running.as_mut()
+            && (p - r.still_from).norm() > REST_M
+        {
+            r.still_from = p;
+            r.still_since = obs.time_secs;
+        }
+        if let Some(r) = self.running.as_mut()
             && self.ended.is_none()
-            && obs.time_secs - r.sample_started_secs >= period
+            && (obs.time_secs - r.sample_started_secs >= period || r.executed(obs.time_secs))
         {
             let m = p - r.sample_from;
             let u = r.reference;

@@ -60,6 +60,23 @@ impl Default for RevoluteConfig {
     }
 }
 
+impl RevoluteConfig {
+    /// The belief for a turn of the grasped part about its own axis: the point within a
+    /// centimetre of the TCP (the fingers centre the part), the direction within 3° of the
+    /// tool's z (the part's tilt in the grasp); the point and the direction drift by 0.5 mm and
+    /// 0.1° per step rather than 2 mm and 0.3°. The default's wide belief (23°, 15 cm) is for a
+    /// fitted axis that may be far off, a hinge decimetres from the hand.
+    pub fn about_the_tool_axis() -> Self {
+        RevoluteConfig {
+            axis_sigma_rad: 0.05,
+            point_sigma_m: 0.01,
+            process_axis_rad: 0.002,
+            process_point_m: 0.0005,
+            ..RevoluteConfig::default()
+        }
+    }
+}
+
 /// The belief over the revolute joint.
 #[derive(Debug, Clone)]
 pub struct RevoluteTracker {
