@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what EC Studio needs and is missing, idempotently, on Debian/Ubuntu:
 #   - apt packages (compiler bits, fonts for plots, Python for the MuJoCo wheel and the mcap reader,
-#     Mesa's Vulkan drivers — lavapipe renders the cameras on the CPU where there is no GPU);
+#     Mesa's Vulkan drivers — lavapipe renders the cameras on the CPU where there is no GPU —,
+#     OpenCV with clang for its Rust bindings: SIFT for the visual alignment);
 #   - MuJoCo 3.17.0 from the PyPI wheel into .deps/mujoco (git-ignored);
 #   - a Python venv in .deps/venv with the PyPI `mcap` reader (an independent reader for tests).
 # Runs as root or through sudo. Safe to run again: each step checks before it acts.
@@ -16,7 +17,7 @@ as_root() { if [ "$(id -u)" -eq 0 ]; then "$@"; else sudo "$@"; fi; }
 
 # --- apt ---------------------------------------------------------------------------------------
 apt_pkgs=(pkg-config gcc g++ unzip python3 python3-venv python3-pip libfontconfig1-dev
-  libfreetype-dev fonts-dejavu-core mesa-vulkan-drivers libvulkan1)
+  libfreetype-dev fonts-dejavu-core mesa-vulkan-drivers libvulkan1 libopencv-dev clang libclang-dev)
 missing=()
 for p in "${apt_pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -1,6 +1,7 @@
 //! `studio bench`: timings measured side by side in one run, medians reported (never asserted
 //! in tests).
 
+mod align;
 mod control;
 mod pacing;
 mod render;
@@ -8,6 +9,7 @@ mod stats;
 mod stream;
 mod tvd;
 
+pub use align::{AlignBench, align_bench};
 pub use control::{ControlBench, control};
 pub use pacing::{PacingBench, PacingRun, pacing};
 pub use render::{RenderBench, render};

@@ -54,6 +54,14 @@ pub enum Args {
         #[arg(long, default_value_t = 50)]
         frames: usize,
     },
+    /// One visual-alignment iteration (SIFT + FLANN ratio-test matching + PnP RANSAC) on
+    /// 640×480 frames of a textured scene around a lifted reference, with its pose error.
+    Align {
+        #[arg(long)]
+        json: bool,
+        #[arg(long, default_value_t = 20)]
+        iterations: usize,
+    },
     /// Condat TVD ns/sample against the tv1d crate, and a 60 s segmentation.
     Tvd {
         #[arg(long)]
@@ -204,6 +212,31 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     b.max_ms,
                     b.frames,
                     b.first_frame_ms
+                );
+            }
+        }
+        Args::Align { json, iterations } => {
+            let b = bench::align_bench(iterations)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&b)?);
+            } else {
+                println!(
+                    "align {}×{} (SIFT + match + PnP RANSAC): median {:.1} ms (min {:.1}, max \
+                     {:.1}) over {} iterations, {:.0} inliers; error mean {:.3} mm {:.3}°, \
+                     largest {:.3} mm {:.3}°; reference ({} features) {:.0} ms",
+                    b.size_px.0,
+                    b.size_px.1,
+                    b.median_ms,
+                    b.min_ms,
+                    b.max_ms,
+                    b.iterations,
+                    b.median_inliers,
+                    b.mean_error_mm,
+                    b.mean_error_deg,
+                    b.max_error_mm,
+                    b.max_error_deg,
+                    b.reference_features,
+                    b.reference_ms
                 );
             }
         }
