@@ -147,6 +147,8 @@ pub struct Augmenter {
     gripper: Option<f64>,
     done: bool,
     demo_trajectory_of_node: Vec<Vec<TrajectoryPoint>>,
+    /// Each node's samples of the demonstration, `[start, end)`.
+    ranges: Vec<(usize, usize)>,
     problem: Option<String>,
 }
 
@@ -306,7 +308,47 @@ impl Augmenter {
             gripper: None,
             done: false,
             demo_trajectory_of_node,
+            ranges,
             problem: None,
+        }
+    }
+
+    /// The node whose demonstrated samples hold the replay's blocked point, `at_secs` into the
+    /// replay that began at `self.at_sample`.
+    fn blocked_node(&self, at_secs: f64) -> Option<usize> {
+        let t0 = self.trajectory.get(self.at_sample)?.time_secs;
+        let k = self
+            .trajectory
+            .partition_point(|p| p.time_secs - t0 <= at_secs)
+            .saturating_sub(1);
+        self.ranges.iter().position(|&(a, b)| a <= k && k < b)
+    }
+
+    /// ", in p3 (translation)" for a blocked point inside a node's samples.
+    fn blocked_where(&self, at_secs: f64) -> String {
+        self.blocked_node(at_secs)
+            .map(|i| {
+                let n = &self.graph.nodes[i];
+                format!(", in {} ({:?})", n.id, n.kind).to_lowercase()
+            })
+            .unwrap_or_default()
+    }
+
+    /// A hint when the blocked node follows one whose next motion augmentation found blocked
+    /// (a contact the demonstration broke — a latch, a detent — that the replay did not).
+    fn blocked_after_break(&self, at_secs: f64) -> &'static str {
+        match self.blocked_node(at_secs) {
+            Some(i)
+                if i > 0
+                    && self.findings[i - 1]
+                        .transition
+                        .as_ref()
+                        .is_some_and(|t| t.blocked) =>
+            {
+                " Or the contact the demonstration broke before it (a latch, a detent) did not \
+                 break in the replay: demonstrate pushing further through it."
+            }
+            _ => "",
         }
     }
 
@@ -441,9 +483,11 @@ impl Augmenter {
                         };
                         self.problem = Some(format!(
                             "the replay of the demonstration{upto} was blocked {at:.1} s into it \
-                             (from sample {}): the hand cannot follow it here — was it demonstrated on another \
-                             variant or fixture pose?",
-                            self.at_sample
+                             (from sample {}){}: the hand cannot follow it here — was it \
+                             demonstrated on another variant or fixture pose?{}",
+                            self.at_sample,
+                            self.blocked_where(at),
+                            self.blocked_after_break(at)
                         ));
                         self.done = true;
                         continue;
