@@ -254,38 +254,16 @@ mod tests {
                 UnitQuaternion::from_scaled_axis(Vector3::y() * deg.to_radians()) * Vector3::z();
             [u.x, u.y, u.z]
         };
+        let about =
+            |axis: [f64; 3], point: [f64; 3]| turns_about_the_tool_axis(&hand, &axis, &point);
         // The natural demonstration's fit: 3° off the vertical, 9.5 mm from the TCP; either sign.
-        assert!(turns_about_the_tool_axis(
-            &hand,
-            &tilt(3.0),
-            &[0.4595, 0.0, 0.2]
-        ));
-        assert!(turns_about_the_tool_axis(
-            &hand,
-            &tilt(183.0),
-            &[0.45, 0.005, 0.0]
-        ));
-        // A lever's hinge 10 cm from the hand, a knob turned about an axis 20° off the tool.
-        assert!(!turns_about_the_tool_axis(
-            &hand,
-            &tilt(0.0),
-            &[0.55, 0.0, 0.1]
-        ));
-        assert!(!turns_about_the_tool_axis(
-            &hand,
-            &tilt(20.0),
-            &[0.45, 0.0, 0.1]
-        ));
-        // A door's axis, horizontal.
-        assert!(!turns_about_the_tool_axis(
-            &hand,
-            &tilt(90.0),
-            &[0.45, 0.0, 0.1]
-        ));
-        assert!(!turns_about_the_tool_axis(
-            &hand,
-            &[0.0, 0.0, 0.0],
-            &[0.45, 0.0, 0.1]
-        ));
+        assert!(about(tilt(3.0), [0.4595, 0.0, 0.2]));
+        assert!(about(tilt(183.0), [0.45, 0.005, 0.0]));
+        // A lever's hinge 10 cm from the hand, a knob turned about an axis 20° off the tool,
+        // a door's horizontal axis, no axis at all.
+        assert!(!about(tilt(0.0), [0.55, 0.0, 0.1]));
+        assert!(!about(tilt(20.0), [0.45, 0.0, 0.1]));
+        assert!(!about(tilt(90.0), [0.45, 0.0, 0.1]));
+        assert!(!about([0.0; 3], [0.45, 0.0, 0.1]));
     }
 }
