@@ -87,8 +87,15 @@ pub fn ellipsoid(r: [f64; 3]) -> Mesh {
         let n = unit.component_div(&r).normalize();
         (Point3::from(unit.component_mul(&r)), n)
     };
+    pole_to_pole(RINGS, point)
+}
+
+/// The surface through `point(ring, j)` (ring 0 and `rows` the poles, j around the axis),
+/// `rows` bands of quads; the bands at the poles are triangles (their quads' pole edges have
+/// no length).
+fn pole_to_pole(rows: usize, point: impl Fn(usize, usize) -> (Point3<f32>, Vector3<f32>)) -> Mesh {
     let mut m = Mesh::default();
-    for i in 0..RINGS {
+    for i in 0..rows {
         for j in 0..AROUND {
             let (a, na) = point(i, j);
             let (b, nb) = point(i + 1, j);
@@ -97,7 +104,7 @@ pub fn ellipsoid(r: [f64; 3]) -> Mesh {
             if i > 0 {
                 m.tri(a, b, d, [na, nb, nd]);
             }
-            if i + 1 < RINGS {
+            if i + 1 < rows {
                 m.tri(b, c, d, [nb, nc, nd]);
             }
         }
@@ -142,22 +149,7 @@ pub fn capsule(r: f64, h: f64) -> Mesh {
         let n = Vector3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos());
         (Point3::from(n * r + Vector3::z() * dz), n)
     };
-    let mut m = Mesh::default();
-    for i in 0..=RINGS {
-        for j in 0..AROUND {
-            let (a, na) = point(i, j);
-            let (b, nb) = point(i + 1, j);
-            let (c, nc) = point(i + 1, j + 1);
-            let (d, nd) = point(i, j + 1);
-            if i > 0 {
-                m.tri(a, b, d, [na, nb, nd]);
-            }
-            if i < RINGS {
-                m.tri(b, c, d, [nb, nc, nd]);
-            }
-        }
-    }
-    m
+    pole_to_pole(RINGS + 1, point)
 }
 
 /// A mesh asset: `vertices` and `faces` (indices into them), flat-shaded.
