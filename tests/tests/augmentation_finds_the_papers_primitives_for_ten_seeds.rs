@@ -1,14 +1,25 @@
 //! Contact-based augmentation (paper Sec. V-C-1), done by the robot in the cell without ground
 //! truth, turns the puzzle demonstration into the paper's seven primitives (free-space, plane,
 //! translation, rotation, translation, rotation, translation) and the drawer into free-space,
-//! translation, translation, with the transitions verified — for 10 demonstration seeds each.
+//! translation, translation, with the transitions verified — for 10 demonstration seeds each,
+//! and the drawer from 10 demonstrations given at a person's pace.
 
-use lfd::policy::{PrimitiveKind as K, TransitionEvent as E};
-use studio_server::tasks::load_task;
+use lfd::policy::{PolicyGraph, PrimitiveKind as K, TransitionEvent as E};
+use studio_server::tasks::{StyleRanges, load_task};
 
 /// The primitives and events taught from the demonstration of `seed`, or why the scripted
 /// demonstration was refused.
 fn kinds_and_events(task: &str, seed: u64) -> Result<(Vec<K>, Vec<E>), String> {
+    taught(task, seed, None).map(|(kinds, events, _)| (kinds, events))
+}
+
+/// The primitives, events and policy taught from the demonstration of `seed` in `style`
+/// (default: the task file's), or why the scripted demonstration was refused.
+fn taught(
+    task: &str,
+    seed: u64,
+    style: Option<StyleRanges>,
+) -> Result<(Vec<K>, Vec<E>, PolicyGraph), String> {
     let t = load_task(&studio_tests::repo_root().join("assets/tasks").join(task))
         .expect("the task loads");
     let dir = tempfile::tempdir().expect("temp dir");
@@ -16,7 +27,10 @@ fn kinds_and_events(task: &str, seed: u64) -> Result<(Vec<K>, Vec<E>), String> {
         &t,
         &t.file.demo.variant,
         None,
-        &studio_server::teach::DemoOptions::seeded(seed),
+        &studio_server::teach::DemoOptions {
+            style,
+            ..studio_server::teach::DemoOptions::seeded(seed)
+        },
         dir.path(),
     ) {
         Ok(r) => r,
@@ -33,7 +47,7 @@ fn kinds_and_events(task: &str, seed: u64) -> Result<(Vec<K>, Vec<E>), String> {
             );
         }
     }
-    Ok((r.kinds, r.events))
+    Ok((r.kinds, r.events, r.policy))
 }
 
 /// Teaches `task` from seeds 0..10: at most one demonstration refused, every other one gives
@@ -84,4 +98,39 @@ fn the_drawer_becomes_free_space_translation_translation_for_ten_seeds() {
         vec![E::GripperClose, E::BreakingContact, E::Done],
     );
     ten_seeds_give("drawer", &want);
+}
+
+/// A person pushes the handle down only just past where the latch lets go (11–12° on silver,
+/// which unlatches near 11°), and the slower replay of augmentation, whose probes let the
+/// handle spring back up, stops short of it: before augmentation pressed through the latch, 6
+/// of these 10 demonstrations were refused. Each is now taught, and the transition's evidence
+/// says how hard the replay pressed to break the contact (within the wrench limit).
+#[test]
+fn the_drawer_is_taught_from_ten_natural_demonstrations() {
+    let want = (
+        vec![K::FreeSpace, K::Translation, K::Translation],
+        vec![E::GripperClose, E::BreakingContact, E::Done],
+    );
+    for seed in 1..=10 {
+        let (kinds, events, policy) = taught("drawer", seed, Some(StyleRanges::NATURAL))
+            .unwrap_or_else(|e| panic!("natural seed {seed}: {e}"));
+        assert_eq!((kinds, events), want, "natural seed {seed}");
+        let transition = policy.nodes[1]
+            .evidence
+            .iter()
+            .find(|e| e.action == "transition")
+            .expect("p2's transition was tried");
+        assert!(transition.blocked, "natural seed {seed}: {transition:?}");
+        let pressed: f64 = transition
+            .decision
+            .split("broke through it pressing ")
+            .nth(1)
+            .and_then(|r| r.split(' ').next())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("natural seed {seed}: {}", transition.decision));
+        assert!(
+            pressed > 0.0 && pressed <= 25.0,
+            "natural seed {seed}: pressed {pressed} N, the drawers' wrench limit is 25 N"
+        );
+    }
 }

@@ -107,20 +107,25 @@ async fn the_hand_follows_velocity_and_pose_targets_and_stops_when_they_stop() {
     // Up at 4 cm/s for 1 s, the key re-sent every 100 ms — from where the new cell's telemetry
     // says the hand is: the staged start pose, far from the bare cell's (the status reports
     // the old cell's last sample until the new loop's first arrives).
+    // Then until two readings 100 ms apart agree within 1 mm: the new loop's first samples can
+    // be of the hand still settling into the start pose.
+    let dist = |a: &[f64], b: &[f64]| {
+        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    };
     let t0 = Instant::now();
+    let mut last: Option<[f64; 3]> = None;
     let (p0, r0) = loop {
         let (p, r, _) = pose(&app).await;
-        let moved =
-            ((p[0] - before[0]).powi(2) + (p[1] - before[1]).powi(2) + (p[2] - before[2]).powi(2))
-                .sqrt();
-        if moved > 0.05 {
+        let moved = dist(&p, &before);
+        if moved > 0.05 && last.is_some_and(|l| dist(&l, &p) < 0.001) {
             break (p, r);
         }
+        last = (moved > 0.05).then_some(p);
         assert!(
             t0.elapsed() < Duration::from_secs(10),
             "the new cell never reported"
         );
-        tokio::time::sleep(Duration::from_millis(50)).await;
+        tokio::time::sleep(Duration::from_millis(100)).await;
     };
     let (code, job) = call(
         &app,

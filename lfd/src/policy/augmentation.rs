@@ -12,6 +12,18 @@
 //! Gripper transitions are the demonstration's. The result is the augmented policy graph,
 //! with every probe kept as evidence in its node.
 //!
+//! A translation found breaking-contact and followed by another translation (the drawer: push
+//! the handle down until the latch lets go, then pull) is then pressed through before the
+//! replay goes on: the replay arrives at the phase's last sample, and the press along the
+//! phase grows from the demonstrated one (`break_rate_n_s`, up to the wrench limit) while the
+//! hand holds `hold_fraction` of the limit along the next phase, until the hand moves along
+//! it — the contact gave way. The replay of the next phase keeps the extra press for the
+//! profile's breaking-contact distance. Why: a person pushes a latch only just far enough,
+//! and the replay, slower, with the probes between, does not put the part back exactly where
+//! the person had it (the handle springs up during the probes and turns in the fingers), so
+//! replaying the demonstrated force and pose alone stops just short of the latch in most
+//! natural demonstrations. The evidence says how hard it pressed.
+//!
 //! Sans-IO: [`Augmenter::step`] is stepped like a primitive; [`Augmenter::result`] builds the
 //! graph once it is done. It never sees simulator ground truth — only the hand's pose and the
 //! wrench.
@@ -50,6 +62,16 @@ pub struct AugmentConfig {
     pub normal_min_n: f64,
     /// The longest wait for returning to the probe's start, s.
     pub return_secs: f64,
+    /// Breaking through a contact the demonstration broke (a latch): the press along the
+    /// phase's direction grows from the demonstrated one at this rate, N/s, up to the wrench
+    /// limit, while the hand holds `hold_fraction` of the wrench limit along the next motion…
+    pub break_rate_n_s: f64,
+    pub hold_fraction: f64,
+    /// …and the extra press is kept while the next phase's replay moves this far (the
+    /// profile's breaking-contact threshold, Table V), m.
+    pub carry_m: f64,
+    /// The longest the press stays at the wrench limit without the contact giving way, s.
+    pub break_secs: f64,
     /// The replay of the demonstration (pushing with the demonstrated force, not aligned).
     pub replay: FreeSpaceConfig,
     /// The gains of the probes and of the replay.
@@ -64,6 +86,7 @@ impl AugmentConfig {
             ..AugmentConfig::default()
         };
         c.replay.compliance = profile.gains;
+        c.carry_m = profile.thresholds.bce_m;
         c
     }
 }
@@ -78,6 +101,10 @@ impl Default for AugmentConfig {
             resisting_fraction: 0.5,
             normal_min_n: 1.0,
             return_secs: 2.0,
+            break_rate_n_s: 5.0,
+            hold_fraction: 0.2,
+            carry_m: 0.02,
+            break_secs: 1.0,
             replay: FreeSpaceConfig {
                 align: false,
                 replay_force: true,
@@ -114,6 +141,11 @@ enum Action {
         motion: Motion,
         purpose: Purpose,
     },
+    /// When trying the next motion found it blocked at translation `node` (breaking-contact)
+    /// and the next node is a translation too: replay to the node's last sample, then press
+    /// further along it while holding a force along the next one, until the contact gives way
+    /// (a latch or a detent the demonstration pushed just far enough through).
+    BreakThrough { node: usize },
 }
 
 enum Doing {
@@ -123,6 +155,20 @@ enum Doing {
         goal: Isometry3<f64>,
         since_secs: f64,
         returning: Option<f64>,
+    },
+    /// Pressing through the contact node `node` broke in the demonstration, along its
+    /// direction `along`, holding a force along the next node's direction `next`: the
+    /// setpoint it presses from, the time it began, the press the demonstration had there
+    /// (N), and when the press reached the wrench limit.
+    Break {
+        node: usize,
+        along: Vector3<f64>,
+        next: Vector3<f64>,
+        base: Isometry3<f64>,
+        start: Vector3<f64>,
+        since_secs: f64,
+        demo_press_n: f64,
+        at_limit_secs: Option<f64>,
     },
 }
 
@@ -150,6 +196,11 @@ pub struct Augmenter {
     /// Each node's samples of the demonstration, `[start, end)`.
     ranges: Vec<(usize, usize)>,
     problem: Option<String>,
+    /// The replay's last setpoint (the demonstrated pose pushed against the demonstrated force).
+    pressing: Option<Isometry3<f64>>,
+    /// After a break-through: the node whose replay keeps the extra press, its direction and
+    /// the press, N.
+    carry: Option<(usize, Vector3<f64>, f64)>,
 }
 
 impl std::fmt::Debug for Augmenter {
@@ -293,6 +344,11 @@ impl Augmenter {
                     motion,
                     purpose: Purpose::Transition,
                 });
+                if node.kind == PrimitiveKind::Translation
+                    && graph.nodes[i + 1].kind == PrimitiveKind::Translation
+                {
+                    plan.push(Action::BreakThrough { node: i });
+                }
             }
         }
         plan.push(Action::ReplayTo(trajectory.len().saturating_sub(1)));
@@ -310,6 +366,8 @@ impl Augmenter {
             demo_trajectory_of_node,
             ranges,
             problem: None,
+            pressing: None,
+            carry: None,
         }
     }
 
@@ -371,6 +429,61 @@ impl Augmenter {
         let mut s = Step::toward(obs, None, self.config.compliance, None);
         s.setpoint.gripper_g = self.gripper;
         s
+    }
+
+    /// The press through the contact translation `node` broke in the demonstration, from
+    /// here (the replay has just arrived at the node's last sample).
+    fn break_through(&self, node: usize, obs: &Observation) -> Option<Doing> {
+        let (
+            PrimitiveParams::Translation { direction, .. },
+            Some(PrimitiveParams::Translation {
+                direction: next, ..
+            }),
+        ) = (
+            &self.graph.nodes[node].params,
+            self.graph.nodes.get(node + 1).map(|n| &n.params),
+        )
+        else {
+            return None;
+        };
+        let along = unit(*direction);
+        let f = Vector3::from(self.trajectory[self.at_sample].force_n);
+        Some(Doing::Break {
+            node,
+            along,
+            next: unit(*next),
+            base: self.pressing.unwrap_or(obs.base_from_ee),
+            start: obs.base_from_ee.translation.vector,
+            since_secs: obs.time_secs,
+            demo_press_n: (-f.dot(&along)).max(0.0),
+            at_limit_secs: None,
+        })
+    }
+
+    /// A replay from the last replayed sample to sample `k`, pressing as the demonstration
+    /// pressed, and harder where a break-through's extra press is carried.
+    fn replay_to(&self, k: usize) -> Doing {
+        let k = k.min(self.trajectory.len().saturating_sub(1));
+        let from = self.at_sample.min(k);
+        let mut slice = self.trajectory[from..=k].to_vec();
+        if let Some((node, along, extra)) = self.carry
+            && let Some(&(a, b)) = self.ranges.get(node)
+        {
+            let p0 = Vector3::from(self.trajectory[a.min(k)].position_m);
+            for (j, p) in slice.iter_mut().enumerate() {
+                let at = from + j;
+                let pos = Vector3::from(p.position_m);
+                if at >= a && at < b && (pos - p0).norm() < self.config.carry_m {
+                    let f = Vector3::from(p.force_n) - along * extra;
+                    p.force_n = [f.x, f.y, f.z];
+                }
+            }
+        }
+        Doing::Replay(Box::new(FreeSpacePrimitive::new(
+            self.config.replay,
+            slice,
+            Box::new(IdentityAligner),
+        )))
     }
 
     fn motion_goal(from: &Isometry3<f64>, motion: &Motion, scale: f64) -> Isometry3<f64> {
@@ -449,14 +562,18 @@ impl Augmenter {
             };
             if self.doing.is_none() {
                 self.doing = Some(match action {
-                    Action::ReplayTo(k) => {
-                        let k = k.min(self.trajectory.len().saturating_sub(1));
-                        let slice = self.trajectory[self.at_sample.min(k)..=k].to_vec();
-                        Doing::Replay(Box::new(FreeSpacePrimitive::new(
-                            self.config.replay,
-                            slice,
-                            Box::new(IdentityAligner),
-                        )))
+                    Action::ReplayTo(k) => self.replay_to(k),
+                    Action::BreakThrough { node } => {
+                        let (_, end) = self.ranges[node];
+                        let broke = self.findings[node]
+                            .transition
+                            .as_ref()
+                            .is_some_and(|t| t.blocked);
+                        if !broke || end <= self.at_sample + 1 {
+                            self.next += 1;
+                            continue;
+                        }
+                        self.replay_to(end - 1)
                     }
                     Action::Try { motion, .. } => Doing::Try {
                         from: obs.base_from_ee,
@@ -470,6 +587,7 @@ impl Augmenter {
             let step = match self.doing.as_mut() {
                 Some(Doing::Replay(fs)) => {
                     let mut s = fs.step(obs);
+                    self.pressing = Some(s.setpoint.base_from_goal);
                     if let Some(g) = s.setpoint.gripper_g {
                         self.gripper = Some(g);
                     }
@@ -493,14 +611,92 @@ impl Augmenter {
                         continue;
                     }
                     if s.event.is_some() {
-                        if let Action::ReplayTo(k) = action {
-                            self.at_sample = k;
+                        match action {
+                            Action::ReplayTo(k) => {
+                                self.at_sample = k;
+                                self.doing = None;
+                                self.next += 1;
+                            }
+                            Action::BreakThrough { node } => {
+                                self.at_sample = self.ranges[node].1 - 1;
+                                self.doing = self.break_through(node, obs);
+                                if self.doing.is_none() {
+                                    self.next += 1;
+                                }
+                            }
+                            Action::Try { .. } => {}
+                        }
+                        continue;
+                    }
+                    s
+                }
+                Some(Doing::Break {
+                    node,
+                    along,
+                    next,
+                    base,
+                    start,
+                    since_secs,
+                    demo_press_n,
+                    at_limit_secs,
+                }) => {
+                    let (node, along, next) = (*node, *along, *next);
+                    let kp = c.compliance.stiffness[0].max(1.0);
+                    let limit = c.compliance.wrench_limit[0];
+                    let press = (*demo_press_n + c.break_rate_n_s * (obs.time_secs - *since_secs))
+                        .min(limit);
+                    let extra = (press - *demo_press_n).max(0.0);
+                    let hand = obs.base_from_ee.translation.vector;
+                    let (a, b) = self.ranges[node + 1];
+                    let p0 = Vector3::from(self.trajectory[a].position_m);
+                    let gave_way = (hand - *start).dot(&next) >= c.blocked_fraction * c.probe_m;
+                    let moved = (hand - p0).dot(&next);
+                    let demo_moved = (a..b.min(self.trajectory.len())).find(|&k| {
+                        (Vector3::from(self.trajectory[k].position_m) - p0).dot(&next) >= moved
+                    });
+                    if let (Some(k), true) = (demo_moved, gave_way) {
+                        // It gave way: the next phase's replay keeps the extra press for a
+                        // while and goes on from where the hand is along it (the action that
+                        // was blocked runs again from there).
+                        self.carry = Some((node + 1, along, extra));
+                        self.at_sample = k.max(self.at_sample);
+                        if let Some(t) = self.findings[node].transition.as_mut() {
+                            t.decision.push_str(&format!(
+                                "; the replay broke through it pressing {press:.1} N along the phase \
+                                 ({extra:.1} N more than demonstrated)"
+                            ));
                         }
                         self.doing = None;
                         self.next += 1;
                         continue;
                     }
-                    s
+                    if press >= limit {
+                        let since = *at_limit_secs.get_or_insert(obs.time_secs);
+                        if obs.time_secs - since > c.break_secs {
+                            self.problem = Some(format!(
+                                "the contact the demonstration broke at the end of {} did not \
+                                 give way in the replay, pressing at the wrench limit ({limit:.0} N): \
+                                 demonstrate pushing further through it, or on this variant",
+                                self.graph.nodes[node].id
+                            ));
+                            self.done = true;
+                            continue;
+                        }
+                    }
+                    let hold_n = c.hold_fraction * limit;
+                    let g = base.translation.vector + along * (extra / kp);
+                    let g = g + next * (hand.dot(&next) + hold_n / kp - g.dot(&next));
+                    Step {
+                        setpoint: Setpoint {
+                            base_from_goal: Isometry3::from_parts(
+                                Translation3::from(g),
+                                base.rotation,
+                            ),
+                            compliance: c.compliance,
+                            gripper_g: self.gripper,
+                        },
+                        event: None,
+                    }
                 }
                 Some(Doing::Try {
                     from,
