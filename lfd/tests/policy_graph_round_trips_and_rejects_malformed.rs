@@ -39,6 +39,7 @@ fn sample() -> PolicyGraph {
                         gripper_g: 1.0,
                         force_n: [0.0; 3],
                     }],
+                    visual_reference: None,
                 },
                 TransitionEvent::MakingContact,
             ),

@@ -19,3 +19,4 @@ pub mod stream;
 pub mod studio;
 pub mod tasks;
 pub mod teach;
+pub mod vision;

@@ -16,6 +16,20 @@ fn task(name: &str) -> Task {
     load_task(&studio_tests::repo_root().join("assets/tasks").join(name)).expect("the task loads")
 }
 
+/// `policy` without its wrist-camera reference (as if taught where no camera is): its
+/// free-space nodes replay where they were demonstrated.
+fn blind(mut policy: PolicyGraph) -> PolicyGraph {
+    for n in &mut policy.nodes {
+        if let PrimitiveParams::FreeSpace {
+            visual_reference, ..
+        } = &mut n.params
+        {
+            *visual_reference = None;
+        }
+    }
+    policy
+}
+
 fn taught(t: &Task) -> PolicyGraph {
     let dir = tempfile::tempdir().expect("temp dir");
     studio_server::teach::teach(
@@ -35,8 +49,10 @@ fn a_missed_insertion_and_a_lost_grasp_each_ask_for_a_correction_from_a_safe_hol
     // 6 cm from where the slide ends, the board still under the whole slide): the plane
     // primitive replays the slide and searches a 3 cm spiral without finding the hole. (A shift
     // along x alone moves the hole under the point where the part lands.)
+    // A blind policy, so that it replays the slide where it was demonstrated instead of
+    // finding the board.
     let puzzle = task("insertion_puzzle");
-    let policy = taught(&puzzle);
+    let policy = blind(taught(&puzzle));
     let dir = tempfile::tempdir().expect("temp dir");
     let recording = dir.path().join("missed.mcap");
     let opts = TrialOptions {
@@ -105,9 +121,10 @@ fn a_missed_insertion_and_a_lost_grasp_each_ask_for_a_correction_from_a_safe_hol
         o.failure
     );
 
-    // The drawer 10 cm further away: the grasp of the handle closes on nothing.
+    // The drawer 10 cm further away (a blind policy: a seeing one finds it there): the grasp
+    // of the handle closes on nothing.
     let drawer = task("drawer");
-    let policy = taught(&drawer);
+    let policy = blind(taught(&drawer));
     let r = drawer_shifted_asks_at_p1(&drawer, &policy, 0.10, Observed::GraspLost);
     assert!(
         r.gripper_g < 0.05,

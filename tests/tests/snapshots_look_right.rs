@@ -170,3 +170,37 @@ fn an_unknown_camera_is_named_with_the_ones_there_are() {
     let e = scene_camera((0, 48)).expect_err("no pixels");
     assert!(e.to_string().contains("size"), "{e}");
 }
+
+/// A sticker whose image is missing or not an image: the cell refuses the scene (or the
+/// renderer refuses to draw it) with the texture's file named, and nothing is drawn blindly.
+#[test]
+fn a_texture_that_does_not_load_is_named() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let robot = studio_tests::repo_root().join("assets/robot/panda.xml");
+    std::fs::write(dir.path().join("not_a_png.png"), b"hello").expect("write");
+    for file in ["missing_sticker.png", "not_a_png.png"] {
+        let scene = dir.path().join("scene.xml");
+        std::fs::write(
+            &scene,
+            format!(
+                r#"<mujoco><compiler angle="radian" autolimits="true"/>
+  <option timestep="0.001"/>
+  <include file="{}"/>
+  <asset><texture name="label" type="2d" file="{file}"/>
+    <material name="label" texture="label"/></asset>
+  <worldbody><geom type="box" size="0.05 0.05 0.001" pos="0.5 0 0.01" material="label"
+    contype="0" conaffinity="0"/></worldbody></mujoco>"#,
+                robot.display()
+            ),
+        )
+        .expect("write");
+        let text = match SimCell::new(CellConfig::new(&scene)) {
+            Err(e) => e.to_string(),
+            Ok(mut c) => c
+                .camera_frame()
+                .expect_err("a texture that does not load is not drawn")
+                .to_string(),
+        };
+        assert!(text.contains(file), "{file}: {text}");
+    }
+}

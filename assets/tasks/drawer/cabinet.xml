@@ -16,12 +16,20 @@
     <default class="latch">
       <geom contype="4" conaffinity="4" condim="3" friction="0.3 0.005 0.0001" rgba="0.75 0.6 0.2 1"/>
     </default>
+    <!-- Stickers for the wrist camera (their materials are in the scene): touch nothing. -->
+    <default class="sticker">
+      <geom contype="0" conaffinity="0" group="1" density="0"/>
+    </default>
   </default>
   <worldbody>
     <!-- Cabinet carcass: front face at x = 0.70 m, top at 0.48-0.51 m. The handle is a
          lever 14 cm long, so a hand grasping it from above stays clear of the cabinet. -->
     <body name="cabinet" pos="0.85 0 0" mocap="true">
       <geom class="world" type="box" size="0.15 0.2 0.015" pos="0 0 0.015" rgba="0.55 0.42 0.3 1"/>
+      <!-- A mat fixed to the cabinet's base in front of it, with two stickers: what the wrist
+           camera sees from above the handle, and moves with the cabinet. -->
+      <geom class="sticker" type="box" size="0.12 0.075 0.0005" pos="-0.28 0.075 0.0005" material="sticker_4"/>
+      <geom class="sticker" type="box" size="0.12 0.075 0.0005" pos="-0.28 -0.075 0.0005" material="sticker_5"/>
       <geom class="world" type="box" size="0.15 0.2 0.015" pos="0 0 0.495" rgba="0.55 0.42 0.3 1"/>
       <geom class="world" type="box" size="0.15 0.02 0.24" pos="0 0.18 0.24" rgba="0.55 0.42 0.3 1"/>
       <geom class="world" type="box" size="0.15 0.02 0.24" pos="0 -0.18 0.24" rgba="0.55 0.42 0.3 1"/>

@@ -5,6 +5,20 @@
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="5"/>
   <include file="../../robot/panda.xml"/>
+  <asset>
+    <texture name="sticker_0" type="2d" file="../../textures/sticker_0.png"/>
+    <material name="sticker_0" texture="sticker_0"/>
+    <texture name="sticker_1" type="2d" file="../../textures/sticker_1.png"/>
+    <material name="sticker_1" texture="sticker_1"/>
+    <texture name="sticker_2" type="2d" file="../../textures/sticker_2.png"/>
+    <material name="sticker_2" texture="sticker_2"/>
+    <texture name="sticker_3" type="2d" file="../../textures/sticker_3.png"/>
+    <material name="sticker_3" texture="sticker_3"/>
+    <texture name="sticker_4" type="2d" file="../../textures/sticker_4.png"/>
+    <material name="sticker_4" texture="sticker_4"/>
+    <texture name="sticker_5" type="2d" file="../../textures/sticker_5.png"/>
+    <material name="sticker_5" texture="sticker_5"/>
+  </asset>
   <include file="cabinet.xml"/>
   <worldbody>
     <light pos="0.5 -0.8 2.0" dir="-0.2 0.5 -1" diffuse="0.8 0.8 0.8"/>

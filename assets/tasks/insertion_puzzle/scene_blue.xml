@@ -5,9 +5,26 @@
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="5"/>
   <include file="../../robot/panda.xml"/>
+  <asset>
+    <texture name="sticker_0" type="2d" file="../../textures/sticker_0.png"/>
+    <material name="sticker_0" texture="sticker_0"/>
+    <texture name="sticker_1" type="2d" file="../../textures/sticker_1.png"/>
+    <material name="sticker_1" texture="sticker_1"/>
+    <texture name="sticker_2" type="2d" file="../../textures/sticker_2.png"/>
+    <material name="sticker_2" texture="sticker_2"/>
+    <texture name="sticker_3" type="2d" file="../../textures/sticker_3.png"/>
+    <material name="sticker_3" texture="sticker_3"/>
+    <texture name="sticker_4" type="2d" file="../../textures/sticker_4.png"/>
+    <material name="sticker_4" texture="sticker_4"/>
+    <texture name="sticker_5" type="2d" file="../../textures/sticker_5.png"/>
+    <material name="sticker_5" texture="sticker_5"/>
+  </asset>
   <default>
     <default class="board">
       <geom contype="1" conaffinity="2" condim="3" friction="0.3 0.005 0.0001"/>
+    </default>
+    <default class="sticker">
+      <geom contype="0" conaffinity="0" group="1" density="0"/>
     </default>
   </default>
   <worldbody>
@@ -61,6 +78,11 @@
       <geom class="board" type="box" size="0.00575 0.0025 0.0025" pos="-0.01407 -0.00813 -0.06750" euler="0 0 3.66519" rgba="0.7 0.4 0.15 1"/>
       <geom class="board" type="box" size="0.00575 0.0025 0.0025" pos="0.01407 -0.00813 -0.06750" euler="0 0 5.75959" rgba="0.7 0.4 0.15 1"/>
       <geom class="board" type="box" size="0.00575 0.0025 0.0025" pos="0.01570 -0.00421 -0.06750" euler="0 0 6.02139" rgba="0.7 0.4 0.15 1"/>
+      <!-- Stickers for the wrist camera: plates on the top that touch nothing. -->
+      <geom class="sticker" type="box" size="0.025 0.025 0.0004" pos="0.052 0.052 0.0004" material="sticker_0"/>
+      <geom class="sticker" type="box" size="0.025 0.025 0.0004" pos="-0.052 0.052 0.0004" material="sticker_1"/>
+      <geom class="sticker" type="box" size="0.025 0.025 0.0004" pos="-0.052 -0.052 0.0004" material="sticker_2"/>
+      <geom class="sticker" type="box" size="0.025 0.025 0.0004" pos="0.052 -0.052 0.0004" material="sticker_3"/>
     </body>
     <!-- The part, grasped at the start (the task places it in the hand): a shaft with a lug
          along its +x at the bottom and a grip for the fingers at the top. Origin: the bottom. -->

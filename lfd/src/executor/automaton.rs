@@ -3,7 +3,7 @@
 //! gripper phase between them, and a correction request where an expected event does not
 //! come.
 
-use nalgebra::Vector3;
+use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::config::ExecutorConfig;
 use super::correction::{CorrectionRequest, Observed};
@@ -25,6 +25,24 @@ enum Running {
 }
 
 impl Running {
+    fn primitive(&self) -> &dyn Primitive {
+        match self {
+            Running::FreeSpace(p) => p.as_ref(),
+            Running::Plane(p) => p.as_ref(),
+            Running::Translation(p) => p.as_ref(),
+            Running::Rotation(p) => p.as_ref(),
+        }
+    }
+
+    fn primitive_mut(&mut self) -> &mut dyn Primitive {
+        match self {
+            Running::FreeSpace(p) => p.as_mut(),
+            Running::Plane(p) => p.as_mut(),
+            Running::Translation(p) => p.as_mut(),
+            Running::Rotation(p) => p.as_mut(),
+        }
+    }
+
     fn step(&mut self, obs: &Observation) -> Step {
         match self {
             Running::FreeSpace(p) => p.step(obs),
@@ -75,11 +93,17 @@ struct Active {
     hold: Option<HeldForce>,
 }
 
+/// Makes the aligner of a free-space node (from the visual reference it carries).
+pub type AlignerFactory = Box<dyn Fn(&Node) -> Box<dyn Aligner> + Send + Sync>;
+
 /// Runs a policy graph.
 pub struct Executor {
     graph: PolicyGraph,
     config: ExecutorConfig,
-    make_aligner: fn() -> Box<dyn Aligner>,
+    make_aligner: AlignerFactory,
+    /// What the last free-space alignment found: the demonstration's frame in the scene. The
+    /// nodes after it run with their parameters carried by it.
+    scene_from_demo: Isometry3<f64>,
     active: Option<Active>,
     status: Status,
     events: Vec<ExecEvent>,
@@ -98,6 +122,55 @@ impl std::fmt::Debug for Executor {
     }
 }
 
+/// `node` with its parameters carried from the demonstration's frame into the scene by
+/// `t` (what the last alignment found): directions rotated, points and trajectories moved.
+/// Parameters relative to the hand (a rotation axis kept where it was relative to the hand,
+/// or about the tool's own axis) are left as they are.
+fn carried(node: &Node, t: &Isometry3<f64>) -> Node {
+    let mut n = node.clone();
+    if *t == Isometry3::identity() {
+        return n;
+    }
+    let dir = |v: &mut [f64; 3]| *v = (t.rotation * Vector3::from(*v)).into();
+    let traj = |tr: &mut Vec<crate::policy::TrajectoryPoint>| {
+        for p in tr.iter_mut() {
+            p.set_pose(&(t * p.pose()));
+            let f = t.rotation * Vector3::from(p.force_n);
+            p.force_n = f.into();
+        }
+    };
+    match &mut n.params {
+        // A node that aligns itself replays in the demonstration's frame: its aligner finds
+        // the whole transform.
+        PrimitiveParams::FreeSpace {
+            trajectory,
+            visual_reference: None,
+            ..
+        } => traj(trajectory),
+        PrimitiveParams::FreeSpace { .. } => {}
+        PrimitiveParams::Plane {
+            normal, trajectory, ..
+        } => {
+            dir(normal);
+            traj(trajectory);
+        }
+        PrimitiveParams::Translation { direction, .. } => dir(direction),
+        PrimitiveParams::Rotation {
+            axis,
+            point_m,
+            hand_start,
+            about_tool_axis,
+            ..
+        } => {
+            if hand_start.is_none() && !*about_tool_axis {
+                dir(axis);
+                *point_m = (t * Point3::from(*point_m)).coords.into();
+            }
+        }
+    }
+    n
+}
+
 /// The anticipated constraint direction of a node: into a plane, along a translation.
 fn constraint_direction(node: &Node) -> Option<Vector3<f64>> {
     match &node.params {
@@ -110,10 +183,16 @@ fn constraint_direction(node: &Node) -> Option<Vector3<f64>> {
 impl Executor {
     /// An executor of `graph` (validated) with the identity aligner.
     pub fn new(graph: PolicyGraph, config: ExecutorConfig) -> Self {
+        Self::with_aligners(graph, config, Box::new(|_| Box::new(IdentityAligner)))
+    }
+
+    /// An executor of `graph` whose free-space nodes align with the aligners `make` gives.
+    pub fn with_aligners(graph: PolicyGraph, config: ExecutorConfig, make: AlignerFactory) -> Self {
         Executor {
             graph,
             config,
-            make_aligner: || Box::new(IdentityAligner),
+            make_aligner: make,
+            scene_from_demo: Isometry3::identity(),
             active: None,
             status: Status::Running,
             events: Vec::new(),
@@ -143,14 +222,37 @@ impl Executor {
         std::mem::take(&mut self.events)
     }
 
+    /// Whether the running primitive waits for a wrist-camera frame (it holds until given).
+    pub fn wants_frame(&self) -> bool {
+        self.active
+            .as_ref()
+            .is_some_and(|a| a.after.is_none() && a.primitive.primitive().wants_frame())
+    }
+
+    /// The frame the running primitive asked for.
+    pub fn give_frame(&mut self, frame: crate::primitives::Frame) {
+        if let Some(a) = self.active.as_mut() {
+            a.primitive.primitive_mut().give_frame(frame);
+        }
+    }
+
+    /// The transform the last free-space alignment found (identity before any).
+    pub fn scene_from_demo(&self) -> Isometry3<f64> {
+        self.scene_from_demo
+    }
+
     fn start(&mut self, index: usize, obs: &Observation) {
-        let node = &self.graph.nodes[index];
+        let node = &carried(&self.graph.nodes[index], &self.scene_from_demo);
         let seed = self.config.seed ^ ((index as u64 + 1) * 0x9e37_79b9);
         let c = &self.config;
         let primitive = match &node.params {
-            PrimitiveParams::FreeSpace { trajectory, .. } => Running::FreeSpace(Box::new(
-                FreeSpacePrimitive::new(c.free_space, trajectory.clone(), (self.make_aligner)()),
-            )),
+            PrimitiveParams::FreeSpace { trajectory, .. } => {
+                Running::FreeSpace(Box::new(FreeSpacePrimitive::new(
+                    c.free_space,
+                    trajectory.clone(),
+                    (self.make_aligner)(node),
+                )))
+            }
             PrimitiveParams::Plane {
                 normal, trajectory, ..
             } => Running::Plane(Box::new(PlanePrimitive::new(
@@ -219,7 +321,21 @@ impl Executor {
     }
 
     fn request(&mut self, index: usize, observed: Observed, obs: &Observation) {
-        let req = CorrectionRequest::new(&self.graph.nodes[index], observed, obs);
+        self.request_saying(index, observed, obs, None);
+    }
+
+    /// A correction request, with why (when the primitive said) added to its message.
+    fn request_saying(
+        &mut self,
+        index: usize,
+        observed: Observed,
+        obs: &Observation,
+        why: Option<&str>,
+    ) {
+        let mut req = CorrectionRequest::new(&self.graph.nodes[index], observed, obs);
+        if let Some(why) = why {
+            req.message = format!("{} ({why})", req.message);
+        }
         self.events
             .push(ExecEvent::CorrectionRequested(req.clone()));
         self.status = Status::NeedsCorrection(req);
@@ -398,9 +514,18 @@ impl Executor {
                 if let (Running::FreeSpace(fs), Some(TransitionEvent::Done)) =
                     (&a.primitive, s.event)
                 {
-                    if fs.problem.is_some() {
-                        self.request(index, Observed::AlignmentFailed, obs);
+                    if let Some(why) = fs.problem.clone() {
+                        self.request_saying(index, Observed::AlignmentFailed, obs, Some(&why));
                         return self.hold_step(obs);
+                    }
+                    if matches!(
+                        self.graph.nodes[index].params,
+                        PrimitiveParams::FreeSpace {
+                            visual_reference: Some(_),
+                            ..
+                        }
+                    ) {
+                        self.scene_from_demo = fs.transform();
                     }
                     // What ends a free-space node: a grasp, a contact to make, or its end.
                     let want_g = match expected {

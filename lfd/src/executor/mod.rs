@@ -29,7 +29,7 @@ mod held_force;
 #[cfg(test)]
 mod tests;
 
-pub use automaton::Executor;
+pub use automaton::{AlignerFactory, Executor};
 pub use config::ExecutorConfig;
 pub use correction::{CorrectionRequest, Observed};
 pub use events::{ExecEvent, Status};

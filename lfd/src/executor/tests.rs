@@ -138,6 +138,7 @@ fn the_funnel_approaches_the_next_plane_at_the_approach_speed_and_makes_contact(
             PrimitiveParams::FreeSpace {
                 waypoints: [0, 2],
                 trajectory: vec![point(0.0, 0.3), point(1.0, 0.29)],
+                visual_reference: None,
             },
             TransitionEvent::MakingContact,
         ),
@@ -237,6 +238,7 @@ fn a_policy_that_lets_go_at_the_end_opens_the_gripper_then_backs_off_along_the_t
         PrimitiveParams::FreeSpace {
             waypoints: [0, 2],
             trajectory: vec![point(0.0, 0.3), point(1.0, 0.29)],
+            visual_reference: None,
         },
         TransitionEvent::Done,
     )]);

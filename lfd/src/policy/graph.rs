@@ -13,6 +13,8 @@ use std::collections::BTreeSet;
 use std::fmt::Write as _;
 
 use schemars::JsonSchema;
+
+use crate::primitives::VisualReference;
 use serde::{Deserialize, Serialize};
 
 /// The JSON format version this code reads and writes.
@@ -55,6 +57,10 @@ pub enum PrimitiveParams {
         /// The demonstrated trajectory to transfer, with gripper states.
         #[serde(default)]
         trajectory: Vec<TrajectoryPoint>,
+        /// The features the visual aligner finds the scene by at the reference waypoint (the
+        /// highest), once teaching took them; without them the node replays unaligned.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        visual_reference: Option<Box<VisualReference>>,
     },
     /// A plane with this unit normal (pointing from the surface towards the hand).
     Plane {
@@ -114,6 +120,14 @@ impl TrajectoryPoint {
             nalgebra::Translation3::new(self.position_m[0], self.position_m[1], self.position_m[2]),
             nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)),
         )
+    }
+
+    /// Puts the sample at `pose` (its time, gripper and force stay).
+    pub fn set_pose(&mut self, pose: &nalgebra::Isometry3<f64>) {
+        let q = pose.rotation.coords;
+        let t = pose.translation.vector;
+        self.position_m = [t.x, t.y, t.z];
+        self.quaternion_xyzw = [q.x, q.y, q.z, q.w];
     }
 
     /// A sample of `pose` at `time_secs`.

@@ -145,6 +145,7 @@ pub fn initial_policy(
                 PrimitiveParams::FreeSpace {
                     waypoints: [s.start, s.end],
                     trajectory: sample_trajectory(demo, s.start, s.end),
+                    visual_reference: None,
                 },
             ),
             SegmentLabel::InContact => match (
@@ -184,6 +185,7 @@ pub fn initial_policy(
                     PrimitiveParams::FreeSpace {
                         waypoints: [s.start, s.end],
                         trajectory: sample_trajectory(demo, s.start, s.end),
+                        visual_reference: None,
                     },
                 ),
             },

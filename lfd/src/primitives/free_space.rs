@@ -15,7 +15,7 @@ use ec_params::Gains;
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
-use super::aligner::Aligner;
+use super::aligner::{Aligner, Aligning, Frame, IdentityAligner};
 use crate::policy::{TrajectoryPoint, TransitionEvent};
 use crate::primitives::{Observation, Primitive, Setpoint, Step};
 
@@ -118,9 +118,16 @@ pub fn highest_waypoint(trajectory: &[TrajectoryPoint]) -> usize {
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
     ToReference,
+    /// At the reference waypoint, stepping the aligner.
+    Aligning,
     Transferred,
-    Arriving { since_secs: f64 },
-    Settling { g: f64, since_secs: f64 },
+    Arriving {
+        since_secs: f64,
+    },
+    Settling {
+        g: f64,
+        since_secs: f64,
+    },
 }
 
 /// The free-space primitive's state.
@@ -129,7 +136,7 @@ pub struct FreeSpacePrimitive {
     trajectory: Vec<TrajectoryPoint>,
     actions: Vec<(usize, f64)>,
     next_action: usize,
-    aligner: Box<dyn Aligner>,
+    aligner: Option<Box<dyn Aligner>>,
     reference: usize,
     /// Demonstration time reached, s (from the first sample).
     clock: f64,
@@ -144,6 +151,8 @@ pub struct FreeSpacePrimitive {
     pub blocked_at_secs: Option<f64>,
     /// When the demonstration clock last advanced, robot time.
     progressed_secs: Option<f64>,
+    /// The aligner's run at the reference waypoint (the aligner is moved into it there).
+    aligning: Option<Aligning>,
 }
 
 impl std::fmt::Debug for FreeSpacePrimitive {
@@ -162,6 +171,7 @@ impl FreeSpacePrimitive {
         trajectory: Vec<TrajectoryPoint>,
         aligner: Box<dyn Aligner>,
     ) -> Self {
+        let aligner = Some(aligner);
         let actions = gripper_actions(&trajectory, config.gripper_action_g);
         let reference = if config.align {
             highest_waypoint(&trajectory)
@@ -184,6 +194,7 @@ impl FreeSpacePrimitive {
             problem: None,
             blocked_at_secs: None,
             progressed_secs: None,
+            aligning: None,
         }
     }
 
@@ -222,12 +233,50 @@ impl FreeSpacePrimitive {
     }
 }
 
+impl FreeSpacePrimitive {
+    /// One step of the alignment at the reference waypoint.
+    fn align(&mut self, obs: &Observation) -> Step {
+        let c = self.config;
+        let Some(a) = self.aligning.as_mut() else {
+            unreachable!("aligning");
+        };
+        let step = a.step(obs);
+        match a.result.clone() {
+            None => step,
+            Some(Ok(t)) => {
+                self.transform = t;
+                self.phase = Phase::Transferred;
+                self.progressed_secs = Some(obs.time_secs);
+                self.aligning = None;
+                Step::toward(obs, Some(self.goal(self.reference)), c.compliance, None)
+            }
+            Some(Err(why)) => {
+                // Ends without moving on: the executor reports the failed alignment.
+                self.problem = Some(format!("no visual alignment: {why}"));
+                self.ended = Some(TransitionEvent::Done);
+                self.aligning = None;
+                Step::toward(obs, None, c.compliance, self.ended)
+            }
+        }
+    }
+}
+
 fn close_to(a: &Isometry3<f64>, b: &Isometry3<f64>, m: f64, rad: f64) -> bool {
     (a.translation.vector - b.translation.vector).norm() <= m
         && a.rotation.angle_to(&b.rotation) <= rad
 }
 
 impl Primitive for FreeSpacePrimitive {
+    fn wants_frame(&self) -> bool {
+        self.aligning.as_ref().is_some_and(|a| a.wants_frame())
+    }
+
+    fn give_frame(&mut self, frame: Frame) {
+        if let Some(a) = self.aligning.as_mut() {
+            a.give_frame(frame);
+        }
+    }
+
     fn step(&mut self, obs: &Observation) -> Step {
         let c = self.config;
         if self.trajectory.is_empty() {
@@ -238,6 +287,9 @@ impl Primitive for FreeSpacePrimitive {
         }
         let dt = self.last_secs.map_or(0.0, |t| (obs.time_secs - t).max(0.0));
         self.last_secs = Some(obs.time_secs);
+        if self.phase == Phase::Aligning {
+            return self.align(obs);
+        }
         let last = self.trajectory.len() - 1;
         let k = self.index_at(self.clock);
         let goal = self.goal(k);
@@ -255,14 +307,21 @@ impl Primitive for FreeSpacePrimitive {
                     c.arrive_m * 2.0,
                     c.arrive_rad * 2.0,
                 ) {
-                    match self.aligner.align(obs, &self.trajectory[self.reference]) {
-                        Some(t) => self.transform = t,
-                        None => {
-                            self.problem = Some("visual alignment failed".into());
-                            self.ended = Some(TransitionEvent::NoContact);
-                        }
-                    }
-                    self.phase = Phase::Transferred;
+                    let aligner = self
+                        .aligner
+                        .take()
+                        .unwrap_or_else(|| Box::new(IdentityAligner));
+                    self.aligning = Some(Aligning::new(
+                        aligner,
+                        self.trajectory[self.reference],
+                        self.goal(self.reference),
+                        c.compliance,
+                        self.gripper,
+                        (c.arrive_m, c.arrive_rad, c.arrive_secs),
+                        obs.time_secs,
+                    ));
+                    self.phase = Phase::Aligning;
+                    return self.align(obs);
                 }
             }
             if next_clock > self.clock {
@@ -452,6 +511,132 @@ mod tests {
         assert!(
             (at - 1.1).abs() < 0.05,
             "blocked at {at} s of the demonstration"
+        );
+    }
+
+    /// An aligner that looks once, sends the hand 2 cm along y, looks again and finds the
+    /// scene moved by `found` (or fails, when `found` is None).
+    struct Scripted {
+        looks: usize,
+        found: Option<Isometry3<f64>>,
+    }
+
+    impl Aligner for Scripted {
+        fn step(
+            &mut self,
+            obs: &Observation,
+            frame: Option<&Frame>,
+            _: &TrajectoryPoint,
+        ) -> crate::primitives::AlignStep {
+            use crate::primitives::AlignStep;
+            let Some(f) = frame else {
+                return AlignStep::Frame;
+            };
+            assert_eq!(f.size_px, (2, 1), "the frame given is the one asked for");
+            self.looks += 1;
+            match (self.looks, self.found) {
+                (1, _) => AlignStep::MoveTo(Translation3::new(0.0, 0.02, 0.0) * obs.base_from_ee),
+                (_, Some(t)) => AlignStep::Aligned(t),
+                (_, None) => AlignStep::Failed("nothing matched".into()),
+            }
+        }
+    }
+
+    fn frame() -> Frame {
+        Frame {
+            size_px: (2, 1),
+            rgb: vec![0; 6],
+            depth_m: vec![0.3; 2],
+            base_from_ee: Isometry3::identity(),
+        }
+    }
+
+    /// Steps `prim` with the hand following its goal exactly, giving a frame whenever it asks;
+    /// returns the steps and how many frames it was given.
+    fn follow(prim: &mut FreeSpacePrimitive, secs: f64) -> (Vec<Step>, usize) {
+        let mut p = nalgebra::Vector3::new(0.0, 0.0, 0.3);
+        let (mut steps, mut frames) = (Vec::new(), 0);
+        for k in 0..(secs * 100.0) as usize {
+            if prim.wants_frame() {
+                // Holding while it waits: the goal does not move until the frame comes.
+                let before = prim.step(&at(k as f64 * 0.01, p, 1.0));
+                assert!(prim.wants_frame());
+                assert_eq!(before.event, None);
+                prim.give_frame(frame());
+                frames += 1;
+            }
+            let s = prim.step(&at(k as f64 * 0.01, p, 1.0));
+            p = s.setpoint.base_from_goal.translation.vector;
+            let done = s.event.is_some();
+            steps.push(s);
+            if done {
+                break;
+            }
+        }
+        (steps, frames)
+    }
+
+    #[test]
+    fn the_reference_waypoint_servoes_then_replays_the_rest_carried_by_the_alignment() {
+        let traj: Vec<_> = (0..=20)
+            .map(|k| point(k as f64 * 0.1, 0.01 * k as f64, 0.3 - 0.005 * k as f64, 1.0))
+            .collect();
+        let moved = Isometry3::translation(0.03, -0.01, 0.0);
+        let mut prim = FreeSpacePrimitive::new(
+            FreeSpaceConfig::default(),
+            traj.clone(),
+            Box::new(Scripted {
+                looks: 0,
+                found: Some(moved),
+            }),
+        );
+        let (steps, frames) = follow(&mut prim, 30.0);
+        assert_eq!(frames, 2, "a look, a servo move, a look");
+        assert_eq!(
+            steps.last().and_then(|s| s.event),
+            Some(TransitionEvent::Done)
+        );
+        assert_eq!(prim.transform(), moved);
+        // The servo move was commanded: 2 cm along y from the reference.
+        assert!(
+            steps
+                .iter()
+                .any(|s| (s.setpoint.base_from_goal.translation.y - 0.02).abs() < 1e-9)
+        );
+        // It ends at the demonstrated end carried by the transform.
+        let end = steps.last().expect("steps").setpoint.base_from_goal;
+        let want = moved * traj[20].pose();
+        assert!((end.translation.vector - want.translation.vector).norm() < 1e-9);
+    }
+
+    #[test]
+    fn no_alignment_ends_there_with_the_reason_and_moves_no_further() {
+        let traj: Vec<_> = (0..=20)
+            .map(|k| point(k as f64 * 0.1, 0.01 * k as f64, 0.3 - 0.005 * k as f64, 1.0))
+            .collect();
+        let mut prim = FreeSpacePrimitive::new(
+            FreeSpaceConfig::default(),
+            traj,
+            Box::new(Scripted {
+                looks: 0,
+                found: None,
+            }),
+        );
+        let (steps, _) = follow(&mut prim, 30.0);
+        assert_eq!(
+            steps.last().and_then(|s| s.event),
+            Some(TransitionEvent::Done)
+        );
+        let why = prim.problem.clone().expect("says why");
+        assert!(
+            why.contains("no visual alignment") && why.contains("nothing matched"),
+            "{why}"
+        );
+        // It never went below the reference waypoint (the start, the highest).
+        assert!(
+            steps
+                .iter()
+                .all(|s| s.setpoint.base_from_goal.translation.z > 0.3 - 1e-9)
         );
     }
 }

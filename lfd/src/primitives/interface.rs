@@ -73,4 +73,10 @@ impl Step {
 pub trait Primitive {
     /// One step at the supervisory rate.
     fn step(&mut self, obs: &Observation) -> Step;
+    /// Whether it waits for a wrist-camera frame (it holds its pose until one is given).
+    fn wants_frame(&self) -> bool {
+        false
+    }
+    /// The frame it asked for, taken off the control tick.
+    fn give_frame(&mut self, _frame: super::Frame) {}
 }

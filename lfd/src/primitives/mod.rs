@@ -13,7 +13,7 @@ mod plane;
 mod rotation;
 mod translation;
 
-pub use aligner::{Aligner, IdentityAligner};
+pub use aligner::{AlignStep, Aligner, Aligning, Frame, IdentityAligner, VisualReference};
 pub use free_space::{FreeSpaceConfig, FreeSpacePrimitive, gripper_actions, highest_waypoint};
 pub use interface::{Observation, Primitive, Setpoint, Step};
 pub use plane::{PlaneConfig, PlanePrimitive};

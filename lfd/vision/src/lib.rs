@@ -22,6 +22,7 @@ use opencv::core::{self, DMatch, KeyPoint, Mat, Point2f, Point3f, Vector};
 use opencv::features2d::{FlannBasedMatcher, SIFT};
 use opencv::prelude::*;
 
+pub mod servo;
 pub mod synthetic;
 
 /// A pinhole camera's intrinsics (no distortion: the simulated RealSense's colour stream is
@@ -308,7 +309,13 @@ pub fn match_features(
     if current.len() < 2 || reference.features.len() < 2 {
         return Ok(Vec::new());
     }
-    let matcher = FlannBasedMatcher::new_def()?;
+    // FLANN with its linear (exact) index: the randomised k-d trees draw from the C library's
+    // process-wide `rand()`, so their matches would depend on what other threads matched
+    // before; exact search over a frame's 500 features costs a few milliseconds more.
+    let index: core::Ptr<opencv::flann::IndexParams> =
+        core::Ptr::new(opencv::flann::LinearIndexParams::default()?).into();
+    let search = core::Ptr::new(opencv::flann::SearchParams::new(32, 0.0, true, false)?);
+    let matcher = FlannBasedMatcher::new(&index, &search)?;
     let mut knn = Vector::<Vector<DMatch>>::new();
     matcher.knn_train_match(
         &current.descriptor_mat()?,
@@ -383,7 +390,7 @@ pub fn align(
         config.ransac_px,
         config.ransac_confidence,
         &mut inliers,
-        opencv::calib3d::SOLVEPNP_ITERATIVE,
+        opencv::calib3d::SOLVEPNP_SQPNP,
     )?;
     let no_pose = AlignError::NoPose {
         matches: pairs.len(),

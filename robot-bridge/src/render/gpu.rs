@@ -1,6 +1,7 @@
 //! The headless wgpu side: one device, one pipeline (Lambert shading per vertex under a
-//! headlight, a key light and the extra light), a colour target and a metric-depth target read
-//! back to the CPU each frame.
+//! headlight, a key light and the extra light; the albedo per fragment from the vertex colour
+//! or, for a textured geom, from its layer of one texture array), a colour target and a
+//! metric-depth target read back to the CPU each frame.
 //!
 //! Vulkan first (Mesa's lavapipe on a machine without a GPU), GL as the fallback; the GL
 //! backend cannot render to `R32Float`, so there the depth is written as its bits into an
@@ -8,14 +9,19 @@
 
 use bytemuck::{Pod, Zeroable};
 
-/// A vertex: world position, world normal, linear RGBA.
+/// A vertex: world position, world normal, linear RGBA, and texture coordinates with the
+/// texture array's layer (negative: untextured).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
 pub struct Vertex {
     pub position: [f32; 3],
     pub normal: [f32; 3],
     pub color: [f32; 4],
+    pub uv_layer: [f32; 3],
 }
+
+/// The side of every layer of the texture array, px (textures are resampled to it).
+pub const TEXTURE_PX: u32 = 256;
 
 /// What the shader is given per frame.
 #[repr(C)]
@@ -42,18 +48,22 @@ struct Uniforms {
     extra_light: vec4<f32>,
 };
 @group(0) @binding(0) var<uniform> u: Uniforms;
+@group(0) @binding(1) var stickers: texture_2d_array<f32>;
+@group(0) @binding(2) var stickers_sampler: sampler;
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) color: vec4<f32>,
     @location(1) depth: f32,
+    @location(2) uv_layer: vec3<f32>,
+    @location(3) light: f32,
 };
 
 // Lit per vertex (Gouraud): on a CPU rasteriser the fragment work is what costs, and the
 // meshes are fine enough for it.
 @vertex
 fn vs(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>,
-      @location(2) color: vec4<f32>) -> VsOut {
+      @location(2) color: vec4<f32>, @location(3) uv_layer: vec3<f32>) -> VsOut {
     var o: VsOut;
     o.clip = u.clip_from_world * vec4<f32>(position, 1.0);
     var n = normalize(normal);
@@ -63,9 +73,20 @@ fn vs(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>,
     let head = 0.45 * max(dot(n, to_eye), 0.0);
     let key = u.key_light.w * max(dot(n, normalize(u.key_light.xyz)), 0.0);
     let extra = u.extra_light.w * max(dot(n, normalize(u.extra_light.xyz)), 0.0);
-    o.color = vec4<f32>(color.rgb * (0.25 + head + key + extra), 1.0);
+    o.light = 0.25 + head + key + extra;
+    o.color = color;
+    o.uv_layer = uv_layer;
     o.depth = -(u.view_from_world * vec4<f32>(position, 1.0)).z;
     return o;
+}
+
+fn shade(i: VsOut) -> vec4<f32> {
+    var albedo = i.color.rgb;
+    if (i.uv_layer.z >= 0.0) {
+        let layer = i32(i.uv_layer.z + 0.5);
+        albedo = albedo * textureSampleLevel(stickers, stickers_sampler, i.uv_layer.xy, layer, 0.0).rgb;
+    }
+    return vec4<f32>(albedo * i.light, 1.0);
 }
 
 struct FsOut {
@@ -76,7 +97,7 @@ struct FsOut {
 @fragment
 fn fs_float(i: VsOut) -> FsOut {
     var o: FsOut;
-    o.color = i.color;
+    o.color = shade(i);
     o.depth = i.depth;
     return o;
 }
@@ -89,7 +110,7 @@ struct FsOutUint {
 @fragment
 fn fs_uint(i: VsOut) -> FsOutUint {
     var o: FsOutUint;
-    o.color = i.color;
+    o.color = shade(i);
     o.depth = bitcast<u32>(i.depth);
     return o;
 }
@@ -111,6 +132,8 @@ pub enum RenderError {
     NoSuchCamera(String, String),
     #[error("camera: {0}")]
     BadCamera(String),
+    #[error("texture '{0}' cannot be drawn: {1}")]
+    Texture(String, String),
 }
 
 /// The device, the pipeline and the targets of one image size.
@@ -150,8 +173,9 @@ const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 const ZBUFFER_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 impl Gpu {
-    /// Opens the first adapter that works: Vulkan, then GL.
-    pub fn new() -> Result<Self, RenderError> {
+    /// Opens the first adapter that works: Vulkan, then GL, with `layers` (RGBA bytes of
+    /// `TEXTURE_PX`² each, sRGB) as the texture array.
+    pub fn new(layers: &[Vec<u8>]) -> Result<Self, RenderError> {
         // Vulkan alone first: probing GL also probes the display servers, which prints
         // complaints on a headless machine.
         let adapter = |backends| {
@@ -189,33 +213,115 @@ impl Gpu {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("uniforms"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
+        // At least two layers: GL takes a one-layer array for a plain 2D texture.
+        let count = layers.len().max(2) as u32;
+        let extent = wgpu::Extent3d {
+            width: TEXTURE_PX,
+            height: TEXTURE_PX,
+            depth_or_array_layers: count,
+        };
+        let stickers = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("stickers"),
+            size: extent,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8UnormSrgb,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        for (k, rgba) in layers.iter().enumerate() {
+            queue.write_texture(
+                wgpu::TexelCopyTextureInfo {
+                    texture: &stickers,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d {
+                        x: 0,
+                        y: 0,
+                        z: k as u32,
+                    },
+                    aspect: wgpu::TextureAspect::All,
                 },
-                count: None,
-            }],
+                rgba,
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(TEXTURE_PX * 4),
+                    rows_per_image: Some(TEXTURE_PX),
+                },
+                wgpu::Extent3d {
+                    width: TEXTURE_PX,
+                    height: TEXTURE_PX,
+                    depth_or_array_layers: 1,
+                },
+            );
+        }
+        let stickers_view = stickers.create_view(&wgpu::TextureViewDescriptor {
+            dimension: Some(wgpu::TextureViewDimension::D2Array),
+            ..Default::default()
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("stickers"),
+            address_mode_u: wgpu::AddressMode::Repeat,
+            address_mode_v: wgpu::AddressMode::Repeat,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("scene"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2Array,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
         });
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("uniforms"),
+            label: Some("scene"),
             layout: &layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: uniforms.as_entire_binding(),
-            }],
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniforms.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&stickers_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(&sampler),
+                },
+            ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("scene"),
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4];
+        let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4, 3 => Float32x3];
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("scene"),
             layout: Some(&pipeline_layout),

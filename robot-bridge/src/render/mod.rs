@@ -174,6 +174,9 @@ struct Shape {
     geom: usize,
     mesh: Mesh,
     color: [f32; 4],
+    /// Its layer of the texture array (−1: untextured) and the material's repeat (u, v).
+    layer: f32,
+    repeat: [f32; 2],
     /// The radius of its bounding sphere about the geom's origin, m.
     radius: f32,
 }
@@ -188,6 +191,92 @@ pub struct Renderer {
     order: Vec<(f64, usize)>,
 }
 
+/// The 2D textures the model's materials use as their colour, each resampled to
+/// `TEXTURE_PX`² RGBA: per material, its layer (or none), and the layers.
+type Layers = (Vec<Option<usize>>, Vec<Vec<u8>>);
+
+fn textures(model: &mujoco_rs::wrappers::MjModel) -> Result<Layers, RenderError> {
+    use mujoco_rs::prelude::MjtObjBase;
+    use mujoco_rs::wrappers::mj_model::{MjtTexture, MjtTextureRole};
+    let texids = model.mat_texid();
+    let (types, widths, heights, channels) = (
+        model.tex_type(),
+        model.tex_width(),
+        model.tex_height(),
+        model.tex_nchannel(),
+    );
+    let mut layer_of_tex: Vec<Option<usize>> = vec![None; types.len()];
+    let mut layers = Vec::new();
+    let mut of_material = Vec::with_capacity(texids.len());
+    for ids in texids {
+        let t = ids[MjtTextureRole::mjTEXROLE_RGB as usize];
+        let Ok(t) = usize::try_from(t) else {
+            of_material.push(None);
+            continue;
+        };
+        if t >= types.len() || types[t] != MjtTexture::mjTEXTURE_2D {
+            // Cube maps and skyboxes are not drawn; the material's colour stands.
+            of_material.push(None);
+            continue;
+        }
+        if layer_of_tex[t].is_none() {
+            let name = model
+                .id_to_name(MjtObjBase::mjOBJ_TEXTURE, t)
+                .unwrap_or("(unnamed)")
+                .to_string();
+            let bytes = model
+                .load_texture(t)
+                .map_err(|e| RenderError::Texture(name.clone(), e.to_string()))?;
+            let (w, h, c) = (
+                widths[t] as usize,
+                heights[t] as usize,
+                channels[t] as usize,
+            );
+            if w == 0 || h == 0 || !(1..=4).contains(&c) || bytes.len() < w * h * c {
+                return Err(RenderError::Texture(
+                    name,
+                    format!("{w}×{h} px with {c} channels, {} bytes", bytes.len()),
+                ));
+            }
+            layer_of_tex[t] = Some(layers.len());
+            layers.push(resampled(&bytes, w, h, c));
+        }
+        of_material.push(layer_of_tex[t]);
+    }
+    Ok((of_material, layers))
+}
+
+/// An image of `w`×`h` px with `c` channels resampled (bilinearly) to `TEXTURE_PX`² RGBA.
+fn resampled(bytes: &[u8], w: usize, h: usize, c: usize) -> Vec<u8> {
+    let n = gpu::TEXTURE_PX as usize;
+    let mut out = Vec::with_capacity(n * n * 4);
+    let at = |x: usize, y: usize, ch: usize| -> f32 {
+        let p = (y * w + x) * c;
+        f32::from(match (c, ch) {
+            (1 | 2, 0..=2) => bytes[p],
+            (2, 3) | (4, 3) => bytes[p + c - 1],
+            (_, 3) => 255,
+            _ => bytes[p + ch],
+        })
+    };
+    for y in 0..n {
+        let fy = ((y as f32 + 0.5) * h as f32 / n as f32 - 0.5).clamp(0.0, (h - 1) as f32);
+        let (y0, ty) = (fy.floor() as usize, fy.fract());
+        let y1 = (y0 + 1).min(h - 1);
+        for x in 0..n {
+            let fx = ((x as f32 + 0.5) * w as f32 / n as f32 - 0.5).clamp(0.0, (w - 1) as f32);
+            let (x0, tx) = (fx.floor() as usize, fx.fract());
+            let x1 = (x0 + 1).min(w - 1);
+            for ch in 0..4 {
+                let top = at(x0, y0, ch) * (1.0 - tx) + at(x1, y0, ch) * tx;
+                let bottom = at(x0, y1, ch) * (1.0 - tx) + at(x1, y1, ch) * tx;
+                out.push((top * (1.0 - ty) + bottom * ty).round() as u8);
+            }
+        }
+    }
+    out
+}
+
 /// sRGB → linear, per channel.
 fn linear(c: f32) -> f32 {
     if c <= 0.04045 {
@@ -200,7 +289,9 @@ fn linear(c: f32) -> f32 {
 impl Renderer {
     /// A renderer of `model`'s visible geoms (the GPU opened now: ~0.1–0.5 s on lavapipe).
     pub fn new(model: &mujoco_rs::wrappers::MjModel) -> Result<Self, RenderError> {
-        let gpu = Gpu::new()?;
+        let (layer_of, layers) = textures(model)?;
+        let gpu = Gpu::new(&layers)?;
+        let mat_repeat = model.mat_texrepeat();
         let types = model.geom_type();
         let sizes = model.geom_size();
         let rgba = model.geom_rgba();
@@ -251,11 +342,18 @@ impl Renderer {
                 .iter()
                 .map(|p| p.coords.norm())
                 .fold(0.0f32, f32::max);
+            let m = usize::try_from(matids[g])
+                .ok()
+                .filter(|&m| m < mat_rgba.len());
+            let layer = m.and_then(|m| layer_of[m]).map_or(-1.0, |l| l as f32);
+            let repeat = m.map_or([1.0, 1.0], |m| mat_repeat[m]);
             shapes.push(Shape {
                 geom: g,
                 radius,
                 mesh,
                 color: [linear(c[0]), linear(c[1]), linear(c[2]), c[3]],
+                layer,
+                repeat,
             });
         }
         Ok(Renderer {
@@ -308,13 +406,20 @@ impl Renderer {
                 m[8] as f32,
             );
             let t = Vector3::new(p[0] as f32, p[1] as f32, p[2] as f32);
-            for (q, n) in s.mesh.positions.iter().zip(&s.mesh.normals) {
+            for ((q, n), uv) in s
+                .mesh
+                .positions
+                .iter()
+                .zip(&s.mesh.normals)
+                .zip(&s.mesh.uvs)
+            {
                 let w = r * q.coords + t;
                 let wn = r * n;
                 self.vertices.push(Vertex {
                     position: [w.x, w.y, w.z],
                     normal: [wn.x, wn.y, wn.z],
                     color: s.color,
+                    uv_layer: [uv[0] * s.repeat[0], uv[1] * s.repeat[1], s.layer],
                 });
             }
         }

@@ -3,18 +3,26 @@
 
 use nalgebra::{Point3, Vector3};
 
-/// A mesh: vertex positions and normals, three vertices per triangle, counter-clockwise seen
-/// from outside.
+/// A mesh: vertex positions, normals and texture coordinates, three vertices per triangle,
+/// counter-clockwise seen from outside. Boxes and planes map a texture once onto each face
+/// (u along the face's first axis, v down its second, so an image lies upright on a box's top
+/// seen from +z with +x to the right); other shapes have no texture coordinates (all 0).
 #[derive(Debug, Clone, Default)]
 pub struct Mesh {
     pub positions: Vec<Point3<f32>>,
     pub normals: Vec<Vector3<f32>>,
+    pub uvs: Vec<[f32; 2]>,
 }
 
 impl Mesh {
     fn tri(&mut self, a: Point3<f32>, b: Point3<f32>, c: Point3<f32>, n: [Vector3<f32>; 3]) {
-        self.positions.extend([a, b, c]);
+        self.tri_uv([a, b, c], n, [[0.0; 2]; 3]);
+    }
+
+    fn tri_uv(&mut self, p: [Point3<f32>; 3], n: [Vector3<f32>; 3], uv: [[f32; 2]; 3]) {
+        self.positions.extend(p);
         self.normals.extend(n);
+        self.uvs.extend(uv);
     }
 
     /// A flat triangle, its normal from its winding.
@@ -38,13 +46,15 @@ pub fn cuboid(h: [f64; 3]) -> Mesh {
         for sign in [-1.0f32, 1.0] {
             let mut n = Vector3::zeros();
             n[axis] = sign;
+            // The face's axes, cyclic (u × v along +axis): on the top (+z) x then y, so an
+            // image lies upright seen from above.
             let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
             let corner = |a: f32, b: f32| {
                 let mut p = Vector3::zeros();
                 p[axis] = sign * h[axis];
                 p[u] = a * h[u];
                 p[v] = b * h[v];
-                Point3::from(p)
+                (Point3::from(p), [(a + 1.0) / 2.0, (1.0 - b) / 2.0])
             };
             let (p00, p10, p11, p01) = (
                 corner(-1.0, -1.0),
@@ -52,12 +62,14 @@ pub fn cuboid(h: [f64; 3]) -> Mesh {
                 corner(1.0, 1.0),
                 corner(-1.0, 1.0),
             );
-            if sign > 0.0 {
-                m.tri(p00, p10, p11, [n; 3]);
-                m.tri(p00, p11, p01, [n; 3]);
+            let ccw = sign > 0.0;
+            let quad = if ccw {
+                [[p00, p10, p11], [p00, p11, p01]]
             } else {
-                m.tri(p00, p11, p10, [n; 3]);
-                m.tri(p00, p01, p11, [n; 3]);
+                [[p00, p11, p10], [p00, p01, p11]]
+            };
+            for t in quad {
+                m.tri_uv([t[0].0, t[1].0, t[2].0], [n; 3], [t[0].1, t[1].1, t[2].1]);
             }
         }
     }
@@ -71,8 +83,17 @@ pub fn plane(hx: f64, hy: f64) -> Mesh {
     let n = Vector3::z();
     let mut m = Mesh::default();
     let p = |x: f32, y: f32| Point3::new(x, y, 0.0);
-    m.tri(p(-hx, -hy), p(hx, -hy), p(hx, hy), [n; 3]);
-    m.tri(p(-hx, -hy), p(hx, hy), p(-hx, hy), [n; 3]);
+    let uv = |x: f32, y: f32| [(x / hx + 1.0) / 2.0, (1.0 - y / hy) / 2.0];
+    m.tri_uv(
+        [p(-hx, -hy), p(hx, -hy), p(hx, hy)],
+        [n; 3],
+        [uv(-hx, -hy), uv(hx, -hy), uv(hx, hy)],
+    );
+    m.tri_uv(
+        [p(-hx, -hy), p(hx, hy), p(-hx, hy)],
+        [n; 3],
+        [uv(-hx, -hy), uv(hx, hy), uv(-hx, hy)],
+    );
     m
 }
 

@@ -68,6 +68,16 @@ pub trait SetpointSource {
     /// Called after every tick (1 kHz) with the state it produced, for what must be read at
     /// the control rate (the force record). Must not block or allocate.
     fn observe(&mut self, _state: &RobotState) {}
+
+    /// Whether the source waits for a wrist-camera frame. The loop asks right after a poll
+    /// and gives it before the next tick: off the tick's own work (simulated time does not
+    /// advance while it renders; a paced loop's tick runs late by the frame's time).
+    fn wants_frame(&self) -> bool {
+        false
+    }
+
+    /// The frame it asked for, or why there is none.
+    fn give_frame(&mut self, _frame: Result<crate::CameraFrame>) {}
 }
 
 /// How the loop runs.
@@ -203,6 +213,9 @@ pub fn run<R: Robot + ?Sized, S: SetpointSource + ?Sized>(
             let mut send = |c: Command| robot.command(&c);
             if src.poll(&state, &mut send) == Flow::Finished {
                 finished = true;
+            }
+            if !finished && src.wants_frame() {
+                src.give_frame(robot.camera_frame());
             }
         }
         robot.tick();

@@ -231,4 +231,14 @@ impl SetpointSource for SourceSwitch {
             source.observe(state);
         }
     }
+
+    fn wants_frame(&self) -> bool {
+        self.current.as_ref().is_some_and(|(_, s)| s.wants_frame())
+    }
+
+    fn give_frame(&mut self, frame: crate::Result<crate::CameraFrame>) {
+        if let Some((_, source)) = self.current.as_mut() {
+            source.give_frame(frame);
+        }
+    }
 }

@@ -89,6 +89,12 @@ impl SimCell {
         named_camera_of(&self.data, name, size_px)
     }
 
+    /// Turns the extra light (the appendix's changed lighting) on or off for the wrist
+    /// camera's frames ([`crate::Robot::camera_frame`]).
+    pub fn set_extra_light(&mut self, on: bool) {
+        self.extra_light = on;
+    }
+
     /// Draws the cell as `view` sees it now (the renderer opens at the first call).
     pub fn render(&mut self, view: &CameraView) -> Result<crate::CameraFrame, RenderError> {
         update_poses_of(&mut self.data);

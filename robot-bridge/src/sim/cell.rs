@@ -126,6 +126,8 @@ pub struct SimCell {
     pub(super) control_ns: u64,
     /// The renderer of this cell's model, opened at the first frame asked for.
     pub(super) renderer: Option<Box<crate::render::Renderer>>,
+    /// Whether the wrist camera's frames are lit by the extra light too.
+    pub(super) extra_light: bool,
     /// Where the tick publishes the joint positions for viewers, once one was made.
     pub(super) pose_tap: Option<std::sync::Arc<super::camera::PoseTap>>,
 }
@@ -217,6 +219,7 @@ impl SimCell {
             ft,
             control_ns: 0,
             renderer: None,
+            extra_light: false,
             pose_tap: None,
             layout,
         };

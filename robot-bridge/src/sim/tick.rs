@@ -352,7 +352,8 @@ impl Robot for SimCell {
     }
 
     fn camera_frame(&mut self) -> Result<CameraFrame> {
-        let view = self.named_camera(WRIST_CAMERA, crate::render::WRIST_SIZE_PX)?;
+        let mut view = self.named_camera(WRIST_CAMERA, crate::render::WRIST_SIZE_PX)?;
+        view.extra_light = self.extra_light;
         Ok(self.render(&view)?)
     }
 }

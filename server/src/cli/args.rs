@@ -43,9 +43,49 @@ pub struct TrialArgs {
     /// trial's seed, tared at rest) or `ideal`.
     #[arg(long, value_enum, default_value_t = Sensor::Wrist)]
     sensor: Sensor,
+    /// Draw the fixtures' pose from these ranges instead of the task file's: `XY_M,YAW_DEG`
+    /// (each trial moves the task's fixture bodies by up to ±XY_M in x and y and ±YAW_DEG
+    /// about the vertical; e.g. `0.03,15` for the puzzle board).
+    #[arg(long, value_delimiter = ',', value_name = "XY_M,YAW_DEG")]
+    fixture_range: Vec<f64>,
+    /// The wrist camera's light: `default`, or `extra` for the appendix's extra light from the
+    /// side (the policy's reference features were taken in the default light).
+    #[arg(long, default_value = "default")]
+    light: String,
+    /// Align on every reference feature, not only those vision-based augmentation kept (the
+    /// ablation of Table VI).
+    #[arg(long)]
+    no_vision_augmentation: bool,
 }
 
 impl TrialArgs {
+    /// `task` with the fixture ranges `--fixture-range` asks for (unchanged without it).
+    pub fn apply_to(&self, task: &mut Task) -> anyhow::Result<()> {
+        let [xy, yaw] = match self.fixture_range.as_slice() {
+            [] => return Ok(()),
+            [xy, yaw] => [*xy, *yaw],
+            other => anyhow::bail!("--fixture-range: give XY_M,YAW_DEG, not {other:?}"),
+        };
+        if self.fixed_fixtures {
+            anyhow::bail!("--fixture-range: not with --fixed-fixtures");
+        }
+        if !(xy.is_finite() && (0.0..=0.1).contains(&xy)) {
+            anyhow::bail!("--fixture-range: XY_M {xy} is outside [0, 0.1] m");
+        }
+        if !(yaw.is_finite() && (0.0..=45.0).contains(&yaw)) {
+            anyhow::bail!("--fixture-range: YAW_DEG {yaw} is outside [0, 45]°");
+        }
+        let Some(f) = task.file.initial.fixture_offset.as_mut() else {
+            anyhow::bail!(
+                "--fixture-range: task '{}' declares no fixture bodies (initial.fixture_offset)",
+                task.file.name
+            );
+        };
+        f.xy_m = xy;
+        f.yaw_deg = yaw;
+        Ok(())
+    }
+
     /// The trial options these ask for, checked.
     pub fn options(&self) -> anyhow::Result<TrialOptions> {
         if let Some(v) = self.approach_speed
@@ -53,7 +93,14 @@ impl TrialArgs {
         {
             anyhow::bail!("--approach-speed: {v} m/s is outside (0, 0.1]");
         }
+        let extra_light = match self.light.as_str() {
+            "default" => false,
+            "extra" => true,
+            other => anyhow::bail!("--light: '{other}' is neither 'default' nor 'extra'"),
+        };
         Ok(TrialOptions {
+            extra_light,
+            vision_augmentation: !self.no_vision_augmentation,
             perturb_fixtures: !self.fixed_fixtures,
             approach_speed_m_s: self.approach_speed,
             sensor: self.sensor,

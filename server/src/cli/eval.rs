@@ -46,7 +46,8 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let options = args.trial.options()?;
     args.policy.check()?;
-    let t = args.tasks.task(&args.task)?;
+    let mut t = args.tasks.task(&args.task)?;
+    args.trial.apply_to(&mut t)?;
     let variants = if args.variants.is_empty() {
         t.file.variants.iter().map(|v| v.name.clone()).collect()
     } else {
@@ -202,6 +203,25 @@ fn print_table(report: &EvalReport) {
                 at.seed,
                 at.node.as_deref().unwrap_or("no node"),
                 at.at_secs
+            );
+        }
+        let errors: Vec<[f64; 2]> = r
+            .outcomes
+            .iter()
+            .filter_map(|o| o.alignment_error)
+            .collect();
+        if !errors.is_empty() {
+            let n = errors.len() as f64;
+            let worst = errors
+                .iter()
+                .fold([0.0f64; 2], |w, e| [w[0].max(e[0]), w[1].max(e[1])]);
+            println!(
+                "    visual alignment in {} trials: error mean {:.2} mm {:.2}°, largest {:.2} mm {:.2}°",
+                errors.len(),
+                errors.iter().map(|e| e[0]).sum::<f64>() / n,
+                errors.iter().map(|e| e[1]).sum::<f64>() / n,
+                worst[0],
+                worst[1]
             );
         }
         for (seed, ratio) in &r.over_force_limit {

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use crate::experiments::alignment;
 use crate::experiments::contact_force::{self, ContactForceSettings};
 use crate::plot;
 
@@ -20,15 +21,24 @@ pub enum Args {
         #[arg(long, default_value_t = contact_force::APPROACH_SPEED_M_S)]
         speed: f64,
     },
+    /// The appendix: visual alignment's error from 10 start poses on a 15 cm circle around a
+    /// target over the puzzle board, with and without vision-based augmentation, in the
+    /// default and the extra light.
+    Appendix {
+        #[arg(long)]
+        json: bool,
+        /// How many start poses.
+        #[arg(long, default_value_t = 10)]
+        starts: usize,
+    },
 }
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let Args::ContactForce {
-        json,
-        plot: png,
-        speed,
-    } = args;
+    let (json, png, speed) = match args {
+        Args::ContactForce { json, plot, speed } => (json, plot, speed),
+        Args::Appendix { json, starts } => return appendix(json, starts),
+    };
     if !(speed > 0.0 && speed <= 0.2) {
         anyhow::bail!("--speed: {speed} m/s is outside (0, 0.2]");
     }
@@ -67,6 +77,46 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 c.peak_force_n,
                 c.filtered_peak_force_n,
                 100.0 * c.filtered_peak_force_n / c.wrench_limit_n
+            );
+        }
+    }
+    Ok(())
+}
+
+fn appendix(json: bool, starts: usize) -> anyhow::Result<()> {
+    if !(1..=100).contains(&starts) {
+        anyhow::bail!("--starts: {starts} is outside 1..=100");
+    }
+    let task = crate::tasks::find_task(&crate::paths::tasks_dir(), "insertion_puzzle")?;
+    let settings = alignment::AppendixSettings {
+        starts,
+        ..Default::default()
+    };
+    let cases = alignment::run(&task, &settings)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&cases)?);
+        return Ok(());
+    }
+    for c in &cases {
+        println!(
+            "{:<13} {:<9} {:>4} features  aligned {:>2}/{}  mean error {:>6.2} mm {:>6.3}°",
+            if c.extra_light {
+                "extra light"
+            } else {
+                "default light"
+            },
+            if c.augmented { "augmented" } else { "plain" },
+            c.features,
+            c.aligned,
+            c.trials.len(),
+            c.mean_mm,
+            c.mean_deg
+        );
+        for t in c.trials.iter().filter(|t| t.failure.is_some()) {
+            println!(
+                "    start {}: {}",
+                t.start,
+                t.failure.as_deref().unwrap_or("")
             );
         }
     }

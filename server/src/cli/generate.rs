@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use crate::paths;
 use crate::tasks::generate::{
-    DRAWER_VARIANTS, PUZZLE_VARIANTS, PuzzleFamily, drawer_scene, puzzle_scene, write_drawer,
-    write_files, write_puzzle_family,
+    DRAWER_VARIANTS, Includes, PUZZLE_VARIANTS, PuzzleFamily, drawer_scene, puzzle_scene,
+    write_drawer, write_files, write_puzzle_family,
 };
 use crate::tasks::{Span, parse_span};
 
@@ -52,11 +52,18 @@ pub enum Args {
         #[arg(long, default_value_t = 17.0)]
         latch_deg: f64,
     },
+    /// The stickers (SIFT textures) the scenes put on the board and the cabinet, rewritten
+    /// into `assets/textures` (or `--out`).
+    Stickers {
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args {
+        Args::Stickers { out } => report_stickers(out),
         Args::Puzzle {
             out,
             repo,
@@ -74,7 +81,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     .map(|(n, p)| {
                         (
                             format!("scene_{n}.xml"),
-                            puzzle_scene(n, p, "../../robot/panda.xml"),
+                            puzzle_scene(n, p, &Includes::repo()),
                         )
                     })
                     .collect::<Vec<_>>();
@@ -116,7 +123,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     .map(|(n, a)| {
                         (
                             format!("scene_{n}.xml"),
-                            drawer_scene(n, *a, "../../robot/panda.xml", "cabinet.xml"),
+                            drawer_scene(n, *a, &Includes::repo()),
                         )
                     })
                     .collect::<Vec<_>>();
@@ -130,6 +137,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             report(&written)
         }
     }
+}
+
+fn report_stickers(out: Option<PathBuf>) -> anyhow::Result<()> {
+    let dir = out.unwrap_or_else(|| paths::assets_dir().join("textures"));
+    report(&crate::tasks::stickers::write_stickers(&dir)?)
 }
 
 fn report(written: &[PathBuf]) -> anyhow::Result<()> {

@@ -43,7 +43,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ..args.trial.options()?
     };
     args.policy.check()?;
-    let t = args.tasks.task(&args.task)?;
+    let mut t = args.tasks.task(&args.task)?;
+    args.trial.apply_to(&mut t)?;
     t.variant(&args.variant)?;
     let work = tempfile::tempdir().context("creating a work folder")?;
     let g = args.policy.policy(&t, work.path())?;

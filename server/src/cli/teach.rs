@@ -67,6 +67,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .join(", ")
         );
         println!("augmentation: {:.1} s of probing", report.augmentation_secs);
+        println!("vision: {}", report.vision);
     }
     eprintln!("wrote {}", args.out.display());
     Ok(())

@@ -36,3 +36,25 @@ pub fn send_step(
     }
     Ok(())
 }
+
+/// A wrist-camera frame as `lfd` takes it, with the hand's pose it was taken at. No frame (a
+/// backend without a camera, a failed render) is given as an empty one: the aligner reports
+/// it and the primitive holds.
+pub fn frame(
+    frame: robot_bridge::Result<robot_bridge::CameraFrame>,
+    base_from_ee: nalgebra::Isometry3<f64>,
+) -> lfd::primitives::Frame {
+    let (size_px, rgb, depth_m) = match frame {
+        Ok(f) => (f.size_px, f.rgb, f.depth_m),
+        Err(e) => {
+            tracing::warn!("no wrist camera frame: {e}");
+            ((0, 0), Vec::new(), Vec::new())
+        }
+    };
+    lfd::primitives::Frame {
+        size_px,
+        rgb,
+        depth_m,
+        base_from_ee,
+    }
+}

@@ -18,6 +18,8 @@ pub struct PrimitiveSource<P> {
     max_secs: f64,
     last_step: Option<Step>,
     gripper: Option<f64>,
+    /// The hand's pose at the last poll (where a frame asked for then is taken from).
+    last_pose: nalgebra::Isometry3<f64>,
 }
 
 impl<P: Primitive> PrimitiveSource<P> {
@@ -31,6 +33,7 @@ impl<P: Primitive> PrimitiveSource<P> {
             max_secs,
             last_step: None,
             gripper: None,
+            last_pose: nalgebra::Isometry3::identity(),
         }
     }
 
@@ -51,7 +54,9 @@ impl<P: Primitive> SetpointSource for PrimitiveSource<P> {
             let _ = send(Command::Hold);
             return Flow::Finished;
         }
-        let step = self.primitive.step(&observation(state));
+        let obs = observation(state);
+        self.last_pose = obs.base_from_ee;
+        let step = self.primitive.step(&obs);
         self.last_step = Some(step);
         if let Err(e) = send_step(&step, &mut self.gripper, send) {
             self.problem = Some(e);
@@ -61,5 +66,14 @@ impl<P: Primitive> SetpointSource for PrimitiveSource<P> {
             self.ended = Some(e);
         }
         Flow::Continue
+    }
+
+    fn wants_frame(&self) -> bool {
+        self.primitive.wants_frame()
+    }
+
+    fn give_frame(&mut self, frame: robot_bridge::Result<robot_bridge::CameraFrame>) {
+        self.primitive
+            .give_frame(super::adapter::frame(frame, self.last_pose));
     }
 }

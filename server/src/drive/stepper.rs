@@ -17,6 +17,11 @@ pub trait Stepper {
     fn drain(&mut self) -> Vec<ExecEvent> {
         Vec::new()
     }
+    /// Whether it waits for a wrist-camera frame.
+    fn wants_frame(&self) -> bool {
+        false
+    }
+    fn give_frame(&mut self, _frame: lfd::primitives::Frame) {}
 }
 
 impl Stepper for Executor {
@@ -28,6 +33,12 @@ impl Stepper for Executor {
     }
     fn drain(&mut self) -> Vec<ExecEvent> {
         self.drain_events()
+    }
+    fn wants_frame(&self) -> bool {
+        Executor::wants_frame(self)
+    }
+    fn give_frame(&mut self, frame: lfd::primitives::Frame) {
+        Executor::give_frame(self, frame);
     }
 }
 
@@ -57,6 +68,10 @@ pub struct StepperSource<S> {
     settle_secs: f64,
     /// The filtered force at every poll, when asked for ([`StepperSource::with_trace`]).
     pub trace: Option<Vec<ForceSample>>,
+    /// The hand's pose at the last poll (where a frame asked for then is taken from).
+    last_pose: nalgebra::Isometry3<f64>,
+    /// How many wrist-camera frames it was given.
+    pub frames: usize,
 }
 
 /// The filtered contact force at one poll, and the wrench limit it was under.
@@ -82,6 +97,8 @@ impl<S: Stepper> StepperSource<S> {
             gripper: None,
             settle_secs: 0.05,
             trace: None,
+            last_pose: nalgebra::Isometry3::identity(),
+            frames: 0,
         }
     }
 
@@ -123,7 +140,9 @@ impl<S: Stepper + std::fmt::Debug> SetpointSource for StepperSource<S> {
             let _ = send(Command::Hold);
             return Flow::Finished;
         }
-        let step = self.stepper.step_obs(&observation(state));
+        let obs = observation(state);
+        self.last_pose = obs.base_from_ee;
+        let step = self.stepper.step_obs(&obs);
         for e in self.stepper.drain() {
             self.executor_events.push((state.time_secs, e));
         }
@@ -150,5 +169,15 @@ impl<S: Stepper + std::fmt::Debug> SetpointSource for StepperSource<S> {
 
     fn observe(&mut self, state: &RobotState) {
         self.force.observe(state);
+    }
+
+    fn wants_frame(&self) -> bool {
+        self.stepper.wants_frame()
+    }
+
+    fn give_frame(&mut self, frame: robot_bridge::Result<robot_bridge::CameraFrame>) {
+        self.frames += 1;
+        self.stepper
+            .give_frame(super::adapter::frame(frame, self.last_pose));
     }
 }

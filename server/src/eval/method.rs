@@ -46,6 +46,7 @@ pub fn baseline_policy(demo: &Demonstration, task: &str) -> PolicyGraph {
         params: PrimitiveParams::FreeSpace {
             waypoints: [0, demo.len()],
             trajectory: sample_trajectory(demo, 0, demo.len()),
+            visual_reference: None,
         },
         source_segment: None,
         expected_event: TransitionEvent::Done,
@@ -100,6 +101,16 @@ pub fn policy_for(
             let (d, from) = read_demonstration(&path)?;
             let mut g = baseline_policy(&d, &task.file.name);
             g.taught_from = Some(from);
+            if method == Method::TrajectoryTransfer {
+                // Trajectory transfer aligns with the same visual aligner as the EC policy:
+                // reference features at the demonstration's highest waypoint.
+                let v = task.variant(&demo_variant)?;
+                let cell = crate::tasks::task_cell(task, v, robot_bridge::SensorModel::IDEAL)?;
+                match crate::vision::take_references(cell, &mut g) {
+                    Ok(said) => tracing::info!("trajectory transfer: {said}"),
+                    Err(e) => tracing::warn!("trajectory transfer without visual alignment: {e:#}"),
+                }
+            }
             Ok(g)
         }
     }

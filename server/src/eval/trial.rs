@@ -98,6 +98,10 @@ pub struct TrialOutcome {
     pub final_mode: robot_bridge::ControlMode,
     /// Which draw of the start perturbation was used (0 unless earlier ones were out of reach).
     pub start_draw: u64,
+    /// How far the visual alignment's transform was from the fixtures' true displacement at
+    /// the (first) fixture body (judged from the simulator's ground truth, as success is), mm
+    /// and °; None when the policy did not align.
+    pub alignment_error: Option<[f64; 2]>,
 }
 
 /// Trial options.
@@ -118,6 +122,10 @@ pub struct TrialOptions {
     pub trace: bool,
     /// The F/T sensor the trial reads with (its episode drawn from the trial's seed).
     pub sensor: Sensor,
+    /// Light the wrist camera's frames with the extra light too (the appendix's change).
+    pub extra_light: bool,
+    /// Align on the features vision-based augmentation kept (false: on all of them).
+    pub vision_augmentation: bool,
 }
 
 impl Default for TrialOptions {
@@ -130,6 +138,8 @@ impl Default for TrialOptions {
             approach_speed_m_s: None,
             trace: false,
             sensor: Sensor::default(),
+            extra_light: false,
+            vision_augmentation: true,
         }
     }
 }
@@ -146,11 +156,14 @@ pub fn run_trial(
     let wall = Instant::now();
     let v = task.variant(variant)?;
     let (mut cell, start_draw) = perturbed_task_cell(task, v, seed, opts.sensor)?;
-    if let Some([dx, dy, dyaw]) = opts.fixture_shift {
-        shift_fixtures(task, &mut cell, dx, dy, dyaw)?;
+    let fixtures_moved = if let Some([dx, dy, dyaw]) = opts.fixture_shift {
+        shift_fixtures(task, &mut cell, dx, dy, dyaw)?
     } else if opts.perturb_fixtures {
-        perturb_fixtures(task, &mut cell, seed)?;
-    }
+        perturb_fixtures(task, &mut cell, seed)?
+    } else {
+        nalgebra::Isometry3::identity()
+    };
+    let aligns = !crate::vision::reference_sizes(policy).is_empty();
     let mut config = ExecutorConfig::for_profile(cell.profile(), seed);
     if let Some(v) = opts.approach_speed_m_s {
         config = config.with_approach_speed(v);
@@ -161,7 +174,19 @@ pub fn run_trial(
         config.free_space.align = false;
     }
     config.node_timeout_secs = config.node_timeout_secs.min(opts.max_secs);
-    let executor = Executor::new(policy.clone(), config);
+    // Free-space nodes that carry reference features align by the wrist camera.
+    let executor = if !aligns || !config.free_space.align {
+        Executor::new(policy.clone(), config)
+    } else {
+        cell.set_extra_light(opts.extra_light);
+        let cam = crate::vision::WristCamera::of(&mut cell)?;
+        let min_score = if opts.vision_augmentation {
+            crate::vision::MIN_SCORE
+        } else {
+            0.0
+        };
+        Executor::with_aligners(policy.clone(), config, cam.aligners(min_score))
+    };
     let mut source = StepperSource::new(executor, opts.max_secs);
     if opts.trace {
         source = source.with_trace();
@@ -205,6 +230,32 @@ pub fn run_trial(
     );
     let success = failure.is_none();
     let force = source.force.record();
+    let found = source.stepper.scene_from_demo();
+    // Judged at the (first) fixture body: where the found transform puts it against where
+    // it is.
+    let fixture_now = task
+        .file
+        .initial
+        .fixture_offset
+        .as_ref()
+        .and_then(|f| cell.ground_truth_body_pose(&f.bodies[0]))
+        .map(|p| nalgebra::Point3::from(p.translation.vector));
+    let alignment_error = match (
+        aligns && found != nalgebra::Isometry3::identity(),
+        fixture_now,
+    ) {
+        (true, Some(now)) => {
+            let demo = fixtures_moved.inverse() * now;
+            Some([
+                (found * demo - now).norm() * 1e3,
+                found
+                    .rotation
+                    .angle_to(&fixtures_moved.rotation)
+                    .to_degrees(),
+            ])
+        }
+        _ => None,
+    };
     let (nodes, force_node) = nodes_run(&source.executor_events, force.at_secs);
     Ok(TrialOutcome {
         variant: v.name.clone(),
@@ -227,6 +278,7 @@ pub fn run_trial(
         trace: source.trace.take().unwrap_or_default(),
         final_mode: cell.state().mode,
         start_draw,
+        alignment_error,
     })
 }
 

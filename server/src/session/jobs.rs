@@ -118,6 +118,14 @@ impl<S: SetpointSource> SetpointSource for Tracked<S> {
     fn observe(&mut self, state: &RobotState) {
         self.inner.observe(state);
     }
+
+    fn wants_frame(&self) -> bool {
+        self.inner.wants_frame()
+    }
+
+    fn give_frame(&mut self, frame: robot_bridge::Result<robot_bridge::CameraFrame>) {
+        self.inner.give_frame(frame);
+    }
 }
 
 /// What a job's end is given: why its source left, and the source (downcast it to read what

@@ -14,6 +14,7 @@ mod episode;
 mod file;
 pub mod generate;
 mod script;
+pub mod stickers;
 mod style;
 mod success;
 

@@ -40,6 +40,8 @@ pub struct TeachReport {
     pub events: Vec<TransitionEvent>,
     /// Simulated time augmentation took, s.
     pub augmentation_secs: f64,
+    /// What the wrist camera gave the first free-space node (its reference features), in words.
+    pub vision: String,
 }
 
 /// Reads a recorded demonstration.
@@ -135,6 +137,18 @@ pub fn teach(
     }
     let mut policy = source.stepper.result()?;
     policy.taught_from = Some(taught_from);
+    // The reference features of the first free-space node, from the cell as the demonstration
+    // had it (a policy without them replays unaligned: said, not refused).
+    let vision = match crate::vision::take_references(
+        task_cell(task, v, opts.sensor.model(seed ^ AUGMENT_SENSOR_SEED))?,
+        &mut policy,
+    ) {
+        Ok(said) => said,
+        Err(e) => {
+            tracing::warn!("no visual reference: {e:#}");
+            format!("no visual reference: {e:#}")
+        }
+    };
     Ok(TeachReport {
         task: task.file.name.clone(),
         variant: v.name.clone(),
@@ -145,5 +159,6 @@ pub fn teach(
         initial,
         policy,
         augmentation_secs: session.cell().state().time_secs - t0,
+        vision,
     })
 }
