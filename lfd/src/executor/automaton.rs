@@ -171,13 +171,15 @@ fn carried(node: &Node, t: &Isometry3<f64>) -> Node {
     n
 }
 
-/// The anticipated constraint direction of a node: into a plane, along a translation.
-fn constraint_direction(node: &Node) -> Option<Vector3<f64>> {
-    match &node.params {
-        PrimitiveParams::Plane { normal, .. } => Some(-Vector3::from(*normal)),
-        PrimitiveParams::Translation { direction, .. } => Some(Vector3::from(*direction)),
-        _ => None,
-    }
+/// The anticipated constraint direction of a node: into a plane, along a translation,
+/// carried into the scene by `t` (what the last alignment found), as the node itself will be.
+fn constraint_direction(node: &Node, t: &Isometry3<f64>) -> Option<Vector3<f64>> {
+    let d = match &node.params {
+        PrimitiveParams::Plane { normal, .. } => -Vector3::from(*normal),
+        PrimitiveParams::Translation { direction, .. } => Vector3::from(*direction),
+        _ => return None,
+    };
+    Some(t.rotation * d)
 }
 
 impl Executor {
@@ -295,7 +297,7 @@ impl Executor {
         let mut hold = if node.expected_event == TransitionEvent::BreakingContact {
             self.graph
                 .expected_next(&node.id)
-                .and_then(constraint_direction)
+                .and_then(|n| constraint_direction(n, &self.scene_from_demo))
         } else {
             None
         };
@@ -493,7 +495,7 @@ impl Executor {
         let next_dir = self
             .graph
             .expected_next(&node_id)
-            .and_then(constraint_direction);
+            .and_then(|n| constraint_direction(n, &self.scene_from_demo));
         let c = self.config;
         let mut step = match a.after {
             None => {

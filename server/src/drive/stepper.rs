@@ -70,8 +70,6 @@ pub struct StepperSource<S> {
     pub trace: Option<Vec<ForceSample>>,
     /// The hand's pose at the last poll (where a frame asked for then is taken from).
     last_pose: nalgebra::Isometry3<f64>,
-    /// How many wrist-camera frames it was given.
-    pub frames: usize,
 }
 
 /// The filtered contact force at one poll, and the wrench limit it was under.
@@ -98,7 +96,6 @@ impl<S: Stepper> StepperSource<S> {
             settle_secs: 0.05,
             trace: None,
             last_pose: nalgebra::Isometry3::identity(),
-            frames: 0,
         }
     }
 
@@ -176,7 +173,6 @@ impl<S: Stepper + std::fmt::Debug> SetpointSource for StepperSource<S> {
     }
 
     fn give_frame(&mut self, frame: robot_bridge::Result<robot_bridge::CameraFrame>) {
-        self.frames += 1;
         self.stepper
             .give_frame(super::adapter::frame(frame, self.last_pose));
     }
