@@ -50,6 +50,7 @@ fn sample() -> PolicyGraph {
                     normal: [0.0, 0.0, 1.0],
                     residual_m: 0.0004,
                     trajectory: Vec::new(),
+                    visual_reference: None,
                 },
                 TransitionEvent::BreakingContact,
             ),
@@ -154,6 +155,20 @@ fn malformed_graphs_are_rejected_with_the_path_to_the_field() {
     let e = reject(|v| v["nodes"][1]["params"]["normal"] = serde_json::json!([0.0, 0.0, 2.0]));
     assert!(
         e.contains("nodes[1].params.normal") && e.contains("unit"),
+        "{e}"
+    );
+    // A plane's reference image with two pixels but one point and one descriptor.
+    let e = reject(|v| {
+        v["nodes"][1]["params"]["visual_reference"] = serde_json::json!({
+            "base_from_ee": v["nodes"][0]["params"]["trajectory"][0].clone(),
+            "size_px": [640, 480],
+            "pixels": [[1.0, 2.0], [3.0, 4.0]],
+            "points_m": [[0.0, 0.0, 0.3]],
+            "descriptors": vec![0u8; 128],
+        })
+    });
+    assert!(
+        e.contains("nodes[1].params.visual_reference") && e.contains("2 pixels, 1 points"),
         "{e}"
     );
     let e = reject(|v| v["nodes"][3]["params"]["model"] = "translation".into());

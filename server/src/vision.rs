@@ -10,6 +10,11 @@
 //! 2 cm of its reference feature's position (both in the base frame, from the hand's own
 //! kinematics). A feature's score is its valid matches over the views. Every feature is kept
 //! with its score; the aligner drops those below 0.2 unless told not to (the ablation).
+//!
+//! A plane node's reference is the frame at its phase's last waypoint, reached by replaying
+//! the demonstration (pressing as it pressed) from the free-space reference on; the plane
+//! primitive servoes towards it on the surface. It is not scored: the sweep would drag the
+//! part across the board.
 
 use anyhow::Context;
 use ec_vision::servo::{ServoConfig, VisualAligner, cv_from_mujoco_camera, to_visual};
@@ -66,6 +71,16 @@ impl WristCamera {
                     ..
                 } => Box::new(VisualAligner::new(
                     &pruned(r, min_score),
+                    self.intrinsics,
+                    self.ee_from_cam,
+                    AlignConfig::default(),
+                    ServoConfig::default(),
+                )),
+                PrimitiveParams::Plane {
+                    visual_reference: Some(r),
+                    ..
+                } => Box::new(VisualAligner::new(
+                    r,
                     self.intrinsics,
                     self.ee_from_cam,
                     AlignConfig::default(),
@@ -264,7 +279,7 @@ pub fn take_references(cell: SimCell, policy: &mut PolicyGraph) -> anyhow::Resul
     let r = reference_here(&mut cell, &cam)
         .with_context(|| format!("the wrist camera at {}'s reference waypoint", node.id))?;
     let mut r = r;
-    score_reference(cell, &cam, &mut r, &SweepSettings::default())?;
+    let cell = score_reference(cell, &cam, &mut r, &SweepSettings::default())?;
     let said = format!(
         "{}: {} reference features at its highest waypoint ({:.3} m up), {} of them seen \
          again from the viewpoint sweep (score ≥ {MIN_SCORE})",
@@ -273,7 +288,56 @@ pub fn take_references(cell: SimCell, policy: &mut PolicyGraph) -> anyhow::Resul
         trajectory[k].position_m[2],
         pruned(&r, MIN_SCORE).len()
     );
+    let mut replay = trajectory[k..].to_vec();
     *visual_reference = Some(Box::new(r));
+    let mut said = said;
+    // On along the demonstration to each plane phase's end (the nodes up to the first that
+    // is neither free-space nor plane).
+    let mut cell = cell;
+    for i in 1..policy.nodes.len() {
+        let node = &mut policy.nodes[i];
+        let (traj, plane_ref) = match &mut node.params {
+            PrimitiveParams::FreeSpace { trajectory, .. } => (trajectory, None),
+            PrimitiveParams::Plane {
+                trajectory,
+                visual_reference,
+                ..
+            } => (trajectory, Some(visual_reference)),
+            _ => break,
+        };
+        replay.extend_from_slice(traj);
+        let Some(slot) = plane_ref else { continue };
+        let config = FreeSpaceConfig {
+            align: false,
+            replay_force: true,
+            ..FreeSpaceConfig::default()
+        };
+        let prim = FreeSpacePrimitive::new(config, replay.clone(), Box::new(IdentityAligner));
+        let secs = replay.last().map_or(0.0, |p| p.time_secs) - replay[0].time_secs + 10.0;
+        let mut source = PrimitiveSource::new(prim, secs);
+        let mut session = Session::headless(cell);
+        session.run(Some(&mut source), (secs * 1000.0) as u64 + 1000)?;
+        cell = session.into_cell();
+        replay.clear();
+        if let Some(p) = &source.problem {
+            said += &format!(
+                "; {}: no visual reference (going to its last waypoint: {p})",
+                node.id
+            );
+            break;
+        }
+        match reference_here(&mut cell, &cam) {
+            Ok(r) => {
+                said += &format!(
+                    "; {}: {} reference features at its last waypoint",
+                    node.id,
+                    r.len()
+                );
+                *slot = Some(Box::new(r));
+            }
+            Err(e) => said += &format!("; {}: no visual reference ({e:#})", node.id),
+        }
+    }
     Ok(said)
 }
 
@@ -284,6 +348,10 @@ pub fn reference_sizes(policy: &PolicyGraph) -> Vec<(String, usize)> {
         .iter()
         .filter_map(|n| match &n.params {
             PrimitiveParams::FreeSpace {
+                visual_reference: Some(r),
+                ..
+            }
+            | PrimitiveParams::Plane {
                 visual_reference: Some(r),
                 ..
             } => Some((n.id.clone(), r.len())),

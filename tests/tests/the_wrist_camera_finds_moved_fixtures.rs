@@ -6,8 +6,12 @@
 //! the fixture's true displacement (judged from ground truth after the trial). A reference
 //! that matches nothing is "no alignment": the robot holds and asks for a correction. The
 //! appendix experiment's error stays within 3 mm and 1° in the default light, and
-//! vision-based augmentation lowers it under the extra light.
+//! vision-based augmentation lowers it under the extra light. The plane primitive servoes
+//! towards its last waypoint's reference image: with the free-space alignment left out, it
+//! slides the part to the hole the replay missed; a reference it cannot match is reported as
+//! "no alignment" and the spiral searches from where the replay ended.
 
+use lfd::executor::ExecEvent;
 use lfd::policy::{PolicyGraph, PrimitiveParams};
 use robot_bridge::{CONTROLLER_TOLERANCE, ControlMode};
 use studio_server::eval::{Method, TrialOptions, TrialOutcome, run_trial};
@@ -176,5 +180,75 @@ fn the_appendix_error_is_small_and_augmentation_helps_in_the_extra_light() {
         "extra light: {:.2} mm with augmentation, {:.2} mm without",
         pruned.mean_mm,
         plain.mean_mm
+    );
+}
+
+/// The plane servo's report of a trial: (looks, slid m, why it stopped).
+fn servoed(o: &TrialOutcome) -> (usize, f64, String) {
+    o.events
+        .iter()
+        .find_map(|e| match e {
+            ExecEvent::Servoed {
+                looks,
+                moved_m,
+                report,
+                ..
+            } => Some((*looks, *moved_m, report.clone())),
+            _ => None,
+        })
+        .unwrap_or_else(|| panic!("seed {}: the plane did not servo", o.seed))
+}
+
+#[test]
+fn the_plane_servoes_to_the_hole_an_unaligned_replay_missed() {
+    let puzzle = task("insertion_puzzle");
+    let mut policy = teach(&puzzle, 0);
+    assert!(
+        matches!(
+            &policy.nodes[1].params,
+            PrimitiveParams::Plane {
+                visual_reference: Some(r),
+                ..
+            } if r.len() > 50
+        ),
+        "p2 has its last waypoint's reference"
+    );
+    // The board 8 mm aside, and p1 replayed in the demonstration's frame: p2's replay ends
+    // 8 mm beside the slot. (12 mm aside, the unaligned replay itself presses 131 % of F_m
+    // sliding past the slot's edge, before the servo begins.)
+    let options = TrialOptions {
+        free_space_alignment: false,
+        fixture_shift: Some([0.0, 0.008, 0.0]),
+        ..TrialOptions::default()
+    };
+    let o = run_trial(&puzzle, "orange", &policy, Method::Ec, 5, options.clone()).expect("runs");
+    let (looks, moved, report) = servoed(&o);
+    assert!(o.success, "{:?} (servo: {report})", o.failure);
+    assert!(
+        looks >= 1 && moved > 0.006 && moved < 0.02,
+        "{looks} looks, slid {:.1} mm: {report}",
+        moved * 1e3
+    );
+    assert!(
+        o.force.max_ratio <= 1.0 + CONTROLLER_TOLERANCE,
+        "force {:.0} % of F_m in {:?} at {:.2} s",
+        100.0 * o.force.max_ratio,
+        o.force_node,
+        o.force.at_secs
+    );
+    // A reference that matches nothing: said, and the hand is not slid anywhere.
+    if let PrimitiveParams::Plane {
+        visual_reference: Some(r),
+        ..
+    } = &mut policy.nodes[1].params
+    {
+        r.descriptors.iter_mut().for_each(|d| *d = 7);
+    }
+    let o = run_trial(&puzzle, "orange", &policy, Method::Ec, 5, options).expect("runs");
+    let (looks, moved, report) = servoed(&o);
+    assert!(
+        report.starts_with("no alignment") && looks == 1 && moved == 0.0,
+        "{looks} looks, slid {:.1} mm: {report}",
+        moved * 1e3
     );
 }

@@ -91,9 +91,12 @@ struct Active {
     after: Option<After>,
     /// The force kept while breaking-contact is expected.
     hold: Option<HeldForce>,
+    /// Whether a plane's servo result has been reported.
+    servo_said: bool,
 }
 
-/// Makes the aligner of a free-space node (from the visual reference it carries).
+/// Makes the aligner of a free-space node, or the servo of a plane node, from the visual
+/// reference it carries.
 pub type AlignerFactory = Box<dyn Fn(&Node) -> Box<dyn Aligner> + Send + Sync>;
 
 /// Runs a policy graph.
@@ -101,6 +104,8 @@ pub struct Executor {
     graph: PolicyGraph,
     config: ExecutorConfig,
     make_aligner: AlignerFactory,
+    /// Whether the aligners see (`with_aligners`): only then do plane nodes servo.
+    sees: bool,
     /// What the last free-space alignment found: the demonstration's frame in the scene. The
     /// nodes after it run with their parameters carried by it.
     scene_from_demo: Isometry3<f64>,
@@ -185,7 +190,9 @@ fn constraint_direction(node: &Node, t: &Isometry3<f64>) -> Option<Vector3<f64>>
 impl Executor {
     /// An executor of `graph` (validated) with the identity aligner.
     pub fn new(graph: PolicyGraph, config: ExecutorConfig) -> Self {
-        Self::with_aligners(graph, config, Box::new(|_| Box::new(IdentityAligner)))
+        let mut e = Self::with_aligners(graph, config, Box::new(|_| Box::new(IdentityAligner)));
+        e.sees = false;
+        e
     }
 
     /// An executor of `graph` whose free-space nodes align with the aligners `make` gives.
@@ -194,6 +201,7 @@ impl Executor {
             graph,
             config,
             make_aligner: make,
+            sees: true,
             scene_from_demo: Isometry3::identity(),
             active: None,
             status: Status::Running,
@@ -256,12 +264,20 @@ impl Executor {
                 )))
             }
             PrimitiveParams::Plane {
-                normal, trajectory, ..
-            } => Running::Plane(Box::new(PlanePrimitive::new(
-                c.plane,
-                Vector3::from(*normal),
-                trajectory.clone(),
-            ))),
+                normal,
+                trajectory,
+                visual_reference,
+                ..
+            } => {
+                let plane =
+                    PlanePrimitive::new(c.plane, Vector3::from(*normal), trajectory.clone());
+                Running::Plane(Box::new(match visual_reference {
+                    Some(r) if self.sees && c.plane.servo_looks > 0 => {
+                        plane.with_servo((self.make_aligner)(node), r.base_from_ee)
+                    }
+                    _ => plane,
+                }))
+            }
             PrimitiveParams::Translation { direction, .. } => Running::Translation(Box::new(
                 TranslationPrimitive::new(c.translation, Vector3::from(*direction), seed),
             )),
@@ -319,6 +335,7 @@ impl Executor {
             primitive,
             after: None,
             hold: hold.map(HeldForce::along),
+            servo_said: false,
         });
     }
 
@@ -502,6 +519,20 @@ impl Executor {
                 let mut s = a.primitive.step(obs);
                 if let Some(g) = s.setpoint.gripper_g {
                     self.gripper_cmd = Some(g);
+                }
+                if let Running::Plane(pl) = &a.primitive
+                    && let Some(servo) = pl.servo()
+                    && let Some(report) = &servo.report
+                    && !a.servo_said
+                {
+                    a.servo_said = true;
+                    self.events.push(ExecEvent::Servoed {
+                        node: node_id.clone(),
+                        looks: servo.looks,
+                        moved_m: servo.moved_m,
+                        report: report.clone(),
+                        time_secs: obs.time_secs,
+                    });
                 }
                 if let (Running::FreeSpace(fs), Some(TransitionEvent::MakingContact)) =
                     (&a.primitive, s.event)

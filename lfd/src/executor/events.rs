@@ -26,6 +26,15 @@ pub enum ExecEvent {
         /// TCP position when it ended, base frame, m.
         position_m: [f64; 3],
     },
+    /// A plane node's visual servo on the surface is done: how many frames it looked at, how
+    /// far it slid the hand, and why it stopped.
+    Servoed {
+        node: String,
+        looks: usize,
+        moved_m: f64,
+        report: String,
+        time_secs: f64,
+    },
     CorrectionRequested(CorrectionRequest),
     /// The gripper opened after the last node (the policy lets go at the end).
     Released {

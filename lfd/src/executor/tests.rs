@@ -149,6 +149,7 @@ fn the_funnel_approaches_the_next_plane_at_the_approach_speed_and_makes_contact(
                 normal: [0.0, 0.0, 1.0],
                 residual_m: 0.0,
                 trajectory: Vec::new(),
+                visual_reference: None,
             },
             TransitionEvent::BreakingContact,
         ),

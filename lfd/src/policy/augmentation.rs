@@ -778,6 +778,7 @@ impl Augmenter {
                         normal: [normal.x, normal.y, normal.z],
                         residual_m,
                         trajectory: trajectories[i].clone(),
+                        visual_reference: None,
                     };
                 }
                 if let Some(t) = &f.transition {

@@ -69,6 +69,10 @@ pub enum PrimitiveParams {
         /// The demonstrated motion on the plane, replayed from where contact is made.
         #[serde(default)]
         trajectory: Vec<TrajectoryPoint>,
+        /// The features of the wrist camera's frame at the phase's last waypoint, which the
+        /// primitive servoes towards on the surface after the replay, once teaching took them.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        visual_reference: Option<Box<VisualReference>>,
     },
     /// A prismatic constraint along this unit direction.
     Translation {
@@ -449,10 +453,22 @@ impl PolicyGraph {
                 }
                 _ => {}
             }
-            if let PrimitiveParams::FreeSpace { trajectory, .. }
-            | PrimitiveParams::Plane { trajectory, .. } = &n.params
+            if let PrimitiveParams::FreeSpace {
+                trajectory,
+                visual_reference,
+                ..
+            }
+            | PrimitiveParams::Plane {
+                trajectory,
+                visual_reference,
+                ..
+            } = &n.params
             {
                 check_trajectory(i, trajectory)?;
+                if let Some(r) = visual_reference {
+                    r.check()
+                        .map_err(|e| gerr(format!("nodes[{i}].params.visual_reference"), e))?;
+                }
             }
         }
         if self.nodes.is_empty() {

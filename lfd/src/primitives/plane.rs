@@ -1,7 +1,17 @@
 //! The plane primitive (paper Sec. V-B): the plane is instantiated where contact is made (the
 //! pose at the primitive's start), the demonstrated motion on it is replayed from there in the
-//! plane's frame while pressing with `press_n` along the normal, then (once an aligner exists)
-//! a servo step, then an Archimedean spiral search of radius `spiral_radius_m` on the surface.
+//! plane's frame while pressing with `press_n` along the normal, then — when the node carries a
+//! reference image of its last waypoint and an aligner was given — visual servoing on the
+//! surface towards where that image was taken, then an Archimedean spiral search of radius
+//! `spiral_radius_m` from where the servo left the hand.
+//!
+//! **Servoing** ([`PlaneServo`]): with the hand still at its goal (pressing), a wrist frame is
+//! asked for (off the control tick) and given to the aligner, whose goal — the pose the
+//! reference was taken from, in the scene — is projected onto the surface; the hand slides
+//! there at the spiral's speed and looks again, until a step is shorter than `servo_stop_m` (the displacement
+//! threshold) or after `servo_looks` looks. An aligner that finds no alignment (too few
+//! features) or a step longer than `servo_max_m` ends the servo where the hand is, said in
+//! [`PlaneServo::report`]: the spiral searches from there, it never slides blindly.
 //!
 //! Ends on a tangential force over `mce_tangential_n` (making-contact), a displacement along
 //! the normal over `bce_m` (breaking-contact: the part dropped into a hole), or no event when
@@ -12,7 +22,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::policy::{TrajectoryPoint, TransitionEvent};
-use crate::primitives::{Observation, Primitive, Step};
+use crate::primitives::{AlignStep, Aligner, Frame, Observation, Primitive, Step};
 
 /// Parameters of the plane primitive (defaults: the paper's Table I).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -32,6 +42,12 @@ pub struct PlaneConfig {
     pub spiral_speed_m_s: f64,
     /// Advance the demonstration's clock only while the hand is this close to the goal, m.
     pub lead_m: f64,
+    /// The servo stops once a step is shorter than this, m (its displacement threshold).
+    pub servo_stop_m: f64,
+    /// The longest step the servo believes, m (beyond it the estimate is a mismatch).
+    pub servo_max_m: f64,
+    /// The most frames the servo looks at.
+    pub servo_looks: usize,
     pub compliance: Gains,
 }
 
@@ -45,6 +61,9 @@ impl Default for PlaneConfig {
             spiral_pitch_m: 0.004,
             spiral_speed_m_s: 0.01,
             lead_m: 0.01,
+            servo_stop_m: 0.001,
+            servo_max_m: 0.04,
+            servo_looks: 5,
             compliance: Gains::TABLE_I,
         }
     }
@@ -63,13 +82,53 @@ struct Instance {
     spiral_rotation: UnitQuaternion<f64>,
 }
 
+/// The visual servo on the surface after the replay (see the module's doc).
+pub struct PlaneServo {
+    aligner: Box<dyn Aligner>,
+    /// The waypoint its reference image was taken at (the phase's last).
+    reference: TrajectoryPoint,
+    /// Where the hand is sent on the surface, once the servo has begun, and the command on
+    /// its way there (and when it last moved on).
+    goal: Option<Vector3<f64>>,
+    commanded: Vector3<f64>,
+    last_secs: f64,
+    /// Since when the hand has been at the goal and still, and since when it was sent there.
+    still_since: Option<f64>,
+    sent_secs: f64,
+    wants_frame: bool,
+    frame: Option<Frame>,
+    /// How many frames it looked at, and how far it slid the hand in all, m.
+    pub looks: usize,
+    pub moved_m: f64,
+    /// Why it stopped, once it has.
+    pub report: Option<String>,
+}
+
+impl std::fmt::Debug for PlaneServo {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PlaneServo")
+            .field("looks", &self.looks)
+            .field("moved_m", &self.moved_m)
+            .field("report", &self.report)
+            .finish_non_exhaustive()
+    }
+}
+
+/// How long the hand stays still at a servo goal before it looks, s.
+const SERVO_STILL_SECS: f64 = 0.3;
+/// The longest wait for the hand to reach a servo goal (friction on the surface may hold it a
+/// little short), s; and how close counts as there, m.
+const SERVO_ARRIVE_SECS: f64 = 2.0;
+const SERVO_ARRIVE_M: f64 = 0.0015;
+
 /// The plane primitive's state.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct PlanePrimitive {
     config: PlaneConfig,
     normal: Vector3<f64>,
     trajectory: Vec<TrajectoryPoint>,
     instance: Option<Instance>,
+    servo: Option<PlaneServo>,
     ended: Option<TransitionEvent>,
 }
 
@@ -86,8 +145,34 @@ impl PlanePrimitive {
             normal: normal.normalize(),
             trajectory,
             instance: None,
+            servo: None,
             ended: None,
         }
+    }
+
+    /// Servo with `aligner` on the reference taken at `reference` (the phase's last
+    /// waypoint) once the replay is done.
+    pub fn with_servo(mut self, aligner: Box<dyn Aligner>, reference: TrajectoryPoint) -> Self {
+        self.servo = Some(PlaneServo {
+            aligner,
+            reference,
+            goal: None,
+            commanded: Vector3::zeros(),
+            last_secs: 0.0,
+            still_since: None,
+            sent_secs: 0.0,
+            wants_frame: false,
+            frame: None,
+            looks: 0,
+            moved_m: 0.0,
+            report: None,
+        });
+        self
+    }
+
+    /// The servo, when it has one.
+    pub fn servo(&self) -> Option<&PlaneServo> {
+        self.servo.as_ref()
     }
 
     /// Whether the replay is over and the spiral search has begun.
@@ -142,7 +227,16 @@ impl Primitive for PlanePrimitive {
                 self.ended = Some(TransitionEvent::MakingContact);
             }
         }
-        if self.ended.is_some() {
+        if let Some(e) = self.ended {
+            if let Some(s) = self.servo.as_mut()
+                && s.goal.is_some()
+                && s.report.is_none()
+            {
+                s.report = Some(format!(
+                    "ended with {e:?} while servoing, after {} looks",
+                    s.looks
+                ));
+            }
             return Step::toward(obs, None, c.compliance, self.ended);
         }
         let dt = (obs.time_secs - inst.last_secs).max(0.0);
@@ -155,10 +249,29 @@ impl Primitive for PlanePrimitive {
                     next.clock += dt;
                 }
                 let (goal, at_end) = self.replayed(&inst, next.clock);
-                if at_end && self.tangential(&(goal.translation.vector - p)).norm() < 0.002 {
-                    next.spiral_s = Some(0.0);
-                    next.spiral_centre = goal.translation.vector;
-                    next.spiral_rotation = goal.rotation;
+                // Once the servo has begun it goes on wherever it takes the hand.
+                let servoing = self.servo.as_ref().is_some_and(|s| s.goal.is_some());
+                if servoing
+                    || (at_end && self.tangential(&(goal.translation.vector - p)).norm() < 0.002)
+                {
+                    match self.servo_step(obs, goal.translation.vector) {
+                        Some(g) => {
+                            self.instance = Some(next);
+                            return self.pressing(
+                                obs,
+                                Isometry3::from_parts(Translation3::from(g), goal.rotation),
+                            );
+                        }
+                        None => {
+                            next.spiral_s = Some(0.0);
+                            next.spiral_centre = self
+                                .servo
+                                .as_ref()
+                                .filter(|s| s.goal.is_some())
+                                .map_or(goal.translation.vector, |s| s.commanded);
+                            next.spiral_rotation = goal.rotation;
+                        }
+                    }
                 }
                 goal
             }
@@ -183,13 +296,131 @@ impl Primitive for PlanePrimitive {
             }
         };
         self.instance = Some(next);
-        // Press: the goal's height is the hand's own, less the press depth (the goal follows
-        // the hand down, so a hole is followed into).
+        self.pressing(obs, goal)
+    }
+
+    fn wants_frame(&self) -> bool {
+        self.servo.as_ref().is_some_and(|s| s.wants_frame)
+    }
+
+    fn give_frame(&mut self, frame: Frame) {
+        if let Some(s) = self.servo.as_mut()
+            && s.wants_frame
+        {
+            s.wants_frame = false;
+            s.frame = Some(frame);
+        }
+    }
+}
+
+impl PlanePrimitive {
+    /// The step towards `goal` on the surface, pressing: the goal's height is the hand's own,
+    /// less the press depth (the goal follows the hand down, so a hole is followed into).
+    fn pressing(&self, obs: &Observation, goal: Isometry3<f64>) -> Step {
+        let c = self.config;
+        let (n, p) = (self.normal, obs.base_from_ee.translation.vector);
         let press = c.press_n / c.compliance.stiffness[2].max(1.0);
         let g = goal.translation.vector;
         let g = g - n * (g.dot(&n) - p.dot(&n)) - n * press;
         let goal = Isometry3::from_parts(Translation3::from(g), goal.rotation);
         Step::toward(obs, Some(goal), c.compliance, self.ended)
+    }
+
+    /// One step of the servo, the replay ended at `end`: where to hold the hand on the
+    /// surface while it goes on, or `None` once it is done (or there is none).
+    fn servo_step(&mut self, obs: &Observation, end: Vector3<f64>) -> Option<Vector3<f64>> {
+        let c = self.config;
+        let n = self.normal;
+        let tangential = |v: Vector3<f64>| v - n * v.dot(&n);
+        let s = self.servo.as_mut()?;
+        if s.report.is_some() {
+            return None;
+        }
+        let goal = *s.goal.get_or_insert_with(|| {
+            s.sent_secs = obs.time_secs;
+            s.last_secs = obs.time_secs;
+            s.commanded = end;
+            end
+        });
+        // The command slides towards the goal at the spiral's speed, and only while the hand
+        // keeps up: a jump would press the part sideways at the wrench limit into whatever
+        // edge lies on the way.
+        let dt = (obs.time_secs - s.last_secs).max(0.0);
+        s.last_secs = obs.time_secs;
+        let hand = obs.base_from_ee.translation.vector;
+        let left = goal - s.commanded;
+        if left.norm() > 1e-9 && tangential(s.commanded - hand).norm() <= c.lead_m {
+            s.commanded += left.cap_magnitude(c.spiral_speed_m_s * dt);
+            s.sent_secs = obs.time_secs;
+        }
+        let at = s.commanded;
+        if s.wants_frame {
+            return Some(at);
+        }
+        let Some(frame) = s.frame.take() else {
+            // Look only with the hand at the goal (or as near as the surface lets it) and still.
+            let there = tangential(goal - hand).norm() <= SERVO_ARRIVE_M;
+            if !(there || obs.time_secs - s.sent_secs > SERVO_ARRIVE_SECS) {
+                s.still_since = None;
+                return Some(at);
+            }
+            let since = *s.still_since.get_or_insert(obs.time_secs);
+            if obs.time_secs - since >= SERVO_STILL_SECS {
+                match s.aligner.step(obs, None, &s.reference) {
+                    AlignStep::Frame => s.wants_frame = true,
+                    other => s.report = Some(format!("the aligner would not look ({other:?})")),
+                }
+            }
+            return Some(at);
+        };
+        s.looks += 1;
+        let from = frame.base_from_ee.translation.vector;
+        let target = match s.aligner.step(obs, Some(&frame), &s.reference) {
+            AlignStep::MoveTo(g) => g.translation.vector,
+            // Converged in all six degrees of freedom: the hand is where the reference was.
+            AlignStep::Aligned(_) => from,
+            AlignStep::Failed(why) => {
+                s.report = Some(format!("no alignment: {why}"));
+                return None;
+            }
+            AlignStep::Frame => {
+                s.wants_frame = true;
+                return Some(at);
+            }
+        };
+        let step = tangential(target - from);
+        if step.norm() > c.servo_max_m {
+            s.report = Some(format!(
+                "the estimate slides the hand {:.0} mm, beyond {:.0} mm: a mismatch",
+                step.norm() * 1e3,
+                c.servo_max_m * 1e3
+            ));
+            return None;
+        }
+        if step.norm() < c.servo_stop_m {
+            s.report = Some(format!(
+                "converged after {} looks ({:.1} mm from the reference)",
+                s.looks,
+                step.norm() * 1e3
+            ));
+            return None;
+        }
+        let next = from + step;
+        s.moved_m += (next - goal).norm();
+        if s.looks >= c.servo_looks {
+            // Out of looks: the spiral searches from the last estimate.
+            s.report = Some(format!(
+                "stopped after {} looks ({:.1} mm from the reference)",
+                s.looks,
+                step.norm() * 1e3
+            ));
+            s.commanded = next;
+            return None;
+        }
+        s.goal = Some(next);
+        s.still_since = None;
+        s.sent_secs = obs.time_secs;
+        Some(at)
     }
 }
 
@@ -218,6 +449,14 @@ mod tests {
         let mut p = start;
         for k in 0..20_000 {
             let t = k as f64 * 0.01;
+            if prim.wants_frame() {
+                prim.give_frame(Frame {
+                    size_px: (1, 1),
+                    rgb: vec![0; 3],
+                    depth_m: vec![0.0],
+                    base_from_ee: obs(t, p, [0.0; 3]).base_from_ee,
+                });
+            }
             let step = prim.step(&obs(t, p, [0.0, 0.0, 3.0]));
             if step.event.is_some() {
                 return (step.event, p);
@@ -291,5 +530,85 @@ mod tests {
         assert_eq!(prim.step(&obs(0.0, p, [0.0, 0.0, 3.0])).event, None);
         let e = prim.step(&obs(0.01, p, [-6.0, 0.0, 3.0])).event;
         assert_eq!(e, Some(TransitionEvent::MakingContact));
+    }
+
+    /// An aligner that, given a frame, sends the hand to `target` (or fails, with `None`).
+    struct Towards(Option<Vector3<f64>>);
+
+    impl Aligner for Towards {
+        fn step(
+            &mut self,
+            _: &Observation,
+            frame: Option<&Frame>,
+            _: &TrajectoryPoint,
+        ) -> AlignStep {
+            match (frame, self.0) {
+                (None, _) => AlignStep::Frame,
+                (Some(f), Some(t)) => AlignStep::MoveTo(Isometry3::from_parts(
+                    Translation3::from(t),
+                    f.base_from_ee.rotation,
+                )),
+                (Some(_), None) => AlignStep::Failed("too few features".into()),
+            }
+        }
+    }
+
+    #[test]
+    fn the_servo_slides_to_the_reference_and_the_spiral_searches_from_there() {
+        let demo = slide(Vector3::new(0.05, 0.0, 0.0));
+        let start = Vector3::new(0.45, 0.0, 0.1);
+        let hole = Vector3::new(0.5, 0.015, 0.0);
+        let servoed = |target: Option<Vector3<f64>>, hole: Vector3<f64>| {
+            let reference = *demo.last().expect("samples");
+            let mut prim = PlanePrimitive::new(PlaneConfig::default(), Vector3::z(), demo.clone())
+                .with_servo(Box::new(Towards(target)), reference);
+            let (e, p) = board(&mut prim, start, hole, 0.004);
+            let s = prim.servo().expect("a servo");
+            (
+                e,
+                p,
+                s.looks,
+                s.moved_m,
+                s.report.clone().unwrap_or_default(),
+                prim.searching(),
+            )
+        };
+        // The reference was taken over the hole, 15 mm from where the replay ends: one look
+        // slides the part there and it drops in, before any spiral.
+        let (e, p, looks, moved, report, spiralled) =
+            servoed(Some(hole + Vector3::z() * 0.1), hole);
+        assert_eq!(
+            e,
+            Some(TransitionEvent::BreakingContact),
+            "at {p:?}: {report}"
+        );
+        assert!(
+            !spiralled && looks == 1,
+            "{looks} looks, spiral {spiralled}: {report}"
+        );
+        assert!((moved - 0.015).abs() < 0.002, "slid {:.1} mm", moved * 1e3);
+        // The hand already where the reference was: the servo stops at its threshold and the
+        // spiral finds a hole 15 mm off.
+        let end = Vector3::new(0.5, 0.0, 0.1);
+        let (e, _, looks, moved, report, spiralled) =
+            servoed(Some(end + Vector3::new(0.0005, 0.0, 0.0)), hole);
+        assert!(
+            report.starts_with("converged") && looks == 1 && moved == 0.0,
+            "{report}"
+        );
+        assert!(
+            spiralled && e == Some(TransitionEvent::BreakingContact),
+            "{e:?}"
+        );
+        // No alignment: reported, nothing slid, and the spiral searches from the replay's end.
+        let (e, _, looks, moved, report, spiralled) = servoed(None, hole);
+        assert!(
+            report.starts_with("no alignment") && looks == 1 && moved == 0.0,
+            "{report}"
+        );
+        assert!(
+            spiralled && e == Some(TransitionEvent::BreakingContact),
+            "{e:?}"
+        );
     }
 }

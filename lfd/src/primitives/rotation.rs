@@ -15,7 +15,6 @@ use ec_params::{Gains, Thresholds};
 use nalgebra::{Isometry3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::turned;
 use crate::policy::TransitionEvent;
 use crate::primitives::{Observation, Primitive, Step};
 use crate::trackers::{RevoluteConfig, RevoluteTracker};
@@ -208,7 +207,7 @@ impl Primitive for RotationPrimitive {
                     let lead = c.max_lead_steps * c.step_rad;
                     let ahead = (r.q_cmd + c.direction * c.step_rad - q_now) * c.direction;
                     r.q_cmd = q_now + c.direction * ahead.min(lead);
-                    r.goal = turned(&r.base_from_init, &su, &sp, r.q_cmd);
+                    r.goal = r.tracker.command(&su, &sp, r.q_cmd);
                 }
             }
         }
@@ -224,6 +223,7 @@ impl Primitive for RotationPrimitive {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::turned;
     use nalgebra::{Translation3, UnitQuaternion};
 
     struct Hinge {
@@ -370,6 +370,89 @@ mod tests {
             stretch_fixed > 0.02,
             "fixed-axis goal only {:.1} mm off",
             stretch_fixed * 1e3
+        );
+    }
+
+    /// A part turned 3 rad about its own axis in a recess whose centre is `bore` from the
+    /// hand's start, which lets it move `play` either way; a small lateral force in the hand's
+    /// frame (the sensor's offset, the part's weight off its axis) deflects the hand by 0.5 mm.
+    /// Returns how far the commanded TCP strayed from the start, and how far the goal was from
+    /// the hand at the end (what the controller's spring is stretched by), m.
+    fn turn_in_a_bore(tracker: RevoluteConfig, bore: Vector3<f64>, play: f64) -> (f64, f64) {
+        let start = Isometry3::from_parts(
+            Translation3::new(0.45, 0.0, 0.1),
+            UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0),
+        );
+        let origin = start.translation.vector;
+        let axis = -Vector3::z();
+        let config = RotationConfig {
+            tool_axis_tracker: tracker,
+            tracker,
+            hold_when_giving_way: true,
+            ..RotationConfig::default()
+        };
+        let mut prim = RotationPrimitive::new(config, axis, origin, 7);
+        let (mut q, mut worst, mut stretch) = (0.0f64, 0.0f64, 0.0);
+        let bias = Vector3::new(0.0005, 0.0, 0.0);
+        let mut lateral = Vector3::zeros();
+        for k in 0..20_000 {
+            let t = k as f64 * 0.01;
+            let pose = Translation3::from(lateral) * turned(&start, &axis, &origin, q);
+            let step = prim.step(&Observation {
+                time_secs: t,
+                base_from_ee: pose,
+                wrench_ee: [0.0; 6],
+                wrench_base: [0.0; 6],
+                gripper_g: 0.2,
+            });
+            let goal = step.setpoint.base_from_goal;
+            let off = goal.translation.vector - origin;
+            worst = worst.max(off.xy().norm());
+            stretch = (goal.translation.vector - pose.translation.vector).norm();
+            if q >= 3.0 || step.event.is_some() {
+                break;
+            }
+            // The hand sits the deflection from the goal, as far as the recess lets it; it
+            // turns towards the goal's angle at up to 0.3 rad/s.
+            let want = off + pose.rotation * bias - bore;
+            lateral = bore + Vector3::new(want.x, want.y, 0.0).cap_magnitude(play);
+            let to = (goal.rotation * start.rotation.inverse())
+                .scaled_axis()
+                .dot(&axis);
+            q += (to - q).clamp(-0.003, 0.003);
+        }
+        assert!(q >= 3.0, "turned only {q:.2} rad ({:?})", prim.ended);
+        (worst, stretch)
+    }
+
+    #[test]
+    fn a_turn_about_the_tool_axis_keeps_the_hand_over_the_bore() {
+        let centred = Vector3::zeros();
+        let (on_axis, _) = turn_in_a_bore(RevoluteConfig::about_the_tool_axis(), centred, 0.01);
+        let swung = RevoluteConfig {
+            hand_on_axis: false,
+            ..RevoluteConfig::about_the_tool_axis()
+        };
+        let (swung, _) = turn_in_a_bore(swung, centred, 0.01);
+        // A bore 3 mm aside with 0.5 mm of play: the hand is pushed over, and the axis follows.
+        let aside = Vector3::new(0.0, 0.003, 0.0);
+        let (_, stretch) = turn_in_a_bore(RevoluteConfig::about_the_tool_axis(), aside, 0.0005);
+        eprintln!(
+            "3 rad: commanded TCP ≤ {:.1} mm from the start with the hand on the axis, ≤ {:.1} \
+             mm swung about the estimated point; bore 3 mm aside: spring stretched {:.1} mm at \
+             the end",
+            on_axis * 1e3,
+            swung * 1e3,
+            stretch * 1e3
+        );
+        // The point follows the deflection round the turn, within millimetres; the general
+        // model reads it as the point having moved and walks off twice as far.
+        assert!(on_axis < 0.005, "{:.1} mm off the centre", on_axis * 1e3);
+        assert!(swung > 0.008, "swung model only {:.1} mm off", swung * 1e3);
+        assert!(
+            stretch < 0.0015,
+            "still {:.1} mm from the bore",
+            stretch * 1e3
         );
     }
 }

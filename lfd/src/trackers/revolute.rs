@@ -8,9 +8,11 @@
 //! pose only once the hand has moved more than 1 cm or turned more than 2° since the last
 //! update (otherwise skip, so uncertainty grows and the samples explore). The measurement is
 //! the observed rotation vector of `R_obs R_initᵀ` and the observed position; its model is
-//! `h(x) = [q·û ; p + R(q·û)(p_init − p)]`, linearised numerically.
+//! `h(x) = [q·û ; p + R(q·û)(p_init − p)]`, linearised numerically. For a turn of the grasped
+//! part about its own axis (`hand_on_axis`) the TCP is on the axis: its position is `p`, and
+//! the command holds it there.
 
-use nalgebra::{Isometry3, SMatrix, SVector, Vector3};
+use nalgebra::{Isometry3, SMatrix, SVector, Translation3, UnitQuaternion, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -41,6 +43,13 @@ pub struct RevoluteConfig {
     /// Update only past this much motion since the last update (paper: 1 cm or 2°).
     pub update_min_motion_m: f64,
     pub update_min_angle_rad: f64,
+    /// The hand is on the axis (a turn of the grasped part about its own axis): the point is
+    /// where the TCP is, measured as the observed TCP, and the commanded pose keeps the TCP at
+    /// the point while it turns. The general model — the TCP swung about a point — is
+    /// ill-conditioned there: with the TCP a millimetre from the axis, a 0.5 mm deflection a
+    /// few degrees into the turn reads as the point having moved by centimetres, and turning
+    /// about the moved point walks the hand off the bore's centre by twice that at 180°.
+    pub hand_on_axis: bool,
 }
 
 impl Default for RevoluteConfig {
@@ -56,6 +65,7 @@ impl Default for RevoluteConfig {
             measurement_position_m: 0.002,
             update_min_motion_m: 0.01,
             update_min_angle_rad: 2f64.to_radians(),
+            hand_on_axis: false,
         }
     }
 }
@@ -72,6 +82,7 @@ impl RevoluteConfig {
             point_sigma_m: 0.01,
             process_axis_rad: 0.002,
             process_point_m: 0.0005,
+            hand_on_axis: true,
             ..RevoluteConfig::default()
         }
     }
@@ -167,15 +178,23 @@ impl RevoluteTracker {
     }
 
     /// The pose to command to turn to `q` about a (sampled) axis.
+    /// With `hand_on_axis`, the TCP is held at the point, turned about the axis through it.
     pub fn command(&self, axis: &Vector3<f64>, point: &Vector3<f64>, q: f64) -> Isometry3<f64> {
-        turned(&self.base_from_init, axis, point, q)
+        if self.config.hand_on_axis {
+            let r = UnitQuaternion::from_scaled_axis(axis.normalize() * q);
+            Isometry3::from_parts(Translation3::from(*point), r * self.base_from_init.rotation)
+        } else {
+            turned(&self.base_from_init, axis, point, q)
+        }
     }
 
     fn h(&self, x: &State) -> Meas {
         let u = Self::axis_of(x);
         let w = u * x[5];
-        let pose = turned(&self.base_from_init, &u, &Self::point_of(x), x[5]);
-        let t = pose.translation.vector;
+        let t = self
+            .command(&u, &Self::point_of(x), x[5])
+            .translation
+            .vector;
         Meas::from_column_slice(&[w.x, w.y, w.z, t.x, t.y, t.z])
     }
 
@@ -237,7 +256,6 @@ impl RevoluteTracker {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::{Translation3, UnitQuaternion};
 
     fn angle_deg(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
         crate::geometry::direction_angle_rad(a, b).to_degrees()

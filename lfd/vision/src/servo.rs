@@ -8,9 +8,11 @@
 //! `D = B_cur · cam_from_ref · B_ref⁻¹`. The hand is then sent to `D · T_ref` (the reference
 //! pose carried into the scene), where the camera sees the scene as the reference did, and
 //! looks again: the estimate from the reference viewpoint is the accurate one (the appendix's
-//! point: alignment error grows with the viewpoint's distance from the reference). It has
-//! converged when the hand is already where the estimate sends it, within `converged_m` and
-//! `converged_rad`; `D` is the demonstration's frame in the scene.
+//! point: alignment error grows with the viewpoint's distance from the reference). The looks
+//! from the second on are pooled (averaged: `D` does not change, only each look's noise), and
+//! it has converged when the hand is already where the pooled estimate sends it, within
+//! `converged_m` and `converged_rad`; out of looks, it takes the pooled estimate when its
+//! standard error is within twice those. `D` is the demonstration's frame in the scene.
 //!
 //! A frame with too few features, a reference whose features all fell on depth holes, too few
 //! matches or no consistent pose: "no alignment", with the reason, and the primitive holds.
@@ -190,6 +192,7 @@ impl Aligner for VisualAligner {
             ));
         }
         self.estimates.push((d, inliers));
+        let (d, (se_m, se_rad)) = pooled(&self.estimates);
         let goal = d * self.ref_ee;
         let off_m = (goal.translation.vector - obs.base_from_ee.translation.vector).norm();
         let off_rad = goal.rotation.angle_to(&obs.base_from_ee.rotation);
@@ -197,24 +200,97 @@ impl Aligner for VisualAligner {
             return AlignStep::Aligned(d);
         }
         if self.looks >= self.servo.max_looks {
-            // Out of looks: take the last estimate if it agrees with the one before it.
-            let n = self.estimates.len();
-            if n >= 2 {
-                let (a, b) = (self.estimates[n - 2].0, self.estimates[n - 1].0);
-                let dm = (a.translation.vector - b.translation.vector).norm();
-                let dr = a.rotation.angle_to(&b.rotation);
-                if dm < 4.0 * self.servo.converged_m && dr < 4.0 * self.servo.converged_rad {
-                    return AlignStep::Aligned(d);
-                }
+            // Out of looks: take the pooled estimate if it is known well enough.
+            if self.estimates.len() >= 3
+                && se_m <= 2.0 * self.servo.converged_m
+                && se_rad <= 2.0 * self.servo.converged_rad
+            {
+                return AlignStep::Aligned(d);
             }
             return AlignStep::Failed(format!(
                 "did not converge in {} looks (the hand still {:.1} mm and {:.2}° from where \
-                 the last estimate sends it)",
+                 the estimate sends it; the estimates' standard error {:.1} mm and {:.2}°)",
                 self.looks,
                 off_m * 1e3,
-                off_rad.to_degrees()
+                off_rad.to_degrees(),
+                se_m * 1e3,
+                se_rad.to_degrees()
             ));
         }
         AlignStep::MoveTo(goal)
+    }
+}
+
+/// The estimates pooled: those from the second look on (taken near the reference viewpoint,
+/// where an estimate is accurate; the first alone while there is one), averaged — the
+/// translation's mean and the normalised sum of the rotations' quaternions on one hemisphere —
+/// with the standard error of that mean in translation and rotation. From far away, a look's
+/// depth along the optical axis and its tilt scatter by millimetres and tenths of a degree
+/// (the drawer's reference is 0.45 m up): one estimate alone seldom settles within 1 mm.
+fn pooled(estimates: &[(Isometry3<f64>, usize)]) -> (Isometry3<f64>, (f64, f64)) {
+    let near = if estimates.len() >= 2 {
+        &estimates[1..]
+    } else {
+        estimates
+    };
+    let n = near.len().max(1) as f64;
+    let t = near
+        .iter()
+        .map(|(d, _)| d.translation.vector)
+        .sum::<Vector3<f64>>()
+        / n;
+    let q0 = near[0].0.rotation;
+    let sum = near
+        .iter()
+        .map(|(d, _)| {
+            let q = d.rotation.into_inner();
+            if q.coords.dot(&q0.coords) < 0.0 {
+                -q
+            } else {
+                q
+            }
+        })
+        .fold(nalgebra::Quaternion::new(0.0, 0.0, 0.0, 0.0), |a, b| a + b);
+    let r = UnitQuaternion::new_normalize(sum);
+    let mean = Isometry3::from_parts(t.into(), r);
+    if near.len() < 2 {
+        return (mean, (f64::INFINITY, f64::INFINITY));
+    }
+    let var = |f: &dyn Fn(&Isometry3<f64>) -> f64| {
+        near.iter().map(|(d, _)| f(d).powi(2)).sum::<f64>() / (n - 1.0)
+    };
+    let sd_m = var(&|d| (d.translation.vector - t).norm()).sqrt();
+    let sd_rad = var(&|d| d.rotation.angle_to(&r)).sqrt();
+    (mean, (sd_m / n.sqrt(), sd_rad / n.sqrt()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Translation3;
+
+    #[test]
+    fn pooling_averages_the_looks_near_the_reference() {
+        let truth = Isometry3::from_parts(
+            Translation3::new(0.022, 0.073, 0.0),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, -0.084),
+        );
+        // The first look from far off, then five whose depth and tilt scatter by 3 mm, 0.3°.
+        let mut looks = vec![(Translation3::new(0.01, 0.0, 0.01) * truth, 100)];
+        for k in 0..5 {
+            let s = if k % 2 == 0 { 1.0 } else { -1.0 };
+            let tilt = UnitQuaternion::from_euler_angles(s * 0.3f64.to_radians(), 0.0, 0.0);
+            let d = Translation3::new(0.0, 0.0, s * 0.003) * truth;
+            looks.push((Isometry3::from_parts(d.translation, tilt * d.rotation), 170));
+        }
+        let (mean, (se_m, se_rad)) = pooled(&looks);
+        let off = (mean.translation.vector - truth.translation.vector).norm();
+        assert!(off < 0.0008, "pooled {:.2} mm off", off * 1e3);
+        assert!(mean.rotation.angle_to(&truth.rotation) < 0.1f64.to_radians());
+        assert!(se_m > 0.0005 && se_m < 0.002, "{se_m}");
+        assert!(se_rad < 0.2f64.to_radians(), "{se_rad}");
+        // One look alone: no spread to know it by.
+        let (_, (se1, _)) = pooled(&looks[..1]);
+        assert!(se1.is_infinite());
     }
 }

@@ -1,7 +1,7 @@
 //! The headless wgpu side: one device, one pipeline (Lambert shading per vertex under a
-//! headlight, a key light and the extra light; the albedo per fragment from the vertex colour
-//! or, for a textured geom, from its layer of one texture array), a colour target and a
-//! metric-depth target read back to the CPU each frame.
+//! headlight, a key light and the extra light, sRGB-encoded per vertex; for a textured geom its
+//! layer of one texture array multiplied in per fragment), a colour target (plain `Rgba8Unorm`
+//! holding sRGB-encoded values) and a metric-depth target read back to the CPU each frame.
 //!
 //! Vulkan first (Mesa's lavapipe on a machine without a GPU), GL as the fallback; the GL
 //! backend cannot render to `R32Float`, so there the depth is written as its bits into an
@@ -74,19 +74,32 @@ fn vs(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>,
     let key = u.key_light.w * max(dot(n, normalize(u.key_light.xyz)), 0.0);
     let extra = u.extra_light.w * max(dot(n, normalize(u.extra_light.xyz)), 0.0);
     o.light = 0.25 + head + key + extra;
-    o.color = color;
+    // Encoded per vertex (see `shade`).
+    o.color = vec4<f32>(srgb(color.rgb * o.light), color.a);
     o.uv_layer = uv_layer;
     o.depth = -(u.view_from_world * vec4<f32>(position, 1.0)).z;
     return o;
 }
 
+// The lit colour arrives sRGB-encoded from the vertices and a texel is multiplied in as it is
+// stored (encoded): the encoding is nearly a power law, under which the product of encoded
+// values is the encoded product. On a CPU rasteriser an encoding per fragment — llvmpipe's
+// own for an sRGB target, or one in this shader — costs a third of the frame.
 fn shade(i: VsOut) -> vec4<f32> {
-    var albedo = i.color.rgb;
+    var c = i.color.rgb;
     if (i.uv_layer.z >= 0.0) {
         let layer = i32(i.uv_layer.z + 0.5);
-        albedo = albedo * textureSampleLevel(stickers, stickers_sampler, i.uv_layer.xy, layer, 0.0).rgb;
+        c = c * textureSampleLevel(stickers, stickers_sampler, i.uv_layer.xy, layer, 0.0).rgb;
     }
-    return vec4<f32>(albedo * i.light, 1.0);
+    return vec4<f32>(c, 1.0);
+}
+
+// Linear to sRGB-encoded.
+fn srgb(c: vec3<f32>) -> vec3<f32> {
+    let x = clamp(c, vec3<f32>(0.0), vec3<f32>(1.0));
+    let lo = x * 12.92;
+    let hi = 1.055 * pow(x, vec3<f32>(1.0 / 2.4)) - 0.055;
+    return select(hi, lo, x <= vec3<f32>(0.0031308));
 }
 
 struct FsOut {
@@ -169,7 +182,8 @@ struct Targets {
     padded_row: u32,
 }
 
-const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// Plain Unorm: the shader writes sRGB-encoded values itself (see `shade`).
+const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const ZBUFFER_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 impl Gpu {
@@ -226,7 +240,8 @@ impl Gpu {
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba8UnormSrgb,
+            // The bytes as stored (sRGB-encoded), not decoded by the sampler: see `shade`.
+            format: wgpu::TextureFormat::Rgba8Unorm,
             usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
             view_formats: &[],
         });
@@ -461,7 +476,16 @@ impl Gpu {
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
         {
-            let [r, g, b] = background;
+            // Linear, encoded as the shader encodes its colours (the target is plain Unorm).
+            let enc = |c: f64| {
+                let c = c.clamp(0.0, 1.0);
+                if c <= 0.0031308 {
+                    12.92 * c
+                } else {
+                    1.055 * c.powf(1.0 / 2.4) - 0.055
+                }
+            };
+            let [r, g, b] = background.map(enc);
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("scene"),
                 color_attachments: &[
@@ -521,31 +545,35 @@ impl Gpu {
             );
         }
         self.queue.submit([encoder.finish()]);
-        let rgba = read_back(&self.device, &t.color_read, size, t.padded_row)?;
-        let raw = read_back(&self.device, &t.depth_read, size, t.padded_row)?;
+        // Both read-backs mapped, then one wait for the frame.
+        let (tx, rx) = std::sync::mpsc::channel();
+        for buffer in [&t.color_read, &t.depth_read] {
+            let tx = tx.clone();
+            buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+                let _ = tx.send(r);
+            });
+        }
+        drop(tx);
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::ReadBack(e.to_string()))?;
+        for r in rx.iter() {
+            r.map_err(|e| RenderError::ReadBack(e.to_string()))?;
+        }
+        let rgba = read_back(&t.color_read, size, t.padded_row)?;
+        let raw = read_back(&t.depth_read, size, t.padded_row)?;
         let depth: Vec<f32> = bytemuck::pod_collect_to_vec(&raw);
         Ok((rgba, depth))
     }
 }
 
-/// The rows of `buffer` without their padding.
+/// The rows of `buffer` (mapped) without their padding; unmaps it.
 fn read_back(
-    device: &wgpu::Device,
     buffer: &wgpu::Buffer,
     size: (u32, u32),
     padded_row: u32,
 ) -> Result<Vec<u8>, RenderError> {
     let slice = buffer.slice(..);
-    let (tx, rx) = std::sync::mpsc::channel();
-    slice.map_async(wgpu::MapMode::Read, move |r| {
-        let _ = tx.send(r);
-    });
-    device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| RenderError::ReadBack(e.to_string()))?;
-    rx.recv()
-        .map_err(|e| RenderError::ReadBack(e.to_string()))?
-        .map_err(|e| RenderError::ReadBack(e.to_string()))?;
     let row = (size.0 * 4) as usize;
     let mut out = Vec::with_capacity(row * size.1 as usize);
     {

@@ -137,6 +137,12 @@ impl CameraView {
         )
     }
 
+    fn frustum(&self) -> Frustum {
+        let tan_y = (self.fovy_deg.to_radians() / 2.0).tan();
+        let tan_x = tan_y * f64::from(self.size_px.0) / f64::from(self.size_px.1);
+        Frustum { tan_x, tan_y }
+    }
+
     fn uniforms(&self) -> Uniforms {
         let (w, h) = (f64::from(self.size_px.0), f64::from(self.size_px.1));
         let f = 1.0 / (self.fovy_deg.to_radians() / 2.0).tan();
@@ -165,6 +171,27 @@ impl CameraView {
                 if self.extra_light { 1.2 } else { 0.0 },
             ],
         }
+    }
+}
+
+/// The volume a camera sees, in its own frame (looking along −z).
+#[derive(Debug, Clone, Copy)]
+struct Frustum {
+    tan_x: f64,
+    tan_y: f64,
+}
+
+impl Frustum {
+    /// Whether a sphere (centre in the camera's frame, radius) may be in view: false only
+    /// when it lies wholly beyond one of the six planes.
+    fn may_see(&self, c: &Point3<f64>, r: f64) -> bool {
+        let depth = -c.z;
+        let beyond_side =
+            |lateral: f64, tan: f64| (lateral.abs() - tan * depth) / tan.hypot(1.0) > r;
+        depth + r >= NEAR_M
+            && depth - r <= FAR_M
+            && !beyond_side(c.x, self.tan_x)
+            && !beyond_side(c.y, self.tan_y)
     }
 }
 
@@ -381,13 +408,19 @@ impl Renderer {
         self.vertices.clear();
         // Front to back (by the nearest point of each geom's bounding sphere), so that the
         // depth test rejects hidden fragments before they are shaded.
+        // Geoms wholly outside the view are not sent at all: from the wrist most of the arm
+        // is behind the camera, and on a CPU rasteriser every vertex costs.
         let eye = view.base_from_camera.translation.vector;
+        let camera_from_base = view.base_from_camera.inverse();
+        let frustum = view.frustum();
         self.order.clear();
-        self.order.extend((0..self.shapes.len()).map(|i| {
+        self.order.extend((0..self.shapes.len()).filter_map(|i| {
             let s = &self.shapes[i];
-            let p = xpos[s.geom];
-            let d = (Vector3::new(p[0], p[1], p[2]) - eye).norm() - f64::from(s.radius);
-            (d, i)
+            let p = Point3::new(xpos[s.geom][0], xpos[s.geom][1], xpos[s.geom][2]);
+            let r = f64::from(s.radius);
+            frustum
+                .may_see(&(camera_from_base * p), r)
+                .then(|| ((p.coords - eye).norm() - r, i))
         }));
         self.order.sort_by(|a, b| a.0.total_cmp(&b.0));
         for &(_, i) in &self.order {

@@ -56,6 +56,13 @@ pub struct TrialArgs {
     /// ablation of Table VI).
     #[arg(long)]
     no_vision_augmentation: bool,
+    /// Replay free-space nodes unaligned (the ablation that leaves finding the hole to the
+    /// plane's servo and spiral).
+    #[arg(long)]
+    no_free_space_alignment: bool,
+    /// Plane nodes go straight from their replay to the spiral search, without servoing.
+    #[arg(long)]
+    no_plane_servo: bool,
 }
 
 impl TrialArgs {
@@ -101,6 +108,8 @@ impl TrialArgs {
         Ok(TrialOptions {
             extra_light,
             vision_augmentation: !self.no_vision_augmentation,
+            free_space_alignment: !self.no_free_space_alignment,
+            plane_servo: !self.no_plane_servo,
             perturb_fixtures: !self.fixed_fixtures,
             approach_speed_m_s: self.approach_speed,
             sensor: self.sensor,

@@ -224,6 +224,36 @@ fn print_table(report: &EvalReport) {
                 worst[1]
             );
         }
+        let servos: Vec<(usize, f64, &str)> = r
+            .outcomes
+            .iter()
+            .flat_map(|o| &o.events)
+            .filter_map(|e| match e {
+                lfd::executor::ExecEvent::Servoed {
+                    looks,
+                    moved_m,
+                    report,
+                    ..
+                } => Some((*looks, *moved_m, report.as_str())),
+                _ => None,
+            })
+            .collect();
+        if !servos.is_empty() {
+            let n = servos.len() as f64;
+            let unaligned = servos
+                .iter()
+                .filter(|s| s.2.starts_with("no alignment"))
+                .count();
+            println!(
+                "    plane servo {} times: slid the hand {:.1} mm on average (largest {:.1} mm), \
+                 {:.1} looks; no alignment {} times",
+                servos.len(),
+                1e3 * servos.iter().map(|s| s.1).sum::<f64>() / n,
+                1e3 * servos.iter().map(|s| s.1).fold(0.0, f64::max),
+                servos.iter().map(|s| s.0 as f64).sum::<f64>() / n,
+                unaligned
+            );
+        }
         for (seed, ratio) in &r.over_force_limit {
             println!(
                 "    seed {seed}: force {:.0} % of F_m, past the controller's tolerance",

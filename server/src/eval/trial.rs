@@ -126,6 +126,10 @@ pub struct TrialOptions {
     pub extra_light: bool,
     /// Align on the features vision-based augmentation kept (false: on all of them).
     pub vision_augmentation: bool,
+    /// Free-space nodes with reference features align by them (false: they replay unaligned).
+    pub free_space_alignment: bool,
+    /// Plane nodes with reference features servo after their replay.
+    pub plane_servo: bool,
 }
 
 impl Default for TrialOptions {
@@ -140,6 +144,8 @@ impl Default for TrialOptions {
             sensor: Sensor::default(),
             extra_light: false,
             vision_augmentation: true,
+            free_space_alignment: true,
+            plane_servo: true,
         }
     }
 }
@@ -185,7 +191,19 @@ pub fn run_trial(
         } else {
             0.0
         };
-        Executor::with_aligners(policy.clone(), config, cam.aligners(min_score))
+        if !opts.plane_servo {
+            config.plane.servo_looks = 0;
+        }
+        let make = cam.aligners(min_score);
+        let make: lfd::executor::AlignerFactory = if opts.free_space_alignment {
+            make
+        } else {
+            Box::new(move |node| match node.params {
+                PrimitiveParams::FreeSpace { .. } => Box::new(lfd::primitives::IdentityAligner),
+                _ => make(node),
+            })
+        };
+        Executor::with_aligners(policy.clone(), config, make)
     };
     let mut source = StepperSource::new(executor, opts.max_secs);
     if opts.trace {

@@ -44,6 +44,16 @@ struct Outcome {
     max_force_n: f64,
     max_force_ratio: f64,
     raw_peak_n: f64,
+    /// What the wrist camera's alignment found, when the policy aligned: how far the scene is
+    /// from where it was demonstrated, mm and °.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    aligned: Option<Aligned>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct Aligned {
+    shift_mm: f64,
+    turn_deg: f64,
 }
 
 type Source = Tracked<StepperSource<Executor>>;
@@ -107,9 +117,20 @@ pub(super) fn start(studio: &Studio, req: &ExecutionRequest) -> Result<JobInfo, 
     }
     let mut config = ExecutorConfig::for_profile(&loaded.profile, req.seed);
     config.node_timeout_secs = config.node_timeout_secs.min(MAX_TRIAL_SECS);
+    // Free-space nodes that carry reference features align by the wrist camera, as in
+    // `studio eval`: the fixtures may be anywhere the technician put them.
+    let aligns = !crate::vision::reference_sizes(&policy).is_empty();
+    let executor = if !aligns {
+        Executor::new(policy, config)
+    } else {
+        let cam = studio
+            .with_cell_and_viewer(crate::vision::WristCamera::of)?
+            .map_err(|e| StudioError::Invalid(format!("the wrist camera: {e:#}")))?;
+        Executor::with_aligners(policy, config, cam.aligners(crate::vision::MIN_SCORE))
+    };
     let jp = Arc::new(JobProgress::default());
     let source = Tracked::new(
-        StepperSource::new(Executor::new(policy, config), MAX_TRIAL_SECS),
+        StepperSource::new(executor, MAX_TRIAL_SECS),
         Arc::clone(&jp),
         progress,
         MAX_TRIAL_SECS + 10.0,
@@ -184,6 +205,13 @@ pub(super) fn start(studio: &Studio, req: &ExecutionRequest) -> Result<JobInfo, 
             max_force_n: exec.force.record().max_force_n,
             max_force_ratio: exec.force.record().max_ratio,
             raw_peak_n: exec.force.record().raw_peak_n,
+            aligned: aligns.then(|| {
+                let d = exec.stepper.scene_from_demo();
+                Aligned {
+                    shift_mm: 1e3 * d.translation.vector.norm(),
+                    turn_deg: d.rotation.angle().to_degrees(),
+                }
+            }),
         };
         let outcome = serde_json::to_value(&outcome).unwrap_or_default();
         let cancelled = end.why == robot_bridge::Retirement::Stopped;
