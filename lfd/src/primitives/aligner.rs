@@ -121,17 +121,13 @@ pub struct Aligning {
     reference: TrajectoryPoint,
     compliance: ec_params::Gains,
     gripper: Option<f64>,
-    /// Where the hand is held, since when it has been there and still, and since when it was
-    /// sent there (robot time).
+    /// Where the hand is held.
     goal: Isometry3<f64>,
-    still_since: Option<f64>,
-    since_secs: f64,
     /// Arrived within this of the goal, m and rad; the longest wait for it, s.
     arrive_m: f64,
     arrive_rad: f64,
     arrive_secs: f64,
-    wants_frame: bool,
-    frame: Option<Frame>,
+    gate: LookGate,
     /// The aligner's result, once it has one.
     pub result: Option<Result<Isometry3<f64>, String>>,
     /// How many frames it looked at.
@@ -149,6 +145,50 @@ impl std::fmt::Debug for Aligning {
 
 /// How long the hand stays still at a servo goal before the aligner looks again, s.
 pub const ALIGN_STILL_SECS: f64 = 0.3;
+
+/// When a servo looks: a frame is asked for only once the hand is at its goal (or has been
+/// given up on after a wait) and has been still there for [`ALIGN_STILL_SECS`]; the frame is
+/// handed over off the control tick. Shared by [`Aligning`] and the plane's servo.
+#[derive(Debug, Default)]
+pub(crate) struct LookGate {
+    /// Since when the hand has been there and still, and since when it was sent there.
+    still_since: Option<f64>,
+    sent_secs: f64,
+    pub(crate) wants_frame: bool,
+    frame: Option<Frame>,
+}
+
+impl LookGate {
+    /// The hand was sent to a new goal at `now_secs`.
+    pub(crate) fn sent(&mut self, now_secs: f64) {
+        self.still_since = None;
+        self.sent_secs = now_secs;
+    }
+
+    /// Whether to look now: the hand `there` (or `arrive_secs` gone by since it was sent) and
+    /// still since.
+    pub(crate) fn settled(&mut self, there: bool, now_secs: f64, arrive_secs: f64) -> bool {
+        if !(there || now_secs - self.sent_secs > arrive_secs) {
+            self.still_since = None;
+            return false;
+        }
+        let since = *self.still_since.get_or_insert(now_secs);
+        now_secs - since >= ALIGN_STILL_SECS
+    }
+
+    /// The frame asked for, when one was.
+    pub(crate) fn give(&mut self, frame: Frame) {
+        if self.wants_frame {
+            self.wants_frame = false;
+            self.frame = Some(frame);
+        }
+    }
+
+    /// The frame given, once.
+    pub(crate) fn take(&mut self) -> Option<Frame> {
+        self.frame.take()
+    }
+}
 
 impl Aligning {
     /// Aligning with `aligner` on `reference`, the hand held at `goal` first.
@@ -168,13 +208,13 @@ impl Aligning {
             compliance,
             gripper,
             goal,
-            still_since: None,
-            since_secs: now_secs,
             arrive_m,
             arrive_rad,
             arrive_secs,
-            wants_frame: false,
-            frame: None,
+            gate: LookGate {
+                sent_secs: now_secs,
+                ..LookGate::default()
+            },
             result: None,
             looks: 0,
         }
@@ -199,14 +239,11 @@ impl Aligning {
 
 impl super::Primitive for Aligning {
     fn wants_frame(&self) -> bool {
-        self.wants_frame
+        self.gate.wants_frame
     }
 
     fn give_frame(&mut self, frame: Frame) {
-        if self.wants_frame {
-            self.wants_frame = false;
-            self.frame = Some(frame);
-        }
+        self.gate.give(frame);
     }
 
     /// Holds or servoes; ends (with `Done`) once [`Aligning::result`] is set.
@@ -216,38 +253,31 @@ impl super::Primitive for Aligning {
             s.event = Some(crate::policy::TransitionEvent::Done);
             return s;
         }
-        if self.wants_frame {
+        if self.gate.wants_frame {
             return self.hold();
         }
-        if self.frame.is_none() {
+        let frame = self.gate.take();
+        if frame.is_none() {
             // Look (or look again) only with the hand there and still.
             let at = &obs.base_from_ee;
             let there = (at.translation.vector - self.goal.translation.vector).norm()
                 <= self.arrive_m
                 && at.rotation.angle_to(&self.goal.rotation) <= self.arrive_rad;
-            let timed_out = obs.time_secs - self.since_secs > self.arrive_secs;
-            if !(there || timed_out) {
-                self.still_since = None;
-                return self.hold();
-            }
-            let since = *self.still_since.get_or_insert(obs.time_secs);
-            if obs.time_secs - since < ALIGN_STILL_SECS {
+            if !self.gate.settled(there, obs.time_secs, self.arrive_secs) {
                 return self.hold();
             }
         }
-        let frame = self.frame.take();
         if frame.is_some() {
             self.looks += 1;
         }
         match self.aligner.step(obs, frame.as_ref(), &self.reference) {
             AlignStep::Frame => {
-                self.wants_frame = true;
+                self.gate.wants_frame = true;
                 self.hold()
             }
             AlignStep::MoveTo(g) => {
                 self.goal = g;
-                self.still_since = None;
-                self.since_secs = obs.time_secs;
+                self.gate.sent(obs.time_secs);
                 self.hold()
             }
             AlignStep::Aligned(t) => {

@@ -22,6 +22,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::policy::{TrajectoryPoint, TransitionEvent};
+use crate::primitives::aligner::LookGate;
 use crate::primitives::{AlignStep, Aligner, Frame, Observation, Primitive, Step};
 
 /// Parameters of the plane primitive (defaults: the paper's Table I).
@@ -92,11 +93,7 @@ pub struct PlaneServo {
     goal: Option<Vector3<f64>>,
     commanded: Vector3<f64>,
     last_secs: f64,
-    /// Since when the hand has been at the goal and still, and since when it was sent there.
-    still_since: Option<f64>,
-    sent_secs: f64,
-    wants_frame: bool,
-    frame: Option<Frame>,
+    gate: LookGate,
     /// How many frames it looked at, and how far it slid the hand in all, m.
     pub looks: usize,
     pub moved_m: f64,
@@ -114,8 +111,6 @@ impl std::fmt::Debug for PlaneServo {
     }
 }
 
-/// How long the hand stays still at a servo goal before it looks, s.
-const SERVO_STILL_SECS: f64 = 0.3;
 /// The longest wait for the hand to reach a servo goal (friction on the surface may hold it a
 /// little short), s; and how close counts as there, m.
 const SERVO_ARRIVE_SECS: f64 = 2.0;
@@ -159,10 +154,7 @@ impl PlanePrimitive {
             goal: None,
             commanded: Vector3::zeros(),
             last_secs: 0.0,
-            still_since: None,
-            sent_secs: 0.0,
-            wants_frame: false,
-            frame: None,
+            gate: LookGate::default(),
             looks: 0,
             moved_m: 0.0,
             report: None,
@@ -300,15 +292,12 @@ impl Primitive for PlanePrimitive {
     }
 
     fn wants_frame(&self) -> bool {
-        self.servo.as_ref().is_some_and(|s| s.wants_frame)
+        self.servo.as_ref().is_some_and(|s| s.gate.wants_frame)
     }
 
     fn give_frame(&mut self, frame: Frame) {
-        if let Some(s) = self.servo.as_mut()
-            && s.wants_frame
-        {
-            s.wants_frame = false;
-            s.frame = Some(frame);
+        if let Some(s) = self.servo.as_mut() {
+            s.gate.give(frame);
         }
     }
 }
@@ -337,7 +326,7 @@ impl PlanePrimitive {
             return None;
         }
         let goal = *s.goal.get_or_insert_with(|| {
-            s.sent_secs = obs.time_secs;
+            s.gate.sent(obs.time_secs);
             s.last_secs = obs.time_secs;
             s.commanded = end;
             end
@@ -350,24 +339,20 @@ impl PlanePrimitive {
         let hand = obs.base_from_ee.translation.vector;
         let left = goal - s.commanded;
         if left.norm() > 1e-9 && tangential(s.commanded - hand).norm() <= c.lead_m {
+            // Still on its way: the wait for arriving counts from where the command stops.
             s.commanded += left.cap_magnitude(c.spiral_speed_m_s * dt);
-            s.sent_secs = obs.time_secs;
+            s.gate.sent(obs.time_secs);
         }
         let at = s.commanded;
-        if s.wants_frame {
+        if s.gate.wants_frame {
             return Some(at);
         }
-        let Some(frame) = s.frame.take() else {
+        let Some(frame) = s.gate.take() else {
             // Look only with the hand at the goal (or as near as the surface lets it) and still.
             let there = tangential(goal - hand).norm() <= SERVO_ARRIVE_M;
-            if !(there || obs.time_secs - s.sent_secs > SERVO_ARRIVE_SECS) {
-                s.still_since = None;
-                return Some(at);
-            }
-            let since = *s.still_since.get_or_insert(obs.time_secs);
-            if obs.time_secs - since >= SERVO_STILL_SECS {
+            if s.gate.settled(there, obs.time_secs, SERVO_ARRIVE_SECS) {
                 match s.aligner.step(obs, None, &s.reference) {
-                    AlignStep::Frame => s.wants_frame = true,
+                    AlignStep::Frame => s.gate.wants_frame = true,
                     other => s.report = Some(format!("the aligner would not look ({other:?})")),
                 }
             }
@@ -384,7 +369,7 @@ impl PlanePrimitive {
                 return None;
             }
             AlignStep::Frame => {
-                s.wants_frame = true;
+                s.gate.wants_frame = true;
                 return Some(at);
             }
         };
@@ -406,20 +391,19 @@ impl PlanePrimitive {
             return None;
         }
         let next = from + step;
-        s.moved_m += (next - goal).norm();
         if s.looks >= c.servo_looks {
-            // Out of looks: the spiral searches from the last estimate.
+            // Out of looks: the spiral searches from where the hand is, not from an estimate
+            // it would jump to.
             s.report = Some(format!(
                 "stopped after {} looks ({:.1} mm from the reference)",
                 s.looks,
                 step.norm() * 1e3
             ));
-            s.commanded = next;
             return None;
         }
+        s.moved_m += (next - goal).norm();
         s.goal = Some(next);
-        s.still_since = None;
-        s.sent_secs = obs.time_secs;
+        s.gate.sent(obs.time_secs);
         Some(at)
     }
 }

@@ -226,6 +226,17 @@ mod tests {
     use crate::geometry::turned;
     use nalgebra::{Translation3, UnitQuaternion};
 
+    /// The hand seen at `pose` at `t`, nothing felt.
+    fn seen(t: f64, pose: Isometry3<f64>) -> Observation {
+        Observation {
+            time_secs: t,
+            base_from_ee: pose,
+            wrench_ee: [0.0; 6],
+            wrench_base: [0.0; 6],
+            gripper_g: 0.2,
+        }
+    }
+
     struct Hinge {
         axis: Vector3<f64>,
         point: Vector3<f64>,
@@ -242,14 +253,7 @@ mod tests {
         for k in 0..10_000 {
             let pose = turned(&truth.start, &truth.axis, &truth.point, q);
             let t = k as f64 * 0.01;
-            let obs = Observation {
-                time_secs: t,
-                base_from_ee: pose,
-                wrench_ee: [0.0; 6],
-                wrench_base: [0.0; 6],
-                gripper_g: 0.0,
-            };
-            let step = prim.step(&obs);
+            let step = prim.step(&seen(t, pose));
             let goal = step.setpoint.base_from_goal;
             let want = (goal.rotation * truth.start.rotation.inverse())
                 .scaled_axis()
@@ -287,13 +291,7 @@ mod tests {
         for k in 0..3000 {
             let t = k as f64 * 0.01;
             let pose = Translation3::from(axis * -drop) * turned(&start, &axis, &point, q);
-            let step = prim.step(&Observation {
-                time_secs: t,
-                base_from_ee: pose,
-                wrench_ee: [0.0; 6],
-                wrench_base: [0.0; 6],
-                gripper_g: 0.2,
-            });
+            let step = prim.step(&seen(t, pose));
             if step.event.is_some() {
                 event = step.event;
                 break;
@@ -398,13 +396,7 @@ mod tests {
         for k in 0..20_000 {
             let t = k as f64 * 0.01;
             let pose = Translation3::from(lateral) * turned(&start, &axis, &origin, q);
-            let step = prim.step(&Observation {
-                time_secs: t,
-                base_from_ee: pose,
-                wrench_ee: [0.0; 6],
-                wrench_base: [0.0; 6],
-                gripper_g: 0.2,
-            });
+            let step = prim.step(&seen(t, pose));
             let goal = step.setpoint.base_from_goal;
             let off = goal.translation.vector - origin;
             worst = worst.max(off.xy().norm());
