@@ -23,3 +23,16 @@ pub fn scene(name: &str) -> PathBuf {
 pub fn tasks_dir() -> PathBuf {
     assets_dir().join("tasks")
 }
+
+/// The browser app as Vite built it: `$EC_STUDIO_WEB`, else `./web/dist`, else the one in the
+/// source tree (`npm run build` in `web/`, which the set-up runs).
+pub fn web_dir() -> PathBuf {
+    if let Some(dir) = std::env::var_os("EC_STUDIO_WEB") {
+        return PathBuf::from(dir);
+    }
+    let cwd = PathBuf::from("web/dist");
+    if cwd.join("index.html").is_file() {
+        return cwd;
+    }
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../web/dist"))
+}

@@ -299,7 +299,7 @@ pub fn spawn_feeders(hub: Arc<Hub>, session: Arc<Session<Live>>) {
     tokio::spawn(async move {
         let mut tick = tokio::time::interval(Duration::from_millis(10));
         let mut next_event = 0u64;
-        let mut seen: Vec<(u64, JobState, u32)> = Vec::new();
+        let mut seen: Vec<(u64, JobState, u32, usize)> = Vec::new();
         loop {
             tick.tick().await;
             for (id, event) in session.events_since(next_event) {
@@ -311,7 +311,7 @@ pub fn spawn_feeders(hub: Arc<Hub>, session: Arc<Session<Live>>) {
                 });
             }
             for job in session.jobs() {
-                let key = (job.id, job.state, job.done);
+                let key = (job.id, job.state, job.done, job.log.len() + job.log_dropped);
                 if seen.contains(&key) {
                     continue;
                 }

@@ -126,6 +126,10 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
     // Demonstrate.
     let (_, status) = json(&addr, "GET", "/api/v1/status", &token, None);
     assert_eq!(status["task"]["task"], "insertion_puzzle", "{status}");
+    // The limits the browser's gauge and force plot draw: F_m and its +30 % bound (Table I).
+    assert_eq!(status["task"]["wrench_limit_n"], 5.0, "{status}");
+    let bound = status["task"]["force_bound_n"].as_f64().expect("the bound");
+    assert!((bound - 6.5).abs() < 1e-9, "{status}");
     let id = start_job(
         &addr,
         &token,
@@ -143,7 +147,24 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
     let (code, seg) = json(&addr, "GET", &seg_path, &token, None);
     assert_eq!(code, 200, "{seg}");
     assert_eq!(count(&seg["revision"]["segments"]), 7);
-    assert!(count(&seg["plot"]["time_secs"]) <= 2000);
+    let points = count(&seg["plot"]["time_secs"]);
+    assert!(points <= 2000);
+    // What the browser plots beside the force: the hand's path, and each segment's fit.
+    for axis in ["position_x_m", "position_y_m", "position_z_m"] {
+        assert_eq!(count(&seg["plot"][axis]), points, "{axis}");
+    }
+    let fits: Vec<&str> = seg["fits"]
+        .as_array()
+        .expect("fits")
+        .iter()
+        .filter_map(|f| f["model"].as_str())
+        .collect();
+    assert_eq!(fits.len(), 7, "{:?}", seg["fits"]);
+    assert_eq!(fits[0], "free_space", "{fits:?}");
+    assert!(
+        fits.contains(&"rotation") && fits.contains(&"translation"),
+        "{fits:?}"
+    );
     let (code, merged) = json(
         &addr,
         "POST",
@@ -193,6 +214,20 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
     let policy = job["result"]["policy"]["id"]
         .as_i64()
         .expect("a policy version");
+    // Its log: every probe and transition test with its node and verdict, as they were made.
+    let log = job["log"].as_array().expect("the augmentation's log");
+    assert!(log.len() >= 10, "{log:?}");
+    assert!(
+        log.iter().all(|e| e["node"].is_string()
+            && e["decision"].is_string()
+            && e["blocked"].is_boolean()),
+        "{log:?}"
+    );
+    assert!(
+        log.iter().any(|e| e["action"] == "probe")
+            && log.iter().any(|e| e["action"] == "transition"),
+        "{log:?}"
+    );
     std::thread::sleep(Duration::from_millis(300));
     {
         let inbox = inbox.lock().expect("inbox");
@@ -336,6 +371,27 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
     let exec = &job["result"]["execution"];
     assert_eq!(exec["status"], "succeeded", "{exec}");
     assert_eq!(exec["outcome"]["success"], true);
+    // The executor's events in the job's log, in order: what the browser's timeline shows.
+    let started: Vec<&str> = job["log"]
+        .as_array()
+        .expect("the execution's log")
+        .iter()
+        .filter(|e| e["type"] == "node_started")
+        .filter_map(|e| e["node"].as_str())
+        .collect();
+    assert_eq!(
+        started,
+        ["p1", "p2", "p3", "p4", "p5", "p6", "p7"],
+        "{}",
+        job["log"]
+    );
+    assert_eq!(
+        job["log"]
+            .as_array()
+            .and_then(|l| l.last())
+            .map(|e| &e["type"]),
+        Some(&serde_json::json!("finished"))
+    );
 
     // The board moved 6 cm: the run fails, and asks for a correction on the stream.
     let id = start_job(

@@ -1,6 +1,6 @@
 //! Guiding over the HTTP API: the teaching hand moved by velocity targets (a keyboard's jog,
 //! re-sent while the key is held, stopped by the dead-man when they stop) and pose targets;
-//! a target out of bounds refused naming its field; guiding refused while another job drives
+//! the gripper opened by a target; a target out of bounds refused naming its field; guiding refused while another job drives
 //! the robot; and a guided demonstration recorded from velocity targets alone. The cell runs
 //! in real time: the dead-man is wall-clock.
 
@@ -92,6 +92,8 @@ async fn the_hand_follows_velocity_and_pose_targets_and_stops_when_they_stop() {
             "frame",
         ),
         (r#"{"linear_m_s":[0,0,0.01],"speed":1}"#, "speed"),
+        (r#"{"gripper":1.5}"#, "gripper"),
+        (r#"{"gripper":0.0,"stop":true}"#, "exactly one"),
         (r#"{"stop":true}"#, "nothing is being guided"),
     ] {
         let (code, e) = call(&app, "POST", "/api/v1/cell/guide", Some(body)).await;
@@ -245,6 +247,29 @@ async fn the_hand_follows_velocity_and_pose_targets_and_stops_when_they_stop() {
     assert_eq!(code, StatusCode::ACCEPTED, "{g}");
     let gid = g["id"].as_u64().expect("id");
     hold_key(&app, r#"{"linear_m_s":[0,0,-0.03]}"#, 1.0, gid).await;
+    // The gripper toggled from the guiding client (the teaching hand's thumb): it opens.
+    let (_, _, st) = pose(&app).await;
+    let closed = st["gripper"]["g"].as_f64().expect("the gripper's opening");
+    let (code, job) = call(
+        &app,
+        "POST",
+        "/api/v1/cell/guide",
+        Some(r#"{"gripper":1.0}"#),
+    )
+    .await;
+    assert_eq!(code, StatusCode::OK, "{job}");
+    assert_eq!(
+        job["id"].as_u64(),
+        Some(gid),
+        "the recording's job takes it: {job}"
+    );
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let (_, _, st) = pose(&app).await;
+    let opened = st["gripper"]["g"].as_f64().expect("the gripper's opening");
+    assert!(
+        opened > closed + 0.3,
+        "the gripper opened: {closed:.2} → {opened:.2}"
+    );
     let (code, e) = call(&app, "POST", "/api/v1/cell/guide", Some(r#"{"stop":true}"#)).await;
     assert_eq!(
         code,

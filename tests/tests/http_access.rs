@@ -116,7 +116,8 @@ async fn every_route_wants_the_token_and_a_cross_site_form_cannot_recover() {
     documented.sort();
     let mut routed: Vec<(String, String)> = ROUTES
         .iter()
-        .filter(|(_, p)| *p != "/")
+        // The app's page and its built files are not API: not in the document.
+        .filter(|(_, p)| p.starts_with("/api"))
         .map(|(m, p)| (m.to_string(), p.to_string()))
         .collect();
     routed.sort();
@@ -189,8 +190,51 @@ async fn every_route_wants_the_token_and_a_cross_site_form_cannot_recover() {
             .expect("request"),
     )
     .await;
-    assert_eq!(code, StatusCode::OK);
-    assert!(page.contains("E-STOP"));
+    assert_eq!(
+        code,
+        StatusCode::OK,
+        "the browser app (web/dist, built by server/scripts/setup.sh): {page}"
+    );
+    assert!(page.contains(r#"<div id="app""#), "{page}");
+    // The app's bundle, named in its page, is served with its type; nothing else under
+    // /assets is (no other file, no way out of the folder).
+    let script = page
+        .split("src=\"")
+        .nth(1)
+        .and_then(|r| r.split('"').next())
+        .expect("the page names its script");
+    assert!(script.starts_with("/assets/"), "{script}");
+    let (code, headers, js) = send(
+        &app,
+        request("GET", script)
+            .header(header::COOKIE, &cookie)
+            .body(Body::empty())
+            .expect("request"),
+    )
+    .await;
+    assert_eq!(code, StatusCode::OK, "{script}");
+    assert!(
+        headers[header::CONTENT_TYPE]
+            .to_str()
+            .is_ok_and(|c| c.starts_with("text/javascript")),
+        "{headers:?}"
+    );
+    assert!(js.len() > 10_000, "the bundle: {} bytes", js.len());
+    for bad in [
+        "/assets/nosuch.js",
+        "/assets/..%2F..%2FCargo.toml",
+        "/assets/.hidden.js",
+    ] {
+        let (code, _, _) = send(
+            &app,
+            request("GET", bad)
+                .header(header::COOKIE, &cookie)
+                .body(Body::empty())
+                .expect("request"),
+        )
+        .await;
+        assert_eq!(code, StatusCode::NOT_FOUND, "{bad}");
+    }
     // A wrong token in the URL is no way in.
     let (code, _, _) = send(
         &app,

@@ -1,5 +1,5 @@
 //! The headless HTTP API of the cell: status, commands (with clear errors), e-stop and
-//! recovery, recordings — the same calls the status page makes.
+//! recovery, recordings — the same calls the browser app makes.
 
 use std::time::Duration;
 
@@ -22,7 +22,7 @@ async fn call(
         .uri(uri)
         .header("authorization", format!("Bearer {TOKEN}"));
     if body.is_some() || method != "GET" {
-        // As the status page sends every POST.
+        // As the browser app sends every POST.
         req = req.header("content-type", "application/json");
     }
     let req = req

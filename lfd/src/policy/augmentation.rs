@@ -201,6 +201,8 @@ pub struct Augmenter {
     /// After a break-through: the node whose replay keeps the extra press, its direction and
     /// the press, N.
     carry: Option<(usize, Vector3<f64>, f64)>,
+    /// Every probe and transition test so far, in order: what a browser shows as it goes.
+    journal: Vec<(String, Evidence)>,
 }
 
 impl std::fmt::Debug for Augmenter {
@@ -368,6 +370,7 @@ impl Augmenter {
             problem: None,
             pressing: None,
             carry: None,
+            journal: Vec::new(),
         }
     }
 
@@ -418,6 +421,12 @@ impl Augmenter {
     /// Why augmentation stopped before its plan was done, if it did.
     pub fn problem(&self) -> Option<&str> {
         self.problem.as_deref()
+    }
+
+    /// Every probe and transition test so far, in order, with the node it was made in (the
+    /// decisions are the provisional ones; [`Augmenter::result`] sets the final ones).
+    pub fn journal(&self) -> &[(String, Evidence)] {
+        &self.journal
     }
 
     /// How many of the planned actions have run, of how many.
@@ -544,6 +553,12 @@ impl Augmenter {
             blocked,
             decision,
         };
+        let id = self
+            .graph
+            .nodes
+            .get(node)
+            .map_or_else(|| format!("#{node}"), |n| n.id.clone());
+        self.journal.push((id, ev.clone()));
         match purpose {
             Purpose::Probe => self.findings[node].probes.push(ev),
             Purpose::Transition => self.findings[node].transition = Some(ev),

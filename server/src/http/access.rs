@@ -188,7 +188,9 @@ pub(super) async fn guard(State(s): State<AppState>, req: Request, next: Next) -
                  <p>This server needs its token: open the URL that <code>studio serve</code> \
                  printed when it started (it ends in <code>/?token=…</code>). A token from an \
                  earlier start no longer works. API clients send <code>Authorization: Bearer \
-                 &lt;token&gt;</code>.</p>",
+                 &lt;token&gt;</code>.</p>\
+                 <form method=get action=\"/\"><label>Token <input name=token \
+                 autocomplete=off size=34></label> <button>Sign in</button></form>",
             ))
         } else {
             unauthorized(axum::Json(serde_json::json!({

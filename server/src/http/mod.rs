@@ -1,7 +1,7 @@
 //! The HTTP app: `router(state)` builds it (tests drive it without a socket), `serve` runs it.
 //!
-//! `/` is a status page of the live cell; everything it shows and does is also JSON under
-//! `/api`. A file per resource; `state` is what the handlers share, `error` the one error type
+//! `/` is the studio's browser app (`web`, built by Vite into `web/dist`); everything it
+//! shows and does is JSON under `/api` and the stream. A file per resource; `state` is what the handlers share, `error` the one error type
 //! at the boundary, `access` who may call it (the token, the host, the origin).
 
 mod access;
@@ -16,6 +16,7 @@ mod state;
 mod status;
 mod stream;
 mod studio;
+mod web;
 
 pub use access::{Access, BODY_LIMIT_BYTES, TOKEN_COOKIE};
 pub use control::{CONTROL_HEADER, ControlState, Granted};

@@ -12,7 +12,7 @@ use robot_bridge::{CellConfig, Pacing};
 
 use super::access::{self, Access, BODY_LIMIT_BYTES};
 use super::state::AppState;
-use super::{cell, control, events, openapi, recordings, status, stream, studio};
+use super::{cell, control, events, openapi, recordings, status, stream, studio, web};
 use crate::session::{Live, Session};
 use crate::store::DataDir;
 use crate::studio::Studio;
@@ -21,6 +21,7 @@ use crate::studio::Studio;
 /// without the token). A route added to [`router`] is added here.
 pub const ROUTES: &[(&str, &str)] = &[
     ("GET", "/"),
+    ("GET", "/assets/{file}"),
     ("GET", "/api/openapi.json"),
     ("GET", "/api/v1/health"),
     ("GET", "/api/v1/status"),
@@ -81,7 +82,8 @@ pub fn router(state: AppState) -> Router {
     let controlled = axum::middleware::from_fn_with_state(state.clone(), control::require);
     let c = |m: axum::routing::MethodRouter<AppState>| m.route_layer(controlled.clone());
     Router::new()
-        .route("/", get(status::index))
+        .route("/", get(web::index))
+        .route("/assets/{file}", get(web::asset))
         .route("/api/openapi.json", get(openapi::document))
         .route("/api/v1/health", get(openapi::health))
         .route("/api/v1/status", get(status::status))

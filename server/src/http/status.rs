@@ -1,17 +1,12 @@
-//! The status page of the live cell and `/api/v1/status`: pose, wrench, gripper, mode, the loop's
-//! deadline accounting and the recording in progress.
+//! `/api/v1/status`: pose, wrench, gripper, mode, the loop's deadline accounting and the
+//! recording in progress.
 
 use axum::Json;
 use axum::extract::State;
-use axum::response::Html;
 use serde::Serialize;
 
 use super::state::AppState;
 use crate::session::LoopStatus;
-
-pub(super) async fn index() -> Html<&'static str> {
-    Html(include_str!("../../../web/index.html"))
-}
 
 /// The live cell, as `/api/v1/status` reports it.
 #[derive(Debug, Serialize, utoipa::ToSchema)]

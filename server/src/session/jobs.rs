@@ -4,11 +4,13 @@
 //! One robot job at a time. A job is `running` from its start until its source leaves the
 //! loop, `finishing` while its end runs (stopping its recording, judging, storing), then
 //! `succeeded`, `failed` (its end said why) or `cancelled` (stopped from outside; the robot
-//! holds). Progress is two atomics the source updates in the loop — no lock in the tick.
+//! holds). Progress is two atomics the source updates in the loop — no lock in the tick — and
+//! a log of what it did (augmentation's probes and their verdicts, the executor's events),
+//! appended by the job's monitor thread, never by the tick.
 
 use std::any::Any;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::{Arc, Mutex};
 
 use robot_bridge::{Command, Flow, LiveSource, Retirement, RobotState, SetpointSource};
 use serde::Serialize;
@@ -37,6 +39,16 @@ pub enum JobError {
 pub struct JobProgress {
     done: AtomicU32,
     total: AtomicU32,
+    log: Mutex<JobLog>,
+}
+
+/// The most log entries a job keeps (its first ones are dropped past it, and counted).
+pub const JOB_LOG_MAX: usize = 400;
+
+#[derive(Debug, Default)]
+struct JobLog {
+    entries: std::collections::VecDeque<serde_json::Value>,
+    dropped: usize,
 }
 
 impl JobProgress {
@@ -46,6 +58,30 @@ impl JobProgress {
             .store(done.min(u32::MAX as usize) as u32, Ordering::Relaxed);
         self.total
             .store(total.min(u32::MAX as usize) as u32, Ordering::Relaxed);
+    }
+
+    /// Appends log entries (from the job's monitor thread, not the tick: it locks).
+    pub fn extend_log(&self, entries: Vec<serde_json::Value>) {
+        let mut log = lock(&self.log);
+        for e in entries {
+            if log.entries.len() == JOB_LOG_MAX {
+                log.entries.pop_front();
+                log.dropped += 1;
+            }
+            log.entries.push_back(e);
+        }
+    }
+
+    /// The log kept, and how many entries came before it.
+    pub fn log(&self) -> (Vec<serde_json::Value>, usize) {
+        let log = lock(&self.log);
+        (log.entries.iter().cloned().collect(), log.dropped)
+    }
+
+    /// How many entries were ever logged.
+    pub fn logged(&self) -> usize {
+        let log = lock(&self.log);
+        log.entries.len() + log.dropped
     }
 
     /// (done, total).
@@ -59,11 +95,17 @@ impl JobProgress {
 
 /// A source whose progress is read after each poll by `read` and published to `progress`,
 /// ended after `max_secs` of robot time.
+/// Reads a source's log entries from an index on.
+pub type LogReader<S> = fn(&S, usize) -> Vec<serde_json::Value>;
+
 pub struct Tracked<S> {
     /// The source that drives the robot.
     pub inner: S,
     progress: Arc<JobProgress>,
     read: fn(&S) -> (usize, usize),
+    /// The source's log entries from the given index on (none when there are no new ones).
+    read_log: Option<LogReader<S>>,
+    logged: usize,
     max_secs: f64,
     started_secs: Option<f64>,
     /// Whether it was ended by `max_secs`.
@@ -90,10 +132,19 @@ impl<S> Tracked<S> {
             inner,
             progress,
             read,
+            read_log: None,
+            logged: 0,
             max_secs,
             started_secs: None,
             timed_out: false,
         }
+    }
+
+    /// With a log: `read` gives the source's entries from an index on, published to the job
+    /// after each poll.
+    pub fn with_log(mut self, read: LogReader<S>) -> Self {
+        self.read_log = Some(read);
+        self
     }
 }
 
@@ -112,6 +163,13 @@ impl<S: SetpointSource> SetpointSource for Tracked<S> {
         let flow = self.inner.poll(state, send);
         let (done, total) = (self.read)(&self.inner);
         self.progress.set(done, total);
+        if let Some(read) = self.read_log {
+            let new = read(&self.inner, self.logged);
+            if !new.is_empty() {
+                self.logged += new.len();
+                self.progress.extend_log(new);
+            }
+        }
         flow
     }
 
@@ -254,6 +312,12 @@ pub struct JobInfo {
     pub result: Option<serde_json::Value>,
     /// Why it failed.
     pub error: Option<String>,
+    /// What it did so far, oldest first (augmentation: each probe and its verdict; execution:
+    /// the executor's events), the last [`JOB_LOG_MAX`].
+    #[schema(value_type = Vec<Object>)]
+    pub log: Vec<serde_json::Value>,
+    /// Log entries dropped before `log` (a long job).
+    pub log_dropped: usize,
 }
 
 struct Entry {
@@ -347,6 +411,7 @@ impl Jobs {
     pub(super) fn info(&self, id: u64) -> Option<JobInfo> {
         self.entries.iter().find(|e| e.id == id).map(|e| {
             let (done, total) = e.progress.get();
+            let (log, log_dropped) = e.progress.log();
             JobInfo {
                 id: e.id,
                 kind: e.kind,
@@ -355,6 +420,8 @@ impl Jobs {
                 total,
                 result: e.result.clone(),
                 error: e.error.clone(),
+                log,
+                log_dropped,
             }
         })
     }

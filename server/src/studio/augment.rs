@@ -33,6 +33,22 @@ fn progress(s: &StepperSource<Augmenter>) -> (usize, usize) {
     s.stepper.progress()
 }
 
+/// Each probe and transition test as it is made: `{"node", "action", "direction",
+/// "commanded", "moved", "resisting_n", "blocked", "decision"}`.
+fn journal(s: &StepperSource<Augmenter>, from: usize) -> Vec<serde_json::Value> {
+    s.stepper
+        .journal()
+        .get(from..)
+        .unwrap_or_default()
+        .iter()
+        .map(|(node, ev)| {
+            let mut v = serde_json::to_value(ev).unwrap_or_default();
+            v["node"] = serde_json::json!(node);
+            v
+        })
+        .collect()
+}
+
 pub(super) fn start(
     studio: &Studio,
     demo_id: i64,
@@ -59,7 +75,8 @@ pub(super) fn start(
         Arc::clone(&jp),
         progress,
         MAX_AUGMENT_SECS + 10.0,
-    );
+    )
+    .with_log(journal);
     let data = Arc::clone(&studio.data);
     let taught_from = TaughtFrom {
         recording: format!("{}.mcap", row.recording),

@@ -58,6 +58,17 @@ struct Aligned {
 
 type Source = Tracked<StepperSource<Executor>>;
 
+/// The executor's events as they come (`{"type": "node_started", "node", …}`, see
+/// [`lfd::executor::ExecEvent`]).
+fn events(s: &StepperSource<Executor>, from: usize) -> Vec<serde_json::Value> {
+    s.executor_events
+        .get(from..)
+        .unwrap_or_default()
+        .iter()
+        .map(|(_, e)| serde_json::to_value(e).unwrap_or_default())
+        .collect()
+}
+
 fn progress(s: &StepperSource<Executor>) -> (usize, usize) {
     let ended = s
         .executor_events
@@ -134,7 +145,8 @@ pub(super) fn start(studio: &Studio, req: &ExecutionRequest) -> Result<JobInfo, 
         Arc::clone(&jp),
         progress,
         MAX_TRIAL_SECS + 10.0,
-    );
+    )
+    .with_log(events);
     let v = loaded.task.variant(&variant)?.clone();
     let setup = serde_json::json!({ "fixture_shift": req.fixture_shift });
     let data = Arc::clone(&studio.data);

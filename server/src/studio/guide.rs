@@ -72,6 +72,8 @@ pub struct GuideRequest {
     /// `POST /api/v1/demonstrations/guided/finish` instead).
     #[serde(default)]
     pub stop: bool,
+    /// Or set the gripper: 0 closed … 1 open (80 mm), as the teaching hand's thumb would.
+    pub gripper: Option<f64>,
 }
 
 /// A pose for the hand: position, m, and roll-pitch-yaw, ° (R = Rz(yaw)·Ry(pitch)·Rx(roll)),
@@ -105,6 +107,8 @@ pub enum Target {
         at: Instant,
     },
     Pose(Isometry3<f64>),
+    /// The gripper's target, 0 closed … 1 open.
+    Gripper(f64),
     Stop,
 }
 
@@ -112,16 +116,29 @@ impl GuideRequest {
     /// The target it asks for, or what is wrong with it (the field named).
     pub fn target(&self) -> Result<Target, String> {
         let velocity = self.linear_m_s.is_some() || self.angular_deg_s.is_some();
-        let given = [velocity, self.pose.is_some(), self.stop]
-            .iter()
-            .filter(|g| **g)
-            .count();
+        let given = [
+            velocity,
+            self.pose.is_some(),
+            self.stop,
+            self.gripper.is_some(),
+        ]
+        .iter()
+        .filter(|g| **g)
+        .count();
         if given != 1 {
             return Err(
-                "guide: give exactly one of a velocity (linear_m_s, angular_deg_s), pose and \
-                 stop"
+                "guide: give exactly one of a velocity (linear_m_s, angular_deg_s), pose, \
+                 gripper and stop"
                     .into(),
             );
+        }
+        if let Some(g) = self.gripper {
+            if !(0.0..=1.0).contains(&g) {
+                return Err(format!(
+                    "guide: gripper: {g} is outside 0 (closed) … 1 (open)"
+                ));
+            }
+            return Ok(Target::Gripper(g));
         }
         if self.frame == GuideFrame::Tool && !velocity {
             return Err("guide: frame applies to a velocity only".into());
@@ -290,6 +307,8 @@ pub struct Guiding {
     velocity: Option<(Vector3<f64>, Vector3<f64>, bool, Instant)>,
     goal: Option<Isometry3<f64>>,
     hand: Option<Isometry3<f64>>,
+    /// A gripper target not yet sent.
+    gripper: Option<f64>,
     /// How long it has run, s.
     pub secs: f64,
     /// How many targets it took.
@@ -320,6 +339,7 @@ impl Guiding {
             velocity: None,
             goal: None,
             hand: None,
+            gripper: None,
             secs: 0.0,
             targets: 0,
             stopped: false,
@@ -344,6 +364,7 @@ impl Guiding {
                     self.goal = Some(p);
                     self.velocity = None;
                 }
+                Target::Gripper(g) => self.gripper = Some(g),
                 Target::Stop => self.stopped = true,
             }
         }
@@ -420,6 +441,11 @@ impl SetpointSource for Guiding {
                 let _ = send(Command::Hold);
             }
             return Flow::Finished;
+        }
+        if let Some(g) = self.gripper.take()
+            && state.mode != robot_bridge::ControlMode::Stopped
+        {
+            let _ = send(Command::Gripper { g });
         }
         if state.mode == robot_bridge::ControlMode::Stopped {
             // A stopped robot takes no guiding: what was asked before the stop is dropped, so

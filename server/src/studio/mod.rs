@@ -20,7 +20,7 @@ pub use demonstrate::{DemonstrationRequest, GuidedRequest, MAX_GUIDED_SECS};
 pub use evaluate::{EvaluationInfo, EvaluationRequest, Evaluations};
 pub use execute::ExecutionRequest;
 pub use guide::{GuideFrame, GuidePose, GuideRequest, Guiding};
-pub use segmentation::{PLOT_POINTS, PlotData, SegmentationView};
+pub use segmentation::{PLOT_POINTS, PlotData, SegmentFit, SegmentationView};
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -83,6 +83,15 @@ pub struct LoadedInfo {
     #[schema(value_type = String)]
     pub sensor: &'static str,
     pub scene: String,
+    /// The parameter profile's name (Table V).
+    #[schema(value_type = String)]
+    pub profile: &'static str,
+    /// Its force limit `F_m`, N (the controller keeps contact forces at it).
+    pub wrench_limit_n: f64,
+    /// The bound a run is judged by: `F_m` and the controller's tolerance (+30 %), N.
+    pub force_bound_n: f64,
+    /// The safety supervisor's hard force limit, N (the robot stops above it).
+    pub hard_limit_n: f64,
 }
 
 impl Loaded {
@@ -99,6 +108,11 @@ impl Loaded {
             seed: self.seed,
             sensor: self.sensor.name(),
             scene,
+            profile: self.profile.name,
+            wrench_limit_n: self.profile.gains.wrench_limit[0],
+            force_bound_n: self.profile.gains.wrench_limit[0]
+                * (1.0 + robot_bridge::CONTROLLER_TOLERANCE),
+            hard_limit_n: self.profile.hard_wrench_limit[0],
         }
     }
 }

@@ -27,6 +27,10 @@ pub struct PlotData {
     pub denoised_force_n: Vec<f64>,
     pub gripper_g: Vec<f64>,
     pub speed_m_s: Vec<f64>,
+    /// The TCP's position, base frame, m (at each bucket's start).
+    pub position_x_m: Vec<f64>,
+    pub position_y_m: Vec<f64>,
+    pub position_z_m: Vec<f64>,
     /// Recording samples per plotted point.
     pub stride: usize,
 }
@@ -43,9 +47,65 @@ pub struct SegmentationView {
     /// What segmentation noticed about the recording (repaired samples, …).
     pub diagnostics: Vec<String>,
     pub plot: PlotData,
+    /// The constraint fitted to each segment (what the policy's node would model).
+    pub fits: Vec<SegmentFit>,
 }
 
-fn decimate(seg: &Segmentation) -> PlotData {
+/// The constraint fitted to a segment: the EC primitive its node would be before
+/// augmentation (free space, translation or rotation; a plane is found by probing).
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct SegmentFit {
+    pub segment: usize,
+    /// `free_space`, `translation` or `rotation`.
+    pub model: String,
+    /// The model in words ("along [0.00 0.02 −1.00]", "turns 93° about …").
+    pub text: String,
+}
+
+fn fits(demo: &Demonstration, seg: &Segmentation) -> Vec<SegmentFit> {
+    use lfd::policy::PrimitiveParams as P;
+    let Some(graph) = lfd::policy::initial_policy(demo, seg, None) else {
+        return Vec::new();
+    };
+    let v = |a: &[f64; 3]| format!("[{:.2} {:.2} {:.2}]", a[0], a[1], a[2]);
+    graph
+        .nodes
+        .iter()
+        .enumerate()
+        .map(|(i, n)| {
+            let (model, text) = match &n.params {
+                P::FreeSpace { .. } => ("free_space", "replayed as demonstrated".to_string()),
+                P::Translation {
+                    direction,
+                    residual_m,
+                } => (
+                    "translation",
+                    format!(
+                        "slides along {} (off the line by {:.1} mm)",
+                        v(direction),
+                        residual_m * 1e3
+                    ),
+                ),
+                P::Rotation {
+                    axis, angle_rad, ..
+                } => (
+                    "rotation",
+                    format!("turns {:.0}° about {}", angle_rad.to_degrees(), v(axis)),
+                ),
+                P::Plane { normal, .. } => {
+                    ("plane", format!("slides on a plane, normal {}", v(normal)))
+                }
+            };
+            SegmentFit {
+                segment: n.source_segment.as_ref().map_or(i, |s| s.index),
+                model: model.into(),
+                text,
+            }
+        })
+        .collect()
+}
+
+fn decimate(demo: &Demonstration, seg: &Segmentation) -> PlotData {
     let n = seg.time_secs.len();
     let stride = n.div_ceil(PLOT_POINTS).max(1);
     let max_of = |x: &[f64], s: usize| {
@@ -54,6 +114,16 @@ fn decimate(seg: &Segmentation) -> PlotData {
             .unwrap_or(0.0)
     };
     let starts: Vec<usize> = (0..n).step_by(stride).collect();
+    let position = |axis: usize| -> Vec<f64> {
+        starts
+            .iter()
+            .map(|&s| {
+                demo.waypoints
+                    .get(s)
+                    .map_or(f64::NAN, |w| w.base_from_ee.translation.vector[axis])
+            })
+            .collect()
+    };
     PlotData {
         time_secs: starts.iter().map(|&s| seg.time_secs[s]).collect(),
         force_n: starts.iter().map(|&s| max_of(&seg.force_n, s)).collect(),
@@ -66,6 +136,9 @@ fn decimate(seg: &Segmentation) -> PlotData {
             .map(|&s| seg.gripper_g.get(s).copied().unwrap_or(0.0))
             .collect(),
         speed_m_s: starts.iter().map(|&s| max_of(&seg.speed_m_s, s)).collect(),
+        position_x_m: position(0),
+        position_y_m: position(1),
+        position_z_m: position(2),
         stride,
     }
 }
@@ -133,6 +206,7 @@ impl Studio {
 
     fn view(
         row: DemonstrationRow,
+        demo: &Demonstration,
         auto: &Segmentation,
         revs: &[SegmentationRevision],
         pick: Option<i64>,
@@ -154,7 +228,8 @@ impl Studio {
             revision: rev,
             latest,
             diagnostics: seg.diagnostics.clone(),
-            plot: decimate(&seg),
+            plot: decimate(demo, &seg),
+            fits: fits(demo, &seg),
         })
     }
 
@@ -164,9 +239,9 @@ impl Studio {
         id: i64,
         revision: Option<i64>,
     ) -> Result<SegmentationView, StudioError> {
-        let (row, _, auto) = self.demonstration_data(id)?;
+        let (row, demo, auto) = self.demonstration_data(id)?;
         let revs = self.revisions(id, &auto)?;
-        Self::view(row, &auto, &revs, revision)
+        Self::view(row, &demo, &auto, &revs, revision)
     }
 
     /// Applies `edit` to the latest revision, as a new one ([`StudioError::Edit`] when the
@@ -193,7 +268,7 @@ impl Studio {
             author,
         )?;
         let revs = self.data.catalogue().segmentation_revisions(id)?;
-        Self::view(row, &auto, &revs, None)
+        Self::view(row, &demo, &auto, &revs, None)
     }
 
     /// Undoes the latest edit: a new revision with the segments it was made from (409 when
@@ -203,7 +278,7 @@ impl Studio {
         id: i64,
         author: &str,
     ) -> Result<SegmentationView, StudioError> {
-        let (row, _, auto) = self.demonstration_data(id)?;
+        let (row, demo, auto) = self.demonstration_data(id)?;
         let revs = self.revisions(id, &auto)?;
         let latest = revs.last().expect("revision 1 exists");
         let Some(restores) = latest.edit["base"].as_i64() else {
@@ -230,17 +305,17 @@ impl Studio {
             author,
         )?;
         let revs = self.data.catalogue().segmentation_revisions(id)?;
-        Self::view(row, &auto, &revs, None)
+        Self::view(row, &demo, &auto, &revs, None)
     }
 
     /// Approves the latest revision (what augmentation will build on).
     pub fn approve_segmentation(&self, id: i64) -> Result<SegmentationView, StudioError> {
-        let (row, _, auto) = self.demonstration_data(id)?;
+        let (row, demo, auto) = self.demonstration_data(id)?;
         let revs = self.revisions(id, &auto)?;
         let latest = revs.last().expect("revision 1 exists").revision;
         self.data.catalogue().approve_segmentation(id, latest)?;
         let revs = self.data.catalogue().segmentation_revisions(id)?;
-        Self::view(row, &auto, &revs, None)
+        Self::view(row, &demo, &auto, &revs, None)
     }
 
     /// The demonstration and its approved segmentation — the latest revision, which must be

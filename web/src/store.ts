@@ -1,0 +1,428 @@
+// The page's state, filled from the API and the stream: one store, views subscribe to it.
+// Telemetry (60 Hz) does not go through it: it lands in a ring the live views read once per
+// animation frame, so a busy stream never re-renders the page.
+
+import { Api, ApiError, refusalWords } from './api';
+import { Ring } from './decimate';
+import type { Policy } from './graph';
+import { type StreamMessage, StreamClient, type StreamState } from './stream';
+
+export interface Job {
+  id: number;
+  kind: string;
+  state: 'running' | 'finishing' | 'succeeded' | 'failed' | 'cancelled';
+  done: number;
+  total: number;
+  result?: Record<string, any> | null;
+  error?: string | null;
+  log?: Record<string, any>[];
+  log_dropped?: number;
+}
+
+export interface Loaded {
+  task: string;
+  variant: string;
+  seed: number;
+  sensor: string;
+  scene: string;
+  profile?: string;
+  wrench_limit_n?: number;
+  force_bound_n?: number;
+  hard_limit_n?: number;
+}
+
+export interface Status {
+  time_secs: number;
+  mode: string | null;
+  stop_text: string | null;
+  recording: string | null;
+  task: Loaded | null;
+  job: Job | null;
+  ee_position_m: number[];
+  wrench_ee: number[];
+}
+
+export interface Task {
+  name: string;
+  description: string;
+  profile: string;
+  demo_variant: string;
+  variants: { name: string; description: string }[];
+}
+
+export interface Demonstration {
+  id: number;
+  recording: string;
+  task: string;
+  variant: string;
+  seed: number;
+  style: string;
+  stages: Record<string, boolean>;
+  problem: string | null;
+  created_at: string;
+}
+
+export interface PolicyVersion {
+  id: number;
+  name: string;
+  version: number;
+  reason: string;
+  author: string;
+  parent_id?: number | null;
+  created_at: string;
+}
+
+export interface Correction {
+  id: number;
+  execution_id: number;
+  node: string;
+  expected: string;
+  observed: string;
+  message: string;
+  request: Record<string, any>;
+  status: string;
+  created_at: string;
+  recording?: string | null;
+}
+
+export interface Notice {
+  id: number;
+  kind: 'error' | 'info' | 'progress' | 'ok';
+  text: string;
+  /** What the user tried, when the notice answers an action. */
+  what?: string;
+  at: number;
+}
+
+export interface CellEvent {
+  id: number;
+  text: string;
+  event: Record<string, any>;
+}
+
+export interface State {
+  signedOut: boolean;
+  stream: { state: StreamState; detail: string };
+  status: Status | null;
+  tasks: Task[];
+  control: { holder: string | null; requested_by: string | null };
+  jobs: Record<number, Job>;
+  demonstrations: Demonstration[];
+  policies: PolicyVersion[];
+  policyGraphs: Record<number, Policy>;
+  corrections: Correction[];
+  /** The correction request the prompt shows (null: none open). */
+  prompt: { correction: Correction; snapshot: string | null; shownAt: number } | null;
+  events: CellEvent[];
+  notices: Notice[];
+  /** The job each view follows (the latest of its kind started from this page). */
+  follow: Record<string, number | undefined>;
+}
+
+type Listener = () => void;
+
+export const TELEMETRY_SECS = 30;
+
+export class Store {
+  readonly api: Api;
+  readonly telemetry = new Ring(60 * TELEMETRY_SECS, 7); // fx fy fz tx ty tz gripper
+  latest: { time: number; wrench: number[]; position: number[]; gripper: number; mode: string | null } | null = null;
+  telemetryCount = 0;
+  private listeners = new Set<Listener>();
+  private noticeId = 0;
+  private stream: StreamClient | null = null;
+  readonly clientName: string;
+  s: State = {
+    signedOut: false,
+    stream: { state: 'connecting', detail: 'connecting' },
+    status: null,
+    tasks: [],
+    control: { holder: null, requested_by: null },
+    jobs: {},
+    demonstrations: [],
+    policies: [],
+    policyGraphs: {},
+    corrections: [],
+    prompt: null,
+    events: [],
+    notices: [],
+    follow: {},
+  };
+
+  constructor(api?: Api) {
+    this.api =
+      api ?? new Api('', undefined, typeof sessionStorage === 'undefined' ? null : sessionStorage);
+    this.api.onSignedOut = () => this.set({ signedOut: true });
+    this.clientName =
+      this.api.control?.client ?? `technician-${Math.random().toString(36).slice(2, 6)}`;
+  }
+
+  subscribe(l: Listener): () => void {
+    this.listeners.add(l);
+    return () => this.listeners.delete(l);
+  }
+
+  set(patch: Partial<State>): void {
+    this.s = { ...this.s, ...patch };
+    for (const l of this.listeners) l();
+  }
+
+  notice(kind: Notice['kind'], text: string, what?: string): number {
+    const n: Notice = { id: ++this.noticeId, kind, text, what, at: Date.now() };
+    this.set({ notices: [...this.s.notices.slice(-5), n] });
+    // Errors stay until dismissed; the rest fade after a while.
+    if (kind !== 'error') setTimeout(() => this.dismiss(n.id), 8000);
+    return n.id;
+  }
+
+  dismiss(id: number): void {
+    this.set({ notices: this.s.notices.filter((n) => n.id !== id) });
+  }
+
+  /** Runs an action, showing its refusal in words beside what was tried; the value or null. */
+  async act<T>(what: string, f: () => Promise<T>): Promise<T | null> {
+    try {
+      return await f();
+    } catch (e) {
+      if (e instanceof ApiError && e.status === 401) return null;
+      this.notice('error', refusalWords(e), what);
+      return null;
+    }
+  }
+
+  get haveControl(): boolean {
+    return !!this.api.control && this.s.control.holder === this.api.control.client;
+  }
+
+  async start(): Promise<void> {
+    await Promise.all([
+      this.refreshStatus(),
+      this.refreshTasks(),
+      this.refreshControl(),
+      this.refreshDemonstrations(),
+      this.refreshPolicies(),
+      this.refreshCorrections(),
+      this.refreshJobs(),
+    ]);
+    if (this.s.signedOut) return;
+    this.openStream();
+    setInterval(() => void this.refreshStatus(), 1000);
+  }
+
+  openStream(): void {
+    const proto = location.protocol === 'https:' ? 'wss' : 'ws';
+    this.stream = new StreamClient({
+      url: (since) => `${proto}://${location.host}/api/v1/stream${since ? `?since=${since}` : ''}`,
+      open: (u) => new WebSocket(u) as never,
+      onMessage: (m) => this.onMessage(m),
+      onState: (state, detail) => {
+        this.set({ stream: { state, detail } });
+        if (state === 'reconnected') {
+          this.notice('info', `The live stream is back (${detail}).`);
+          void this.refreshJobs();
+        }
+        if (state === 'lost') void this.checkSignedIn();
+      },
+    });
+    this.stream.start();
+  }
+
+  private async checkSignedIn(): Promise<void> {
+    try {
+      await this.api.get('/api/v1/health');
+    } catch {
+      /* a 401 sets signedOut; anything else is the server being away */
+    }
+  }
+
+  private onMessage(m: StreamMessage): void {
+    switch (m.type) {
+      case 'telemetry': {
+        const w = (m.wrench_ee as number[]) ?? [];
+        const g = Number(m.gripper_g ?? NaN);
+        this.telemetry.push(Number(m.time_secs), [...w, g]);
+        this.telemetryCount++;
+        this.latest = {
+          time: Number(m.time_secs),
+          wrench: w,
+          position: (m.ee_position_m as number[]) ?? [],
+          gripper: g,
+          mode: (m.mode as string) ?? null,
+        };
+        break;
+      }
+      case 'job': {
+        const job = m.job as Job;
+        this.set({ jobs: { ...this.s.jobs, [job.id]: job } });
+        if (job.state === 'succeeded' || job.state === 'failed') this.onJobEnded(job);
+        break;
+      }
+      case 'event': {
+        const e = { id: Number(m.id), text: String(m.text), event: m.event as Record<string, any> };
+        this.set({ events: [...this.s.events.slice(-199), e] });
+        void this.refreshStatus();
+        break;
+      }
+      case 'control':
+        this.set({
+          control: {
+            holder: (m.holder as string) ?? null,
+            requested_by: (m.requested_by as string) ?? null,
+          },
+        });
+        break;
+      case 'correction_request': {
+        const c = m.request as Correction;
+        this.set({ corrections: [...this.s.corrections.filter((x) => x.id !== c.id), c] });
+        void this.showPrompt(c);
+        break;
+      }
+      case 'policy':
+        void this.refreshPolicies();
+        break;
+      case 'gap':
+        this.notice(
+          'info',
+          'Some older events were no longer kept by the studio while this page was away: the lists were reloaded.',
+        );
+        void this.refreshAll();
+        break;
+      default:
+        break;
+    }
+  }
+
+  private onJobEnded(job: Job): void {
+    if (job.kind === 'demonstration' || job.kind === 'guided_demonstration' || job.kind === 'guiding')
+      void this.refreshDemonstrations();
+    if (job.kind === 'augmentation') void this.refreshPolicies();
+  }
+
+  async refreshAll(): Promise<void> {
+    await Promise.all([
+      this.refreshDemonstrations(),
+      this.refreshPolicies(),
+      this.refreshCorrections(),
+      this.refreshJobs(),
+    ]);
+  }
+
+  async refreshStatus(): Promise<void> {
+    try {
+      this.set({ status: await this.api.get<Status>('/api/v1/status') });
+    } catch {
+      /* shown by the stream state */
+    }
+  }
+  async refreshTasks(): Promise<void> {
+    await this.act('list the tasks', async () => {
+      const t = await this.api.get<{ tasks: Task[]; errors: string[] }>('/api/v1/tasks');
+      for (const e of t.errors) this.notice('error', `A task file could not be read: ${e}`);
+      this.set({ tasks: t.tasks });
+    });
+  }
+  async refreshControl(): Promise<void> {
+    await this.act('see who has control', async () => {
+      const c = await this.api.get<State['control']>('/api/v1/control');
+      this.set({ control: { holder: c.holder ?? null, requested_by: c.requested_by ?? null } });
+    });
+  }
+  async refreshDemonstrations(): Promise<void> {
+    await this.act('list the demonstrations', async () =>
+      this.set({ demonstrations: await this.api.get<Demonstration[]>('/api/v1/demonstrations') }),
+    );
+  }
+  async refreshPolicies(): Promise<void> {
+    await this.act('list the policies', async () =>
+      this.set({ policies: await this.api.get<PolicyVersion[]>('/api/v1/policies') }),
+    );
+  }
+  async refreshCorrections(): Promise<void> {
+    await this.act('list the correction requests', async () =>
+      this.set({ corrections: await this.api.get<Correction[]>('/api/v1/corrections') }),
+    );
+  }
+  async refreshJobs(): Promise<void> {
+    await this.act('list the jobs', async () => {
+      const list = await this.api.get<Job[]>('/api/v1/jobs');
+      const jobs: Record<number, Job> = {};
+      for (const j of list) jobs[j.id] = j;
+      this.set({ jobs });
+    });
+  }
+
+  async policyGraph(id: number): Promise<Policy | null> {
+    const have = this.s.policyGraphs[id];
+    if (have) return have;
+    const p = await this.act(`open policy version ${id}`, () => this.api.get<Policy>(`/api/v1/policies/${id}`));
+    if (p) this.set({ policyGraphs: { ...this.s.policyGraphs, [id]: p } });
+    return p;
+  }
+
+  /** Starts a job from this page and follows it under `key`. */
+  async startJob(key: string, what: string, path: string, body: unknown): Promise<Job | null> {
+    const job = await this.act(what, () => this.api.post<Job>(path, body));
+    if (job) {
+      this.set({ jobs: { ...this.s.jobs, [job.id]: job }, follow: { ...this.s.follow, [key]: job.id } });
+    }
+    return job;
+  }
+
+  followed(key: string): Job | null {
+    const id = this.s.follow[key];
+    return id === undefined ? null : (this.s.jobs[id] ?? null);
+  }
+
+  async takeControl(): Promise<void> {
+    await this.act('take control of the robot', async () => {
+      const g = await this.api.post<{ client: string; control_token: string }>('/api/v1/control', {
+        client: this.clientName,
+      });
+      this.api.setControl({ client: g.client, token: g.control_token });
+      await this.refreshControl();
+      this.notice('ok', 'You have control of the robot.');
+    });
+  }
+
+  async releaseControl(): Promise<void> {
+    await this.act('release control', async () => {
+      await this.api.post('/api/v1/control/release');
+      this.api.setControl(null);
+      await this.refreshControl();
+    });
+  }
+
+  async estop(): Promise<void> {
+    await this.act('stop the robot (e-stop)', () => this.api.post('/api/v1/cell/estop'));
+    this.notice('error', 'E-STOP: the robot holds where it is until you recover it.');
+    void this.refreshStatus();
+  }
+
+  async recover(): Promise<void> {
+    const ok = await this.act('recover from the stop', () => this.api.post('/api/v1/cell/recover'));
+    if (ok !== null) this.notice('ok', 'Recovered: the robot holds where it is and takes commands.');
+    void this.refreshStatus();
+  }
+
+  async snapshotUrl(camera: string, w = 640, h = 480): Promise<string | null> {
+    try {
+      const r = await fetch(`/api/v1/cell/snapshot?camera=${camera}&width=${w}&height=${h}`, {
+        credentials: 'same-origin',
+      });
+      if (r.status === 401) {
+        this.set({ signedOut: true });
+        return null;
+      }
+      if (!r.ok) return null;
+      return URL.createObjectURL(await r.blob());
+    } catch {
+      return null;
+    }
+  }
+
+  async showPrompt(c: Correction): Promise<void> {
+    if (c.status !== 'open') return;
+    const snapshot = await this.snapshotUrl('scene');
+    this.set({ prompt: { correction: c, snapshot, shownAt: Date.now() } });
+  }
+}
