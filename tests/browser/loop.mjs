@@ -229,6 +229,44 @@ try {
   await shot(page, 'segments-merged');
   await page.click('button:has-text("Undo")');
   await until('undo brings back 7 segments', async () => (await count()) === 7);
+  // Split the selected segment where the cursor is over the plots, relabel one; undo each.
+  await page.click('.segbar .seg-block >> nth=3');
+  const plotBox = await page.locator('.plot >> nth=0').boundingBox();
+  await page.mouse.move(plotBox.x + plotBox.width * 0.55, plotBox.y + plotBox.height / 2);
+  await page.click('button:has-text("Split at")');
+  await until('the split makes 8 segments', async () => (await count()) === 8);
+  await page.click('button:has-text("Undo")');
+  await until('undo brings back 7 segments', async () => (await count()) === 7);
+  await page.click('.segbar .seg-block >> nth=0');
+  await page.click('button:has-text("Mark as in contact")');
+  await page.waitForSelector('text=labelled in contact');
+  await page.click('button:has-text("Undo")');
+  await page.waitForSelector('text=labelled free space');
+  // A boundary dragged with the pointer: the boundary between segments 6 and 7 moves by about
+  // 0.4 s (a legal move: both keep their waypoints).
+  const before6 = await page.$eval('.segbar .handle >> nth=5', (h) => Number(h.getAttribute('aria-valuenow')));
+  const bar = await page.locator('.segbar').boundingBox();
+  const h6 = await page.locator('.segbar .handle >> nth=5').boundingBox();
+  const secsPerPx = await page.evaluate(() => {
+    const hs = [...document.querySelectorAll('.segbar .handle')];
+    const a = hs[0].getBoundingClientRect().x, b = hs[5].getBoundingClientRect().x;
+    return (Number(hs[5].getAttribute('aria-valuenow')) - Number(hs[0].getAttribute('aria-valuenow'))) / (b - a);
+  });
+  await page.mouse.move(h6.x + h6.width / 2, bar.y + bar.height / 2);
+  await page.mouse.down();
+  await page.mouse.move(h6.x + h6.width / 2 - 0.4 / secsPerPx, bar.y + bar.height / 2, { steps: 6 });
+  await page.mouse.up();
+  await until('the dragged boundary moved', async () => {
+    const now = await page.$eval('.segbar .handle >> nth=5', (h) => Number(h.getAttribute('aria-valuenow')));
+    return Math.abs(now - (before6 - 0.4)) < 0.15;
+  }, 10000);
+  check((await count()) === 7, 'the drag kept 7 segments');
+  await shot(page, 'segments-boundary-dragged');
+  await page.click('button:has-text("Undo")');
+  await until('undo puts the boundary back', async () => {
+    const now = await page.$eval('.segbar .handle >> nth=5', (h) => Number(h.getAttribute('aria-valuenow')));
+    return Math.abs(now - before6) < 0.01;
+  }, 10000);
   // A boundary dragged past its neighbour: refused (422), said beside what was tried.
   await page.focus('.segbar .handle >> nth=0');
   for (let i = 0; i < 24; i++) await page.keyboard.press('Shift+ArrowRight');
@@ -273,8 +311,15 @@ try {
   await view(page, 'run');
   await page.evaluate(() => {
     const s = window.ecStudio;
-    window.__frames = { deltas: [], t0: performance.now(), tel0: s.telemetryCount, last: 0, done: false };
+    window.__frames = { deltas: [], t0: performance.now(), tel0: s.telemetryCount, last: 0, done: false, long: [] };
     const f = window.__frames;
+    try {
+      new PerformanceObserver((l) => {
+        for (const e of l.getEntries()) if (!f.done) f.long.push(e.duration);
+      }).observe({ type: 'longtask' });
+    } catch {
+      f.long = null;
+    }
     const tick = (now) => {
       if (f.last) f.deltas.push(now - f.last);
       f.last = now;
@@ -314,6 +359,14 @@ try {
   await shot(page, 'run-green-success');
   await axe(page, 'Run');
 
+  // A run stopped from the page: the job ends cancelled, the robot holds.
+  await page.click('button:has-text("▶ Run")');
+  await page.waitForSelector('text=Run: running');
+  await page.waitForTimeout(500);
+  await page.click('button:has-text("■ Stop")');
+  await page.waitForSelector('text=Run: stopped', { timeout: 30000 });
+  await until('the robot holds after the stop', async () => /robot: hold/.test(await page.textContent('header')), 10000);
+
   // The board moved: the correction prompt says what was expected and what happened.
   await page.check('label:has-text("move the board") input');
   await page.fill('label:has-text("x, cm") input', '6');
@@ -325,6 +378,11 @@ try {
   await page.waitForSelector('[role="dialog"] img.prompt-shot');
   await shot(page, 'correction-prompt');
   await axe(page, 'the correction prompt');
+  // "Later" leaves the request open, said in the header; it opens the prompt again.
+  await page.click('[role="dialog"] button:has-text("Later")');
+  await page.waitForSelector('button.requests:has-text("1 correction request open")');
+  await page.click('button.requests');
+  await page.waitForSelector('[role="dialog"][data-correction]');
   await page.click('[role="dialog"] button:has-text("Record a correction by guiding")');
   await page.waitForSelector('text=Finish the correction');
   await page.locator('main').click({ position: { x: 5, y: 5 } });
@@ -350,6 +408,24 @@ try {
 
   frames = await until('the 30 s frame measurement ends', () => page.evaluate(() => (window.__frames.done ? window.__frames : null)), 60000, 500);
 
+  // Keyboard only: F5 opens the policy, Tab reaches a node, Enter shows what was found there.
+  await page.keyboard.press('F5');
+  await page.waitForSelector('nav.tabs [data-view="policy"][aria-current="page"]');
+  await page.focus('svg.graph g.node[data-node="p3"]');
+  const focused = await page.evaluate(() => document.activeElement?.getAttribute('data-node') ?? document.activeElement?.tagName);
+  await page.keyboard.press('Tab');
+  const next = await page.evaluate(() => document.activeElement?.getAttribute('data-node') ?? document.activeElement?.outerHTML.slice(0, 80));
+  check(focused === 'p3' && next === 'p4', `Tab goes from node p3 to p4 (${focused} → ${next})`);
+  await page.keyboard.press('Enter');
+  await page.waitForSelector('#node-h:has-text("p4")');
+  await shot(page, 'policy-by-keyboard');
+
+  const requests = await until('the answered request is listed as recorded', async () => {
+    const r = await page.evaluate(() => window.ecStudio.s.corrections.map((c) => c.status));
+    return r.length === 1 && r[0] === 'recorded' ? r : null;
+  }, 10000);
+  check(!(await page.$('button.requests')), `no correction request left open (${requests.join(', ')})`);
+
   // Another page takes control while this one holds it: refused (409), said in words.
   const other = await (await browser.newContext({ viewport: { width: 1280, height: 800 } })).newPage();
   await other.goto(url);
@@ -359,6 +435,19 @@ try {
   const taken = await other.textContent('.notice.error');
   check(/Tried to take control/.test(taken) && /conflict/i.test(taken), `taken control is said in words: "${taken.slice(0, 160)}"`);
   await shot(other, 'control-taken-elsewhere');
+  // It asks instead; this page hands over; the other page has control, this one watches.
+  await other.click('button:has-text("Ask for control")');
+  await other.waitForSelector('text=asked — waiting for');
+  await page.waitForSelector('header >> text=asks for control');
+  await shot(page, 'control-asked-for');
+  await page.click('button:has-text("Hand over")');
+  await other.waitForSelector('text=you have control', { timeout: 10000 });
+  await until('this page watches', async () => /has control/.test(await page.textContent('header .control')), 10000);
+  // The other page gives it back: released, and this page takes it again.
+  await other.click('button:has-text("Release")');
+  await until('nobody has control', async () => /nobody has control/.test(await page.textContent('header .control')), 10000);
+  await page.click('text=Take control');
+  await page.waitForSelector('text=you have control');
 
   // A lost stream reconnects and says so: the test cuts the page's WebSocket (it routes the
   // stream through itself to the studio, as a flaky network or a proxy would).
@@ -414,10 +503,12 @@ if (frames) {
     frame_ms_p95: q(0.95),
     frame_ms_p99: q(0.99),
     frame_ms_max: d.at(-1),
+    long_tasks: frames.long ? frames.long.length : null,
+    long_task_ms_total: frames.long ? frames.long.reduce((a, b) => a + b, 0) : null,
   };
   writeFileSync(join(shots, 'frames.json'), JSON.stringify(fig, null, 2));
   console.log(
-    `frame time over ${fig.secs.toFixed(1)} s with telemetry at ${fig.telemetry_hz.toFixed(1)} Hz: p50 ${fig.frame_ms_p50.toFixed(1)} ms, p95 ${fig.frame_ms_p95.toFixed(1)} ms, p99 ${fig.frame_ms_p99.toFixed(1)} ms, max ${fig.frame_ms_max.toFixed(1)} ms (${fig.frames} frames)`,
+    `frame time over ${fig.secs.toFixed(1)} s with telemetry at ${fig.telemetry_hz.toFixed(1)} Hz: p50 ${fig.frame_ms_p50.toFixed(1)} ms, p95 ${fig.frame_ms_p95.toFixed(1)} ms, p99 ${fig.frame_ms_p99.toFixed(1)} ms, max ${fig.frame_ms_max.toFixed(1)} ms (${fig.frames} frames); long tasks (> 50 ms): ${fig.long_tasks ?? 'n/a'}, ${fig.long_task_ms_total?.toFixed(0) ?? '?'} ms in all`,
   );
 }
 rmSync(data, { recursive: true, force: true });

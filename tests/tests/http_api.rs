@@ -61,7 +61,12 @@ async fn status_commands_estop_recover_and_recordings() {
 
     let (code, page) = call(&app, "GET", "/", None).await;
     assert_eq!(code, StatusCode::OK);
-    assert!(page.as_str().is_some_and(|p| p.contains("E-STOP")));
+    // The browser app's page (its e-stop and everything else are drawn by its script).
+    assert!(
+        page.as_str()
+            .is_some_and(|p| p.contains(r#"<div id="app""#)),
+        "{page}"
+    );
 
     let s = wait_for(&app, |s| s["time_secs"].as_f64().unwrap_or(0.0) > 0.05).await;
     assert_eq!(s["mode"], "hold");

@@ -15,7 +15,7 @@ export interface Segment {
 export interface Candidate {
   index: number;
   time_secs: number;
-  source: 'gripper' | 'force_rising' | 'force_falling' | 'zvc' | string;
+  source: 'gripper' | 'force_rising' | 'force_falling' | 'zvc' | 'edited' | string;
   survived: boolean;
 }
 
@@ -31,6 +31,7 @@ export const SOURCE_COLORS: Record<string, string> = {
   force_rising: '#c0392b',
   force_falling: '#e67e22',
   zvc: '#2c6fbb',
+  edited: '#3a3f47',
 };
 
 export const SOURCE_NAMES: Record<string, string> = {
@@ -38,6 +39,7 @@ export const SOURCE_NAMES: Record<string, string> = {
   force_rising: 'force edge (rising)',
   force_falling: 'force edge (falling)',
   zvc: 'zero-velocity crossing',
+  edited: 'your edit',
 };
 
 /** The boundary after each segment but the last: the time between it and the next one. */

@@ -296,6 +296,7 @@ export class Store {
     if (job.kind === 'demonstration' || job.kind === 'guided_demonstration' || job.kind === 'guiding')
       void this.refreshDemonstrations();
     if (job.kind === 'augmentation') void this.refreshPolicies();
+    if (job.kind === 'correction_recording' || job.kind === 'execution') void this.refreshCorrections();
   }
 
   async refreshAll(): Promise<void> {
@@ -382,6 +383,33 @@ export class Store {
       await this.refreshControl();
       this.notice('ok', 'You have control of the robot.');
     });
+  }
+
+  /** Asks the holder for control: the token given works once they hand over. */
+  async askControl(): Promise<void> {
+    await this.act('ask for control of the robot', async () => {
+      const g = await this.api.post<{ client: string; control_token: string }>('/api/v1/control/request', {
+        client: this.clientName,
+      });
+      this.api.setControl({ client: g.client, token: g.control_token });
+      await this.refreshControl();
+      this.notice('info', `Asked ${this.s.control.holder ?? 'the holder'} for control: it is yours once they hand it over.`);
+    });
+  }
+
+  async handOver(): Promise<void> {
+    const to = this.s.control.requested_by;
+    const r = await this.act(`hand control over to ${to}`, () => this.api.post('/api/v1/control/hand-over'));
+    if (r !== null) {
+      this.api.setControl(null);
+      this.notice('ok', `${to} has control now.`);
+    }
+    await this.refreshControl();
+  }
+
+  async declineControl(): Promise<void> {
+    await this.act('decline the request for control', () => this.api.post('/api/v1/control/decline'));
+    await this.refreshControl();
   }
 
   async releaseControl(): Promise<void> {

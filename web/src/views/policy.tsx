@@ -119,7 +119,7 @@ function GraphSvg({ laid, policy, active, diff, onPick, picked }: { laid: Laid; 
             data-active={isActive ? 'true' : undefined}
             transform={`translate(${n.x},${n.y})`}
             onClick={() => onPick?.(n.id)}
-            tabIndex={onPick ? 0 : undefined}
+            tabindex={onPick ? 0 : undefined}
             role={onPick ? 'button' : undefined}
             aria-current={isActive ? 'step' : undefined}
             onKeyDown={(e) => {

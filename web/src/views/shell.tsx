@@ -8,6 +8,7 @@ export function Header({ store }: { store: Store }) {
   const stopped = st?.mode === 'stopped';
   const mine = store.haveControl;
   const holder = s.control.holder;
+  const openRequests = s.corrections.filter((c) => c.status === 'open');
   const streamText: Record<string, string> = {
     connecting: 'connecting…',
     open: 'live',
@@ -38,15 +39,39 @@ export function Header({ store }: { store: Store }) {
         {mine ? (
           <>
             <span class="pill ok">you have control</span>
-            <button onClick={() => void store.releaseControl()}>Release</button>
+            {s.control.requested_by ? (
+              <>
+                <span class="pill ask" role="alert">
+                  {s.control.requested_by} asks for control
+                </span>
+                <button onClick={() => void store.handOver()}>Hand over</button>
+                <button onClick={() => void store.declineControl()}>Decline</button>
+              </>
+            ) : (
+              <button onClick={() => void store.releaseControl()}>Release</button>
+            )}
           </>
         ) : (
           <>
             <span class="pill">{holder ? `${holder} has control` : 'nobody has control'}</span>
-            <button onClick={() => void store.takeControl()}>Take control</button>
+            {!holder ? (
+              <button onClick={() => void store.takeControl()}>Take control</button>
+            ) : s.control.requested_by === store.clientName ? (
+              <span class="pill">asked — waiting for {holder}</span>
+            ) : (
+              <>
+                <button onClick={() => void store.takeControl()}>Take control</button>
+                <button onClick={() => void store.askControl()}>Ask for control</button>
+              </>
+            )}
           </>
         )}
       </div>
+      {openRequests.length > 0 && !s.prompt && (
+        <button class="requests" onClick={() => void store.showPrompt(openRequests.at(-1)!)}>
+          {openRequests.length === 1 ? '1 correction request' : `${openRequests.length} correction requests`} open
+        </button>
+      )}
       {stopped && (
         <button class="recover" onClick={() => void store.recover()}>
           Recover
