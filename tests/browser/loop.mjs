@@ -285,12 +285,12 @@ try {
   await page.click('button:has-text("Augment →")');
   await page.click('button:has-text("Start augmentation")');
   await until('the probe log fills while augmentation runs', async () => (await page.$$('table.log tbody tr')).length >= 2, 60000);
-  const midway = await page.$eval('.progress .bar', (b) => Number(b.getAttribute('aria-valuenow') ?? 0));
+  const midway = await page.$eval('.progress .bar', (b) => Number(b.getAttribute('aria-valuenow') ?? NaN));
   await shot(page, 'augment-in-progress');
   await page.waitForSelector('text=Augmentation: done', { timeout: 120000 });
   const probes = (await page.$$('table.log tbody tr')).length;
   const done = await page.$eval('.progress .bar', (b) => [Number(b.getAttribute('aria-valuenow')), Number(b.getAttribute('aria-valuemax'))]);
-  check(done[0] === done[1] && done[1] > 0 && midway < done[1], `progress went from ${midway} to ${done[0]} of ${done[1]}`);
+  check(done[0] === done[1] && done[1] > 0 && midway >= 1 && midway < done[1], `progress went from ${midway} to ${done[0]} of ${done[1]}`);
   check(probes >= 10, `the log lists every probe and verdict (${probes} rows)`);
   await shot(page, 'augment-done');
   await axe(page, 'Augment');
@@ -303,7 +303,9 @@ try {
   const labels = await page.$$eval('svg.graph .edge-label', (t) => t.map((x) => x.textContent));
   check(labels.length === 6 && labels.includes('a new contact') && labels.includes('the contact breaks'), `its edges say the events (${labels.join(', ')})`);
   await page.click('svg.graph g.node[data-node="p2"]');
-  await page.waitForSelector('text=p2 · plane');
+  await page.waitForSelector('#node-h:has-text("p2 · plane")');
+  const p2 = await page.textContent('section[aria-labelledby="node-h"]');
+  check(/Slides on a plane with normal/.test(p2) && /probe: free/.test(p2), `the node's details say what augmentation found ("${p2.replace(/\s+/g, ' ').slice(0, 160)}")`);
   await shot(page, 'policy-graph');
   await axe(page, 'Policy');
 
@@ -374,7 +376,10 @@ try {
   await page.click('button:has-text("▶ Run")');
   await page.waitForSelector('[role="dialog"][data-correction]', { timeout: 120000 });
   const prompt = await page.textContent('[role="dialog"]');
-  check(/It expected/.test(prompt) && /Instead it observed/.test(prompt), `the prompt says what was expected and observed: "${prompt.slice(0, 220)}"`);
+  check(
+    /running step p2 \(a plane primitive\)/.test(prompt) && /It expected the contact to break/.test(prompt) && /Instead it observed a new contact/.test(prompt),
+    `the prompt says what was expected and observed: "${prompt.slice(0, 220)}"`,
+  );
   await page.waitForSelector('[role="dialog"] img.prompt-shot');
   await shot(page, 'correction-prompt');
   await axe(page, 'the correction prompt');
@@ -385,10 +390,18 @@ try {
   await page.waitForSelector('[role="dialog"][data-correction]');
   await page.click('[role="dialog"] button:has-text("Record a correction by guiding")');
   await page.waitForSelector('text=Finish the correction');
-  await page.locator('main').click({ position: { x: 5, y: 5 } });
+  // The prompt docks; the guiding keys are in Teach: the hand is lifted a little with R.
+  await page.click('button:has-text("Open the guiding keys")');
+  await page.waitForSelector('nav.tabs [data-view="teach"][aria-current="page"]');
+  const zc0 = await page.evaluate(() => window.ecStudio.latest.position[2]);
+  await page.locator('main h2.view-title').click();
   await page.keyboard.down('KeyR');
-  await page.waitForTimeout(500);
+  await page.waitForTimeout(400);
   await page.keyboard.up('KeyR');
+  await page.waitForTimeout(300);
+  const zc1 = await page.evaluate(() => window.ecStudio.latest.position[2]);
+  check(zc1 - zc0 > 0.005, `the correction was guided: the hand rose ${((zc1 - zc0) * 100).toFixed(1)} cm`);
+  await shot(page, 'correction-guiding');
   await page.click('text=Finish the correction');
   await page.waitForSelector('text=is recorded and kept with it', { timeout: 60000 });
   await shot(page, 'correction-recorded');
@@ -467,6 +480,10 @@ try {
   await page.click('button.recover');
   await until('recovered', async () => !/robot: stopped/.test(await page.textContent('header')), 10000);
 
+  // Every error this page said was one the test provoked: the e-stop's own message.
+  const errors = await page.evaluate(() => window.ecStudio.errorLog);
+  check(errors.every((e) => /^stop the robot \(e-stop\)|^E-STOP: the robot holds/.test(e)), `no unexpected error on the page (${errors.join(' | ') || 'none'})`);
+
   // The token goes bad mid-session (the studio restarted): the page signs out, in words.
   await page.route('**/api/v1/status', (r) => r.fulfill({ status: 401, contentType: 'application/json', body: '{"error":"this server needs its token"}' }));
   await page.waitForSelector('text=Sign in', { timeout: 10000 });
@@ -478,7 +495,16 @@ try {
   check(consoleErrors.filter((e) => !/Failed to load resource|WebSocket/.test(e)).length === 0, `no script errors on the page (${consoleErrors.join(' | ').slice(0, 300)})`);
 } catch (e) {
   console.error(e);
-  if (current) await shot(current, 'FAILED').catch(() => {});
+  if (current) {
+    await shot(current, 'FAILED').catch(() => {});
+    const st = await current
+      .evaluate(() => {
+        const s = window.ecStudio;
+        return JSON.stringify({ errors: s.errorLog, follow: s.s.follow, jobs: Object.values(s.s.jobs).map((j) => `${j.id}:${j.kind}:${j.state}`), prompt: !!s.s.prompt, corrections: s.s.corrections.map((c) => c.status) });
+      })
+      .catch((e) => String(e));
+    console.error(`page state: ${st}`);
+  }
   if (!failures.length) failures.push(String(e));
 } finally {
   await browser.close().catch(() => {});

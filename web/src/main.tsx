@@ -43,8 +43,11 @@ function App() {
   // The e-stop's shortcut: the space bar, anywhere but in a text field (buttons take Enter).
   useEffect(() => {
     const onKey = (e: KeyboardEvent) => {
-      const t = e.target as HTMLElement | null;
-      const typing = t && (t.tagName === 'INPUT' || t.tagName === 'TEXTAREA' || t.tagName === 'SELECT');
+      // Typing a name keeps its spaces; everywhere else (buttons, checkboxes, selects, number
+      // fields) the space bar is the e-stop.
+      const t = e.target as HTMLInputElement | null;
+      const typing =
+        !!t && (t.tagName === 'TEXTAREA' || (t.tagName === 'INPUT' && ['text', 'search', 'password', ''].includes(t.type)));
       if (e.code === 'Space' && !typing) {
         e.preventDefault();
         e.stopPropagation();
@@ -54,6 +57,8 @@ function App() {
       if (v) {
         e.preventDefault();
         location.hash = v.id;
+        // The keyboard's place moves with the view.
+        setTimeout(() => document.getElementById('main')?.focus(), 0);
       }
     };
     addEventListener('keydown', onKey, true);

@@ -117,6 +117,8 @@ export interface State {
   notices: Notice[];
   /** The job each view follows (the latest of its kind started from this page). */
   follow: Record<string, number | undefined>;
+  /** The demonstration being reviewed and augmented (null: the newest). */
+  demo: number | null;
 }
 
 type Listener = () => void;
@@ -147,6 +149,7 @@ export class Store {
     events: [],
     notices: [],
     follow: {},
+    demo: null,
   };
 
   constructor(api?: Api) {
@@ -167,8 +170,12 @@ export class Store {
     for (const l of this.listeners) l();
   }
 
+  /** Every error said on this page, oldest first (what automation reads back). */
+  readonly errorLog: string[] = [];
+
   notice(kind: Notice['kind'], text: string, what?: string): number {
     const n: Notice = { id: ++this.noticeId, kind, text, what, at: Date.now() };
+    if (kind === 'error') this.errorLog.push(what ? `${what}: ${text}` : text);
     this.set({ notices: [...this.s.notices.slice(-5), n] });
     // Errors stay until dismissed; the rest fade after a while.
     if (kind !== 'error') setTimeout(() => this.dismiss(n.id), 8000);
@@ -195,6 +202,8 @@ export class Store {
   }
 
   async start(): Promise<void> {
+    // The stream first: what happens while the lists load is not lost.
+    this.openStream();
     await Promise.all([
       this.refreshStatus(),
       this.refreshTasks(),
@@ -204,8 +213,10 @@ export class Store {
       this.refreshCorrections(),
       this.refreshJobs(),
     ]);
-    if (this.s.signedOut) return;
-    this.openStream();
+    if (this.s.signedOut) {
+      this.stream?.stop();
+      return;
+    }
     setInterval(() => void this.refreshStatus(), 1000);
   }
 
@@ -254,7 +265,7 @@ export class Store {
       case 'job': {
         const job = m.job as Job;
         this.set({ jobs: { ...this.s.jobs, [job.id]: job } });
-        if (job.state === 'succeeded' || job.state === 'failed') this.onJobEnded(job);
+        if (job.state === 'succeeded' || job.state === 'failed' || job.state === 'cancelled') this.onJobEnded(job);
         break;
       }
       case 'event': {
@@ -272,9 +283,13 @@ export class Store {
         });
         break;
       case 'correction_request': {
+        // A replayed request may have been answered since: ask for the list as it is now, and
+        // prompt only if it is still open.
         const c = m.request as Correction;
-        this.set({ corrections: [...this.s.corrections.filter((x) => x.id !== c.id), c] });
-        void this.showPrompt(c);
+        void this.refreshCorrections().then(() => {
+          const now = this.s.corrections.find((x) => x.id === c.id);
+          if (now?.status === 'open' && this.s.prompt?.correction.id !== c.id) void this.showPrompt(now);
+        });
         break;
       }
       case 'policy':
@@ -301,6 +316,8 @@ export class Store {
 
   async refreshAll(): Promise<void> {
     await Promise.all([
+      this.refreshStatus(),
+      this.refreshControl(),
       this.refreshDemonstrations(),
       this.refreshPolicies(),
       this.refreshCorrections(),
@@ -308,11 +325,28 @@ export class Store {
     ]);
   }
 
+  private statusBusy = false;
+  private statusAgain = false;
+
+  /** Reloads the status; calls while one is in flight coalesce into one more (a replay of
+   * thousands of events asks once, not thousands of times). */
   async refreshStatus(): Promise<void> {
+    if (this.statusBusy) {
+      this.statusAgain = true;
+      return;
+    }
+    this.statusBusy = true;
     try {
-      this.set({ status: await this.api.get<Status>('/api/v1/status') });
-    } catch {
-      /* shown by the stream state */
+      do {
+        this.statusAgain = false;
+        try {
+          this.set({ status: await this.api.get<Status>('/api/v1/status') });
+        } catch {
+          /* shown by the stream state */
+        }
+      } while (this.statusAgain);
+    } finally {
+      this.statusBusy = false;
     }
   }
   async refreshTasks(): Promise<void> {
@@ -364,7 +398,9 @@ export class Store {
   async startJob(key: string, what: string, path: string, body: unknown): Promise<Job | null> {
     const job = await this.act(what, () => this.api.post<Job>(path, body));
     if (job) {
-      this.set({ jobs: { ...this.s.jobs, [job.id]: job }, follow: { ...this.s.follow, [key]: job.id } });
+      // The stream may have told of the job (even of its end) before this answer came.
+      const jobs = job.id in this.s.jobs ? this.s.jobs : { ...this.s.jobs, [job.id]: job };
+      this.set({ jobs, follow: { ...this.s.follow, [key]: job.id } });
     }
     return job;
   }
@@ -420,9 +456,14 @@ export class Store {
     });
   }
 
+  /** Called when the e-stop is pressed here (the guiding keys forget what is held). */
+  readonly onEstop = new Set<() => void>();
+
   async estop(): Promise<void> {
-    await this.act('stop the robot (e-stop)', () => this.api.post('/api/v1/cell/estop'));
-    this.notice('error', 'E-STOP: the robot holds where it is until you recover it.');
+    for (const f of this.onEstop) f();
+    const r = await this.act('stop the robot (e-stop)', () => this.api.post('/api/v1/cell/estop'));
+    if (r !== null) this.notice('error', 'E-STOP: the robot holds where it is until you recover it.');
+    else this.notice('error', 'THE E-STOP WAS NOT CONFIRMED by the studio: use the cell’s hardware stop.');
     void this.refreshStatus();
   }
 
@@ -451,6 +492,13 @@ export class Store {
   async showPrompt(c: Correction): Promise<void> {
     if (c.status !== 'open') return;
     const snapshot = await this.snapshotUrl('scene');
+    this.closePrompt();
     this.set({ prompt: { correction: c, snapshot, shownAt: Date.now() } });
+  }
+
+  closePrompt(): void {
+    const url = this.s.prompt?.snapshot;
+    if (url) URL.revokeObjectURL(url);
+    this.set({ prompt: null });
   }
 }

@@ -13,7 +13,7 @@ export function AugmentView({ store, go }: { store: Store; go: (v: ViewId) => vo
   useStore(store);
   const demos = store.s.demonstrations;
   const [demoId, setDemoId] = useState<number | null>(null);
-  const id = demoId ?? demos.at(-1)?.id ?? null;
+  const id = demoId ?? store.s.demo ?? demos.at(-1)?.id ?? null;
   const job = store.followed('augment');
   const log = job?.log ?? [];
   const running = job && (job.state === 'running' || job.state === 'finishing');

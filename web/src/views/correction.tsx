@@ -3,71 +3,72 @@
 // correction by guiding (the recording is kept with the request; folding it into the policy
 // comes with the corrections work).
 import { useEffect, useRef, useState } from 'preact/hooks';
-import { EC_NAMES, eventWords } from '../graph';
+import { promptWords } from '../words';
 import type { ViewId } from '../main';
 import { useStore } from '../hooks';
-import type { Store } from '../store';
-
-const EXPECTED: Record<string, string> = {
-  making_contact: 'a new contact',
-  breaking_contact: 'the contact to break',
-  gripper_close: 'the gripper to close',
-  gripper_open: 'the gripper to open',
-  done: 'the step to finish',
-};
-const OBSERVED: Record<string, string> = {
-  making_contact: 'a new contact',
-  breaking_contact: 'the contact breaking',
-  gripper_close: 'the gripper closing',
-  gripper_open: 'the gripper opening',
-  done: 'the step finishing',
-  timeout: 'nothing happening in the time allowed',
-};
-const snake = (e: string) => e.replace(/([a-z])([A-Z])/g, '$1_$2').toLowerCase();
-
-/** The request in plain words: what the robot was doing, expected, and saw instead. */
-export function promptWords(c: { node: string; expected: string; observed: string; request: Record<string, any> }) {
-  const kind = EC_NAMES[c.request?.kind] ?? c.request?.kind ?? 'a';
-  const obs = c.request?.observed;
-  const o = obs?.kind === 'event' ? snake(String(obs.event)) : obs?.kind ? snake(String(obs.kind)) : snake(c.observed);
-  const e = snake(String(c.request?.expected ?? c.expected));
-  return {
-    doing: `It was running step ${c.node} (a ${kind} primitive).`,
-    expected: `It expected ${EXPECTED[e] ?? eventWords(e)}.`,
-    observed: `Instead it observed ${OBSERVED[o] ?? eventWords(o)}.`,
-  };
-}
+import type { Job, Store } from '../store';
 
 export function CorrectionPrompt({ store, go }: { store: Store; go: (v: ViewId) => void }) {
   useStore(store);
   const p = store.s.prompt!;
   const c = p.correction;
   const w = promptWords(c);
-  const [recording, setRecording] = useState(false);
+  // Recording while the followed correction job runs: the prompt docks so that the guiding keys
+  // can be used, and it cannot be put away until the recording is finished.
+  const running = store.s.status?.job;
+  const job =
+    store.followed('correction') ??
+    (running?.kind === 'correction_recording' ? (store.s.jobs[running.id] ?? running) : null);
+  const recording = !!job && (job.state === 'running' || job.state === 'finishing');
+  const [finishing, setFinishing] = useState(false);
   const first = useRef<HTMLButtonElement>(null);
   useEffect(() => first.current?.focus(), [c.id]);
-  const close = () => store.set({ prompt: null });
+  useEffect(() => {
+    const onKey = (e: KeyboardEvent) => {
+      if (e.key === 'Escape' && !recording) store.closePrompt();
+    };
+    addEventListener('keydown', onKey);
+    return () => removeEventListener('keydown', onKey);
+  }, [recording]);
   const pos = (c.request?.position_m ?? []) as number[];
   const f = (c.request?.wrench_base ?? []) as number[];
   const start = async () => {
     const j = await store.startJob('correction', `record a correction for request ${c.id}`, `/api/v1/corrections/${c.id}/recording`, {});
-    if (j) {
-      setRecording(true);
-      store.notice('info', 'Recording the correction: guide the hand with the keys or the pad in Teach, then finish it here.');
-    }
+    // The docked prompt says what to do now.
+    void j;
   };
+  // Finishing ends the recording job; its end (the recording closed and listed) says whether
+  // the correction was kept — asked for until it comes, not left to the stream.
   const finish = async () => {
-    const r = await store.act('finish the correction recording', () => store.api.post(`/api/v1/corrections/${c.id}/recording/finish`));
-    if (r) {
-      setRecording(false);
-      store.notice('ok', `The correction for request ${c.id} is recorded and kept with it.`);
-      void store.refreshCorrections();
-      close();
+    const what = `finish the correction for request ${c.id}`;
+    const r = await store.act(what, () => store.api.post<Job>(`/api/v1/corrections/${c.id}/recording/finish`));
+    if (!r) return;
+    setFinishing(true);
+    const t0 = Date.now();
+    for (;;) {
+      const j = await store.act(what, () => store.api.get<Job>(`/api/v1/jobs/${r.id}`));
+      if (!j) break;
+      if (j.state === 'succeeded') {
+        store.notice('ok', `The correction for request ${c.id} is recorded and kept with it.`);
+        void store.refreshCorrections();
+        store.closePrompt();
+        break;
+      }
+      if (j.state === 'failed' || j.state === 'cancelled') {
+        store.notice('error', `The correction recording ${j.state}${j.error ? `: ${j.error}` : ''}`, what);
+        break;
+      }
+      if (Date.now() - t0 > 30000) {
+        store.notice('error', 'The correction recording did not end within 30 s: see the jobs list.', what);
+        break;
+      }
+      await new Promise((res) => setTimeout(res, 200));
     }
+    setFinishing(false);
   };
   return (
     <div class={recording ? 'modal-back docked' : 'modal-back'}>
-      <div class="modal" role="dialog" aria-modal={!recording} aria-labelledby="corr-h" aria-describedby="corr-d" data-correction={c.id}>
+      <div class="modal" role="dialog" aria-labelledby="corr-h" aria-describedby="corr-d" data-correction={c.id}>
         <h2 id="corr-h">The robot needs your help</h2>
         <div id="corr-d">
           <p>
@@ -85,21 +86,24 @@ export function CorrectionPrompt({ store, go }: { store: Store; go: (v: ViewId) 
         ) : (
           <p class="muted">(no snapshot could be taken)</p>
         )}
-        <p>Show the robot how to go on: guide it from here to where the step can resume. The recording is kept with this request.</p>
+        <p class="explain">Show the robot how to go on: guide it from here to where the step can resume. The recording is kept with this request.</p>
+        {recording && <p class="docked-only">Recording the correction: guide the hand with the keys or the pad, then finish.</p>}
         <div class="row">
           {!recording ? (
-            <button ref={first} class="primary" onClick={() => void start()}>
-              Record a correction by guiding
-            </button>
+            <>
+              <button ref={first} class="primary" onClick={() => void start()}>
+                Record a correction by guiding
+              </button>
+              <button onClick={() => store.closePrompt()}>Later</button>
+            </>
           ) : (
             <>
-              <button class="primary" onClick={() => void finish()}>
-                Finish the correction
+              <button class="primary" disabled={finishing} onClick={() => void finish()}>
+                {finishing ? 'Finishing…' : 'Finish the correction'}
               </button>
-              <button onClick={() => { go('teach'); }}>Open the guiding keys</button>
+              <button onClick={() => go('teach')}>Open the guiding keys</button>
             </>
           )}
-          <button onClick={close}>Later</button>
         </div>
       </div>
     </div>

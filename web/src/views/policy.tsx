@@ -4,7 +4,6 @@
 import dagre from '@dagrejs/dagre';
 import { useEffect, useMemo, useState } from 'preact/hooks';
 import {
-  activeNode,
   diffMark,
   EC_COLORS,
   EC_NAMES,
@@ -161,9 +160,9 @@ export function PolicyView({ store }: { store: Store }) {
     );
   }, [id, against]);
   const run = running(store);
-  const active = run && (Number.isNaN(run.policyId) || run.policyId === id) ? run.node : null;
-  const j = Object.values(store.s.jobs).filter((x) => x.kind === 'execution').at(-1);
-  const fallbackActive = active ?? activeNode(policy ?? null, j?.done ?? 0, j?.state === 'running');
+  // Lit only on the version that runs (a run started elsewhere names its version when it ends).
+  const active = run && run.policyId === id ? run.node : null;
+  const fallbackActive = active;
   const n = policy?.nodes.find((x) => x.id === node);
   const row = versions.find((v) => v.id === id);
   return (

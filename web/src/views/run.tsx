@@ -144,7 +144,10 @@ export function RunView({ store }: { store: Store }) {
   useEffect(() => {
     if (id !== null) void store.policyGraph(id);
   }, [id]);
-  const job = store.followed('run');
+  // The run started here, or one running on the cell now (from another page, before a reload).
+  const running = s.status?.job;
+  const job =
+    store.followed('run') ?? (running?.kind === 'execution' ? (s.jobs[running.id] ?? running) : null);
   const runningNow = job && (job.state === 'running' || job.state === 'finishing');
   const events = job?.log ?? [];
   const active = runningNow ? (events.filter((e) => e.type === 'node_started').at(-1)?.node ?? null) : null;

@@ -24,6 +24,11 @@ function useCamera(store: Store, camera: string, w: number, h: number, ms: numbe
     let t0 = performance.now();
     const tick = async () => {
       while (alive) {
+        if (document.hidden) {
+          // A tab nobody looks at asks the cell for no pictures.
+          await new Promise((r) => setTimeout(r, 500));
+          continue;
+        }
         const start = performance.now();
         const u = await store.snapshotUrl(camera, w, h);
         if (!alive) {
@@ -37,7 +42,7 @@ function useCamera(store: Store, camera: string, w: number, h: number, ms: numbe
           frames++;
         }
         const now = performance.now();
-        if (now - t0 > 2000) {
+        if (now - t0 > 1000) {
           setFps((1000 * frames) / (now - t0));
           frames = 0;
           t0 = now;
@@ -71,7 +76,8 @@ export function ForceGauge({ store }: { store: Store }) {
     const f = Math.hypot(w[0], w[1], w[2]);
     fill.current.style.width = `${Math.min(100, (100 * f) / full)}%`;
     fill.current.className = f > bound ? 'fill over' : f > limit ? 'fill near' : 'fill';
-    text.current.textContent = `${f.toFixed(1)} N`;
+    // Not by colour only: the words say it too.
+    text.current.textContent = `${f.toFixed(1)} N${f > bound ? ' — over the bound' : f > limit ? ' — above F_m' : ''}`;
     axes.current.textContent = `Fx ${w[0].toFixed(1)} · Fy ${w[1].toFixed(1)} · Fz ${w[2].toFixed(1)} N · τ ${Math.hypot(w[3], w[4], w[5]).toFixed(2)} N·m`;
   });
   const at = (x: number) => `${Math.min(100, (100 * x) / full)}%`;
@@ -104,6 +110,14 @@ function CellPanel({ store }: { store: Store }) {
   const [variant, setVariant] = useState(loaded?.variant ?? '');
   const [seed, setSeed] = useState(0);
   const [shift, setShift] = useState({ x: 6, y: 0, yaw: 0 });
+  // Follows what the cell has loaded until the technician picks something else.
+  const touched = useRef(false);
+  useEffect(() => {
+    if (!touched.current && loaded) {
+      setTask(loaded.task);
+      setVariant(loaded.variant);
+    }
+  }, [loaded?.task, loaded?.variant]);
   const t = s.tasks.find((x) => x.name === task);
   const load = async () => {
     const r = await store.act(`load ${task}${variant ? ` / ${variant}` : ''}`, () =>
@@ -124,7 +138,14 @@ function CellPanel({ store }: { store: Store }) {
       <div class="row">
         <label>
           Task
-          <select value={task} onChange={(e) => setTask((e.target as HTMLSelectElement).value)}>
+          <select
+            value={task}
+            onChange={(e) => {
+              touched.current = true;
+              setTask((e.target as HTMLSelectElement).value);
+              setVariant('');
+            }}
+          >
             {s.tasks.map((x) => (
               <option key={x.name} value={x.name}>
                 {x.name.replace(/_/g, ' ')}
@@ -134,7 +155,13 @@ function CellPanel({ store }: { store: Store }) {
         </label>
         <label>
           Variant
-          <select value={variant} onChange={(e) => setVariant((e.target as HTMLSelectElement).value)}>
+          <select
+            value={variant}
+            onChange={(e) => {
+              touched.current = true;
+              setVariant((e.target as HTMLSelectElement).value);
+            }}
+          >
             <option value="">its demonstration's ({t?.demo_variant ?? '…'})</option>
             {t?.variants.map((v) => (
               <option key={v.name} value={v.name}>
@@ -148,7 +175,12 @@ function CellPanel({ store }: { store: Store }) {
           <input type="number" min={0} value={seed} onInput={(e) => setSeed(Number((e.target as HTMLInputElement).value))} />
         </label>
         <button onClick={() => void load()}>Load</button>
-        <button onClick={() => void store.act('reset the cell', () => store.api.post('/api/v1/cell/reset'))}>
+        <button
+          onClick={async () => {
+            const r = await store.act('stage the start again', () => store.api.post('/api/v1/cell/reset'));
+            if (r) store.notice('ok', 'The start is staged again: the part is back in the hand.');
+          }}
+        >
           Reset start
         </button>
       </div>

@@ -138,7 +138,8 @@ function usePlots(view: SegView | null, candidates: { current: Candidate[] }) {
         data: [t, p.speed_m_s.map((v) => v * 100)],
       },
     ];
-  }, [view?.demonstration.id, view?.plot]);
+    // The plot data is the demonstration's: edits change the segments, not the curves.
+  }, [view?.demonstration.id]);
 }
 
 export function SegmentsView({ store, go }: { store: Store; go: (v: ViewId) => void }) {
@@ -157,15 +158,27 @@ export function SegmentsView({ store, go }: { store: Store; go: (v: ViewId) => v
   const plots = useRef<uPlot[]>([]);
   const barRef = useRef<HTMLDivElement>(null);
 
-  const id = demoId ?? demos.at(-1)?.id ?? null;
-  const load = async (d: number) => {
-    const v = await store.act(`open the segmentation of demonstration ${d}`, () =>
-      store.api.get<SegView>(`/api/v1/demonstrations/${d}/segmentation`),
-    );
-    if (v) setView(v);
-  };
+  // The one asked for (Teach's "review"), else the newest — then kept: a demonstration listed
+  // later (a scripted run, another page) does not replace the one under review.
+  const id = demoId ?? store.s.demo ?? demos.at(-1)?.id ?? null;
+  const wanted = useRef<number | null>(null);
   useEffect(() => {
-    if (id !== null) void load(id);
+    if (id === null) return;
+    if (demoId === null) setDemoId(id);
+    if (store.s.demo !== id) store.set({ demo: id });
+    wanted.current = id;
+    setView(null);
+    setSelected(0);
+    setHistory([]);
+    setRefusal(null);
+    setSplitAt(null);
+    setDrag(null);
+    void store
+      .act(`open the segmentation of demonstration ${id}`, () => store.api.get<SegView>(`/api/v1/demonstrations/${id}/segmentation`))
+      .then((v) => {
+        // A slower answer for a demonstration no longer shown is dropped.
+        if (v && wanted.current === id) setView(v);
+      });
   }, [id]);
   candidates.current = view?.revision.boundaries ?? [];
   useEffect(() => {
@@ -245,7 +258,9 @@ export function SegmentsView({ store, go }: { store: Store; go: (v: ViewId) => v
     const f = fitOf(i);
     return f ? (EC_COLORS[f.model] ?? '#777') : segs[i]?.label === 'free_space' ? EC_COLORS.free_space : '#777';
   };
-  const at = splitAt ?? (sel ? (sel.start_secs + sel.end_secs) / 2 : 0);
+  // Where the cursor was over the plots, if that is inside the selected segment; else its middle.
+  const inside = sel && splitAt !== null && splitAt > sel.start_secs && splitAt < sel.end_secs;
+  const at = inside ? splitAt! : sel ? (sel.start_secs + sel.end_secs) / 2 : 0;
   return (
     <div class="view segments-view">
       <h2 class="view-title">Segments</h2>
@@ -351,6 +366,10 @@ export function SegmentsView({ store, go }: { store: Store; go: (v: ViewId) => v
                       onPointerUp();
                     } else if (e.key === 'Escape') setDrag(null);
                   }}
+                  onBlur={() => {
+                    // A keyboard move not confirmed with Enter is dropped, not left showing.
+                    if (drag?.after === b.after) setDrag(null);
+                  }}
                 />
               );
             })}
@@ -382,7 +401,16 @@ export function SegmentsView({ store, go }: { store: Store; go: (v: ViewId) => v
             <button class="primary" disabled={busy || view?.approved} onClick={() => void edit('approve')}>
               {view?.approved ? 'Approved' : 'Approve'}
             </button>
-            {view?.approved && <button onClick={() => go('augment')}>Augment →</button>}
+            {view?.approved && (
+              <button
+                onClick={() => {
+                  store.set({ demo: view.demonstration.id });
+                  go('augment');
+                }}
+              >
+                Augment →
+              </button>
+            )}
           </div>
           {refusal && (
             <p class="refusal" role="alert">

@@ -3,33 +3,12 @@
 // after the last); record / stop a guided demonstration; or run the task's scripted one.
 import { useEffect, useRef, useState } from 'preact/hooks';
 import { refusalWords } from '../api';
+import { isMotion, KEYS, SPEEDS, velocityOf } from '../guiding';
 import type { ViewId } from '../main';
 import { useFrame, useStore } from '../hooks';
 import type { Store } from '../store';
 import { Cameras, ForceGauge } from './scene';
 import { JobLine, Progress } from './shell';
-
-export const SPEEDS = [
-  { name: 'fine', m_s: 0.01, deg_s: 8 },
-  { name: 'normal', m_s: 0.03, deg_s: 20 },
-  { name: 'fast', m_s: 0.08, deg_s: 45 },
-];
-
-/** Keys → a unit motion: [linear x y z, angular x y z] (base frame). */
-export const KEYS: Record<string, [number, number, number, number, number, number]> = {
-  KeyW: [1, 0, 0, 0, 0, 0],
-  KeyS: [-1, 0, 0, 0, 0, 0],
-  KeyA: [0, 1, 0, 0, 0, 0],
-  KeyD: [0, -1, 0, 0, 0, 0],
-  KeyR: [0, 0, 1, 0, 0, 0],
-  KeyF: [0, 0, -1, 0, 0, 0],
-  KeyJ: [0, 0, 0, 1, 0, 0],
-  KeyL: [0, 0, 0, -1, 0, 0],
-  KeyI: [0, 0, 0, 0, 1, 0],
-  KeyK: [0, 0, 0, 0, -1, 0],
-  KeyU: [0, 0, 0, 0, 0, 1],
-  KeyO: [0, 0, 0, 0, 0, -1],
-};
 
 const PAD: { code: string; label: string; name: string }[] = [
   { code: 'KeyW', label: 'W', name: 'forward (+x)' },
@@ -46,23 +25,6 @@ const PAD: { code: string; label: string; name: string }[] = [
   { code: 'KeyO', label: 'O', name: 'yaw −' },
 ];
 
-/** The velocity the held keys ask for at `speed`, or null when none is held. */
-export function velocityOf(held: Set<string>, speed: (typeof SPEEDS)[number]) {
-  const v = [0, 0, 0, 0, 0, 0];
-  let any = false;
-  for (const k of held) {
-    const m = KEYS[k];
-    if (!m) continue;
-    any = true;
-    for (let i = 0; i < 6; i++) v[i] += m[i];
-  }
-  if (!any) return null;
-  return {
-    linear_m_s: v.slice(0, 3).map((x) => x * speed.m_s),
-    angular_deg_s: v.slice(3).map((x) => x * speed.deg_s),
-  };
-}
-
 function Guide({ store }: { store: Store }) {
   const held = useRef(new Set<string>());
   const [speed, setSpeed] = useState(1);
@@ -70,10 +32,18 @@ function Guide({ store }: { store: Store }) {
   const [gripperOpen, setGripperOpen] = useState<boolean | null>(null);
   const lastPadButton = useRef(false);
   const sending = useRef(false);
+  /** Requests waiting for the one in flight: a newer motion replaces a waiting motion; a stop,
+   * a let-go or a gripper command is never dropped. */
+  const queue = useRef<{ body: Record<string, unknown>; what: string }[]>([]);
   const refused = useRef(0);
 
-  const send = async (body: unknown, what: string) => {
-    if (sending.current) return;
+  const send = async (body: Record<string, unknown>, what: string) => {
+    if (sending.current) {
+      const q = queue.current;
+      if (isMotion(body) && q.length > 0 && isMotion(q[q.length - 1].body)) q[q.length - 1] = { body, what };
+      else q.push({ body, what });
+      return;
+    }
     sending.current = true;
     try {
       await store.api.post('/api/v1/cell/guide', body);
@@ -85,7 +55,15 @@ function Guide({ store }: { store: Store }) {
       }
     } finally {
       sending.current = false;
+      const next = queue.current.shift();
+      if (next) void send(next.body, next.what);
     }
+  };
+  /** Lets go of the hand: a stop, and outside a recording the guiding job ends (the cell is free). */
+  const letGo = () => {
+    const job = store.s.status?.job;
+    if (job?.kind === 'guiding' && job.state === 'running') void send({ stop: true }, 'let go of the hand');
+    else void send({ linear_m_s: [0, 0, 0] }, 'stop the hand');
   };
   const toggleGripper = () => {
     const g = store.latest?.gripper ?? 1;
@@ -99,6 +77,9 @@ function Guide({ store }: { store: Store }) {
     const down = (e: KeyboardEvent) => {
       const t = e.target as HTMLElement;
       if (t.tagName === 'INPUT' || t.tagName === 'SELECT' || t.tagName === 'TEXTAREA') return;
+      // Ctrl/Cmd/Alt + a key is the browser's or the system's, never a motion (and a key held
+      // with Cmd on macOS gets no keyup: it would never stop).
+      if (e.ctrlKey || e.metaKey || e.altKey) return;
       if (KEYS[e.code]) {
         e.preventDefault();
         held.current.add(e.code);
@@ -110,9 +91,10 @@ function Guide({ store }: { store: Store }) {
       }
     };
     const up = (e: KeyboardEvent) => {
-      if (held.current.delete(e.code)) {
+      if (e.key === 'Meta') held.current.clear();
+      if (held.current.delete(e.code) || e.key === 'Meta') {
         update();
-        if (held.current.size === 0) void send({ linear_m_s: [0, 0, 0] }, 'stop the hand');
+        if (held.current.size === 0) letGo();
       }
     };
     const blur = () => {
@@ -122,7 +104,10 @@ function Guide({ store }: { store: Store }) {
     addEventListener('keydown', down);
     addEventListener('keyup', up);
     addEventListener('blur', blur);
+    // The e-stop: nothing held moves the hand again after the recovery.
+    store.onEstop.add(blur);
     return () => {
+      store.onEstop.delete(blur);
       removeEventListener('keydown', down);
       removeEventListener('keyup', up);
       removeEventListener('blur', blur);
@@ -132,6 +117,10 @@ function Guide({ store }: { store: Store }) {
   // Re-send the held motion every 100 ms (the server's dead-man lets go after 0.3 s).
   useEffect(() => {
     const id = setInterval(() => {
+      if (store.s.status?.mode === 'stopped' || store.latest?.mode === 'stopped') {
+        held.current.clear();
+        return;
+      }
       const v = velocityOf(held.current, SPEEDS[speed]);
       if (v) void send(v, 'move the hand');
     }, 100);
@@ -166,7 +155,7 @@ function Guide({ store }: { store: Store }) {
   const release = (code: string) => {
     if (held.current.delete(code)) {
       update();
-      if (held.current.size === 0) void send({ linear_m_s: [0, 0, 0] }, 'stop the hand');
+      if (held.current.size === 0) letGo();
     }
   };
   return (
@@ -197,6 +186,13 @@ function Guide({ store }: { store: Store }) {
             }}
             onPointerUp={() => release(p.code)}
             onPointerCancel={() => release(p.code)}
+            onKeyDown={(e) => {
+              if (e.key === 'Enter' && !e.repeat) press(p.code);
+            }}
+            onKeyUp={(e) => {
+              if (e.key === 'Enter') release(p.code);
+            }}
+            onBlur={() => release(p.code)}
           >
             <kbd>{p.label}</kbd> {p.name}
           </button>
@@ -212,12 +208,16 @@ function Guide({ store }: { store: Store }) {
 function Record({ store, go }: { store: Store; go: (v: ViewId) => void }) {
   const [name, setName] = useState(`demo-${new Date().toISOString().slice(5, 16).replace(/[-:T]/g, '')}`);
   const [seed, setSeed] = useState(0);
-  const guided = store.followed('guided');
+  const running = store.s.status?.job;
+  // A recording started elsewhere (another page, before a reload) is still this page's to stop.
+  const guided =
+    store.followed('guided') ?? (running?.kind === 'guided_demonstration' ? (store.s.jobs[running.id] ?? running) : null);
   const scripted = store.followed('scripted');
   const recording = guided && (guided.state === 'running' || guided.state === 'finishing');
   const valid = /^[A-Za-z0-9_-]{1,64}$/.test(name);
-  const lastDemo = (j: typeof guided) => j?.state === 'succeeded' ? j.result?.demonstration : null;
-  const done = lastDemo(scripted) ?? lastDemo(guided);
+  const lastDemo = (j: typeof guided) => (j?.state === 'succeeded' ? j.result?.demonstration : null);
+  // The newest of the two that ended.
+  const done = [lastDemo(scripted), lastDemo(guided)].filter(Boolean).sort((a, b) => b.id - a.id)[0];
   return (
     <section class="panel" aria-labelledby="rec-h">
       <h2 id="rec-h">Demonstrate</h2>
@@ -281,7 +281,7 @@ function Record({ store, go }: { store: Store; go: (v: ViewId) => void }) {
         <p>
           Recorded demonstration {done.id} ({done.style}
           {done.problem ? `; ${done.problem}` : ''}).{' '}
-          <button onClick={() => go('segments')}>Review its segments →</button>
+          <button onClick={() => { store.set({ demo: done.id }); go('segments'); }}>Review its segments →</button>
         </p>
       )}
     </section>
