@@ -176,7 +176,10 @@ export class Store {
   notice(kind: Notice['kind'], text: string, what?: string): number {
     const n: Notice = { id: ++this.noticeId, kind, text, what, at: Date.now() };
     if (kind === 'error') this.errorLog.push(what ? `${what}: ${text}` : text);
-    this.set({ notices: [...this.s.notices.slice(-5), n] });
+    // Six at most on screen; an error is never pushed out by newer news, only dismissed.
+    const keep = this.s.notices.filter((x) => x.kind === 'error').slice(-5);
+    const rest = this.s.notices.filter((x) => x.kind !== 'error').slice(-Math.max(0, 5 - keep.length));
+    this.set({ notices: [...this.s.notices.filter((x) => keep.includes(x) || rest.includes(x)), n] });
     // Errors stay until dismissed; the rest fade after a while.
     if (kind !== 'error') setTimeout(() => this.dismiss(n.id), 8000);
     return n.id;

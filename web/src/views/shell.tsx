@@ -87,9 +87,10 @@ export function Header({ store }: { store: Store }) {
 export function Notices({ store }: { store: Store }) {
   const list = store.s.notices;
   return (
-    <section class="notices" aria-label="Messages" aria-live="polite">
+    <section class="notices" aria-label="Messages">
       {list.map((n) => (
-        <div key={n.id} class={`notice ${n.kind}`} role={n.kind === 'error' ? 'alert' : undefined}>
+        // Each announces itself once: errors at once (alert), the rest politely (status).
+        <div key={n.id} class={`notice ${n.kind}`} role={n.kind === 'error' ? 'alert' : 'status'}>
           {n.what && <div class="what">{n.kind === 'error' ? 'Tried to ' : ''}{n.what}</div>}
           <div>{n.text}</div>
           <button class="dismiss" aria-label="Dismiss this message" onClick={() => store.dismiss(n.id)}>
