@@ -8,7 +8,7 @@ import { Plot } from '../plot';
 import { useFrame, useStore } from '../hooks';
 import type { Job, Store } from '../store';
 import { PolicyGraph } from './policy';
-import { JobLine } from './shell';
+import { JobLine, ShiftInputs } from './shell';
 
 export const LIVE_SECS = 20;
 
@@ -196,22 +196,7 @@ export function RunView({ store }: { store: Store }) {
           <label class="check">
             <input type="checkbox" checked={moved} onChange={(e) => setMoved((e.target as HTMLInputElement).checked)} /> move the board
           </label>
-          {moved && (
-            <>
-              <label>
-                x, cm
-                <input type="number" step={0.5} value={shift.x} onInput={(e) => setShift({ ...shift, x: Number((e.target as HTMLInputElement).value) })} />
-              </label>
-              <label>
-                y, cm
-                <input type="number" step={0.5} value={shift.y} onInput={(e) => setShift({ ...shift, y: Number((e.target as HTMLInputElement).value) })} />
-              </label>
-              <label>
-                yaw, °
-                <input type="number" step={1} value={shift.yaw} onInput={(e) => setShift({ ...shift, yaw: Number((e.target as HTMLInputElement).value) })} />
-              </label>
-            </>
-          )}
+          {moved && <ShiftInputs shift={shift} onChange={setShift} />}
           <button class="primary" disabled={id === null || !!runningNow} onClick={() => void run()}>
             ▶ Run
           </button>

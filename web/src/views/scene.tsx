@@ -4,6 +4,7 @@ import { useEffect, useRef, useState } from 'preact/hooks';
 import { EC_NAMES } from '../graph';
 import { useFrame, useStore } from '../hooks';
 import type { Store } from '../store';
+import { ShiftInputs } from './shell';
 
 /** The node a running execution is in, from its job's log (what the overlay says). */
 export function runningNode(store: Store): { node: string; kind: string } | null {
@@ -187,18 +188,7 @@ function CellPanel({ store }: { store: Store }) {
       {t && <p class="muted">{t.description}</p>}
       <div class="row">
         <span>Move the board by</span>
-        <label>
-          x, cm
-          <input type="number" step={0.5} value={shift.x} onInput={(e) => setShift({ ...shift, x: Number((e.target as HTMLInputElement).value) })} />
-        </label>
-        <label>
-          y, cm
-          <input type="number" step={0.5} value={shift.y} onInput={(e) => setShift({ ...shift, y: Number((e.target as HTMLInputElement).value) })} />
-        </label>
-        <label>
-          yaw, °
-          <input type="number" step={1} value={shift.yaw} onInput={(e) => setShift({ ...shift, yaw: Number((e.target as HTMLInputElement).value) })} />
-        </label>
+        <ShiftInputs shift={shift} onChange={setShift} />
         <button onClick={() => void move()}>Move</button>
       </div>
     </section>

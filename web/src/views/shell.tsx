@@ -158,3 +158,32 @@ export function JobLine({ job, what }: { job: { state: string; error?: string | 
     </p>
   );
 }
+
+/** How far to move the board: x and y in centimetres, yaw in degrees. */
+export interface Shift {
+  x: number;
+  y: number;
+  yaw: number;
+}
+
+/** The three fields of a board shift (the Scene's "move" and the Run's "move the board"). */
+export function ShiftInputs({ shift, onChange }: { shift: Shift; onChange: (s: Shift) => void }) {
+  const field = (k: keyof Shift, label: string, step: number) => (
+    <label>
+      {label}
+      <input
+        type="number"
+        step={step}
+        value={shift[k]}
+        onInput={(e) => onChange({ ...shift, [k]: Number((e.target as HTMLInputElement).value) })}
+      />
+    </label>
+  );
+  return (
+    <>
+      {field('x', 'x, cm', 0.5)}
+      {field('y', 'y, cm', 0.5)}
+      {field('yaw', 'yaw, °', 1)}
+    </>
+  );
+}
