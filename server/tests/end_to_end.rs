@@ -2,9 +2,11 @@
 //! loopback against the `studio` binary (its cell 8× faster than real time). The puzzle is
 //! loaded at start → the scripted demonstration recorded → its segmentation reviewed (two
 //! segments merged, the merge undone, approved) → the robot augments the policy (progress on
-//! the stream) → the policy runs on the green puzzle and succeeds → a run with the board moved
-//! 6 cm fails and its correction request arrives on the stream with what was expected and what
-//! was observed → the server restarts and the catalogue lists all of it.
+//! the stream, and the wrist camera's reference pictures taken) → the policy runs on the green
+//! puzzle and succeeds → with the board moved 6 cm it succeeds too, the camera finding the
+//! board → with the board moved 15 cm (past what the alignment accepts) the run fails and its
+//! correction request arrives on the stream with what was expected and what was observed → the
+//! server restarts and the catalogue lists all of it.
 
 mod common;
 
@@ -214,6 +216,13 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
     let policy = job["result"]["policy"]["id"]
         .as_i64()
         .expect("a policy version");
+    // The wrist camera's reference pictures, taken in a headless cell staged as the
+    // demonstration was: the free-space node's and the plane node's.
+    let vision = job["result"]["vision"].as_str().unwrap_or("");
+    assert!(
+        vision.contains("p1: ") && vision.contains("p2: ") && vision.contains("reference features"),
+        "{vision}"
+    );
     // Its log: every probe and transition test with its node and verdict, as they were made.
     let log = job["log"].as_array().expect("the augmentation's log");
     assert!(log.len() >= 10, "{log:?}");
@@ -393,7 +402,9 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
         Some(&serde_json::json!("finished"))
     );
 
-    // The board moved 6 cm: the run fails, and asks for a correction on the stream.
+    // The board moved 6 cm: the wrist camera finds it (the policy augmented in the studio
+    // carries its reference pictures, as one taught by `studio teach` does), and the run
+    // succeeds.
     let id = start_job(
         &addr,
         &token,
@@ -403,7 +414,27 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
         ),
     );
     let job = wait_job(&addr, &token, id);
+    assert_eq!(job["state"], "succeeded", "{job}");
+    let aligned = &job["result"]["execution"]["outcome"]["aligned"];
+    let shift = aligned["shift_mm"].as_f64().expect("what the camera found");
+    assert!((shift - 60.0).abs() < 3.0, "the camera found {aligned}");
+
+    // The board moved 15 cm, past the 150 mm the alignment accepts: the run fails at once and
+    // asks for a correction on the stream.
+    let id = start_job(
+        &addr,
+        &token,
+        "/api/v1/executions",
+        &format!(
+            r#"{{"policy_id":{policy},"variant":"green","seed":1000,"fixture_shift":[0.15,0.0,0.0]}}"#
+        ),
+    );
+    let job = wait_job(&addr, &token, id);
     assert_eq!(job["state"], "failed", "{job}");
+    assert_eq!(
+        job["result"]["correction_request"]["request"]["observed"]["kind"], "alignment_failed",
+        "{job}"
+    );
     std::thread::sleep(Duration::from_millis(300));
     {
         let inbox = inbox.lock().expect("inbox");
@@ -588,6 +619,7 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
             ("d1", "complete"),
             ("execution-1", "complete"),
             ("execution-2", "complete"),
+            ("execution-3", "complete"),
             ("correction-1", "complete")
         ]
     );
@@ -620,10 +652,10 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
         .iter()
         .map(|e| e["status"].as_str().unwrap_or(""))
         .collect();
-    assert_eq!(states, vec!["succeeded", "failed"]);
+    assert_eq!(states, vec!["succeeded", "succeeded", "failed"]);
     let (_, corrections) = json(&addr, "GET", "/api/v1/corrections", &token, None);
     assert_eq!(count(&corrections), 1);
-    assert_eq!(corrections[0]["execution_id"], 2);
+    assert_eq!(corrections[0]["execution_id"], 3);
     assert_eq!(corrections[0]["status"], "recorded");
     assert_eq!(corrections[0]["recording"], "correction-1");
     let (_, evals) = json(&addr, "GET", "/api/v1/evaluations", &token, None);

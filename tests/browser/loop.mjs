@@ -369,16 +369,33 @@ try {
   await page.waitForSelector('text=Run: stopped', { timeout: 30000 });
   await until('the robot holds after the stop', async () => /robot: hold/.test(await page.textContent('header')), 10000);
 
-  // The board moved: the correction prompt says what was expected and what happened.
+  // The board moved 6 cm: the wrist camera finds it (the policy augmented here took its
+  // reference pictures), and the run succeeds.
   await page.check('label:has-text("move the board") input');
   await page.fill('label:has-text("x, cm") input', '6');
   await page.fill('label:has-text("Seed") input', '2');
   await page.click('button:has-text("▶ Run")');
+  await page.waitForSelector('text=Run: running');
+  await page.waitForSelector('[data-outcome]', { timeout: 120000 });
+  const moved = await page.textContent('.outcome');
+  check(
+    (await page.getAttribute('[data-outcome]', 'data-outcome')) === 'success' && /the camera found the board moved by (59|60|61)\.\d mm/.test(moved),
+    `the run with the board moved 6 cm succeeds, aligned by the camera ("${moved.replace(/\s+/g, ' ').slice(0, 200)}")`,
+  );
+  await shot(page, 'run-board-moved-found-by-camera');
+
+  // The board moved 15 cm, past what the alignment accepts: the correction prompt says what
+  // was expected and what happened.
+  await page.fill('label:has-text("x, cm") input', '15');
+  await page.click('button:has-text("▶ Run")');
   await page.waitForSelector('[role="dialog"][data-correction]', { timeout: 120000 });
   const prompt = await page.textContent('[role="dialog"]');
   check(
-    /running step p2 \(a plane primitive\)/.test(prompt) && /It expected the contact to break/.test(prompt) && /Instead it observed a new contact/.test(prompt),
-    `the prompt says what was expected and observed: "${prompt.slice(0, 220)}"`,
+    /running step p1 \(a free space primitive\)/.test(prompt) &&
+      /It expected a new contact/.test(prompt) &&
+      /Instead it observed that the wrist camera could not find the scene/.test(prompt) &&
+      /Why: no visual alignment/.test(prompt),
+    `the prompt says what was expected and observed: "${prompt.slice(0, 260)}"`,
   );
   await page.waitForSelector('[role="dialog"] img.prompt-shot');
   await shot(page, 'correction-prompt');

@@ -16,6 +16,7 @@ const OBSERVED: Record<string, string> = {
   gripper_open: 'the gripper opening',
   done: 'the step finishing',
   timeout: 'nothing happening in the time allowed',
+  alignment_failed: 'that the wrist camera could not find the scene it was taught in (moved too far, or out of view)',
 };
 const snake = (e: string) => e.replace(/([a-z])([A-Z])/g, '$1_$2').toLowerCase();
 
@@ -32,3 +33,9 @@ export function promptWords(c: { node: string; expected: string; observed: strin
   };
 }
 
+
+/** The reason a request's message gives in parentheses at its end, if any. */
+export function requestReason(message: string): string | null {
+  const m = /\(([^()]*(?:\([^()]*\)[^()]*)*)\)\s*$/.exec(message);
+  return m ? m[1] : null;
+}

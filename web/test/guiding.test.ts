@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import { isMotion, SPEEDS, velocityOf } from '../src/guiding';
-import { promptWords } from '../src/words';
+import { promptWords, requestReason } from '../src/words';
 
 describe('guiding by keys', () => {
   it('adds the held keys into one velocity at the chosen speed', () => {
@@ -38,5 +38,15 @@ describe('the correction prompt', () => {
     });
     const t = promptWords({ node: 'p4', expected: 'BreakingContact', observed: 'Timeout', request: { kind: 'rotation', observed: { kind: 'timeout' } } });
     expect(t.observed).toBe('Instead it observed nothing happening in the time allowed.');
+    const a = promptWords({ node: 'p1', expected: 'MakingContact', observed: 'a failed alignment', request: { kind: 'free_space', expected: 'making_contact', observed: { kind: 'alignment_failed' } } });
+    expect(a).toEqual({
+      doing: 'It was running step p1 (a free space primitive).',
+      expected: 'It expected a new contact.',
+      observed: 'Instead it observed that the wrist camera could not find the scene it was taught in (moved too far, or out of view).',
+    });
+    expect(
+      requestReason("free-space primitive 'p1' expected MakingContact but observed a failed alignment; demonstrate a correction from here (no visual alignment: the estimate moves the scene 150 mm and 0°, beyond 150 mm and 45°: a mismatch, not the scene)"),
+    ).toBe('no visual alignment: the estimate moves the scene 150 mm and 0°, beyond 150 mm and 45°: a mismatch, not the scene');
+    expect(requestReason('no reason here')).toBeNull();
   });
 });

@@ -69,6 +69,8 @@ pub(super) fn start(
     })?;
     let loaded = studio.loaded().ok_or(StudioError::NoTask)?;
     let augmenter = Augmenter::new(AugmentConfig::for_profile(&loaded.profile), &demo, initial);
+    // The cell as the demonstration had it, for the reference pictures taken at the end.
+    let (task, variant, seed) = (loaded.task.clone(), loaded.variant.clone(), req.seed);
     let jp = Arc::new(JobProgress::default());
     let source = Tracked::new(
         StepperSource::new(augmenter, MAX_AUGMENT_SECS),
@@ -108,6 +110,18 @@ pub(super) fn start(
                 .result()
                 .map_err(|e| format!("the augmented policy is not valid: {e}"))?;
             policy.taught_from = Some(taught_from);
+            // The reference features the camera aligns by (the first free-space node's, and
+            // each plane node's), taken in a headless cell staged as the demonstration was —
+            // as `studio teach` does; a policy without them replays unaligned: said, not refused.
+            let vision = task
+                .variant(&variant)
+                .map_err(anyhow::Error::from)
+                .and_then(|v| crate::tasks::task_cell(&task, v, Sensor::Wrist.model(seed)))
+                .and_then(|cell| crate::vision::take_references(cell, &mut policy))
+                .unwrap_or_else(|e| {
+                    tracing::warn!("no visual reference: {e:#}");
+                    format!("no visual reference: {e:#}")
+                });
             let version = data
                 .add_policy_version(NewPolicyVersion {
                     name: &name,
@@ -124,7 +138,7 @@ pub(super) fn start(
             .iter()
             .map(|n| serde_json::json!({ "id": n.id, "kind": n.kind, "expects": n.expected_event }))
             .collect();
-            Ok(serde_json::json!({ "policy": version, "nodes": nodes }))
+            Ok(serde_json::json!({ "policy": version, "nodes": nodes, "vision": vision }))
         },
     );
     Ok(studio.session.start_job(JobSpec {

@@ -3,7 +3,7 @@
 // correction by guiding (the recording is kept with the request; folding it into the policy
 // comes with the corrections work).
 import { useEffect, useRef, useState } from 'preact/hooks';
-import { promptWords } from '../words';
+import { promptWords, requestReason } from '../words';
 import type { ViewId } from '../main';
 import { useStore } from '../hooks';
 import type { Job, Store } from '../store';
@@ -13,6 +13,7 @@ export function CorrectionPrompt({ store, go }: { store: Store; go: (v: ViewId) 
   const p = store.s.prompt!;
   const c = p.correction;
   const w = promptWords(c);
+  const reason = requestReason(c.message ?? '');
   // Recording while the followed correction job runs: the prompt docks so that the guiding keys
   // can be used, and it cannot be put away until the recording is finished.
   const running = store.s.status?.job;
@@ -80,6 +81,7 @@ export function CorrectionPrompt({ store, go }: { store: Store; go: (v: ViewId) 
             {pos.length === 3 && ` · hand at (${pos.map((x) => (x * 100).toFixed(1)).join(', ')}) cm`}
             {f.length >= 3 && ` · force ${Math.hypot(f[0], f[1], f[2]).toFixed(1)} N`}
           </p>
+          {reason && <p class="muted">Why: {reason}</p>}
         </div>
         {p.snapshot ? (
           <img class="prompt-shot" src={p.snapshot} alt={`The cell when the robot asked: step ${c.node} stopped`} />
