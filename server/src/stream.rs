@@ -339,22 +339,41 @@ pub fn spawn_evaluation_feeder(hub: Arc<Hub>, studio: Arc<crate::studio::Studio>
     tokio::spawn(async move {
         let mut tick = tokio::time::interval(Duration::from_millis(200));
         let mut last: Option<(i64, u32)> = None;
+        // Evaluations that stopped running whose row did not say how they ended yet (the run
+        // leaves the running slot and its row is written just after): published once it does.
+        let mut ending: Vec<i64> = Vec::new();
+        let publish = |e: &crate::studio::EvaluationInfo| match serde_json::to_value(e) {
+            Ok(evaluation) => hub.publish(Body::Evaluation { evaluation }),
+            Err(err) => tracing::warn!("evaluation {} as JSON: {err}", e.row.id),
+        };
         loop {
             tick.tick().await;
             let now = studio.running_evaluation();
-            if now == last {
-                continue;
-            }
-            let mut ids: Vec<i64> = last.into_iter().chain(now).map(|(id, _)| id).collect();
-            ids.dedup();
-            for id in ids {
-                match studio.evaluation(id).map(serde_json::to_value) {
-                    Ok(Ok(evaluation)) => hub.publish(Body::Evaluation { evaluation }),
-                    Ok(Err(e)) => tracing::warn!("evaluation {id} as JSON: {e}"),
-                    Err(e) => tracing::warn!("evaluation {id}: {e}"),
+            if now != last {
+                if let Some((id, _)) = last
+                    && now.map(|(n, _)| n) != Some(id)
+                {
+                    ending.push(id);
                 }
+                if let Some((id, _)) = now {
+                    match studio.evaluation(id) {
+                        Ok(e) => publish(&e),
+                        Err(e) => tracing::warn!("evaluation {id}: {e}"),
+                    }
+                }
+                last = now;
             }
-            last = now;
+            ending.retain(|&id| match studio.evaluation(id) {
+                Ok(e) if e.row.status != "running" => {
+                    publish(&e);
+                    false
+                }
+                Ok(_) => true,
+                Err(e) => {
+                    tracing::warn!("evaluation {id}: {e}");
+                    false
+                }
+            });
         }
     });
 }
