@@ -20,7 +20,7 @@ use std::time::Duration;
 use serde::Serialize;
 use tokio::sync::Notify;
 
-use crate::session::{JobInfo, JobState, Live, Session};
+use crate::session::{JobInfo, JobMark, Live, Session};
 
 /// The stream's message format version.
 pub const STREAM_VERSION: u32 = 1;
@@ -288,7 +288,7 @@ pub fn spawn_feeders(hub: Arc<Hub>, session: Arc<Session<Live>>) {
                 wrench_ee: st.wrench_ee,
                 gripper_g: st.gripper.g,
                 job: s
-                    .jobs()
+                    .job_marks()
                     .iter()
                     .rev()
                     .find(|j| !j.state.is_final())
@@ -299,7 +299,7 @@ pub fn spawn_feeders(hub: Arc<Hub>, session: Arc<Session<Live>>) {
     tokio::spawn(async move {
         let mut tick = tokio::time::interval(Duration::from_millis(10));
         let mut next_event = 0u64;
-        let mut seen: Vec<(u64, JobState, u32, usize)> = Vec::new();
+        let mut seen: Vec<JobMark> = Vec::new();
         loop {
             tick.tick().await;
             for (id, event) in session.events_since(next_event) {
@@ -310,13 +310,16 @@ pub fn spawn_feeders(hub: Arc<Hub>, session: Arc<Session<Live>>) {
                     event,
                 });
             }
-            for job in session.jobs() {
-                let key = (job.id, job.state, job.done, job.log.len() + job.log_dropped);
-                if seen.contains(&key) {
+            // Marks first (cheap); a job's whole info only when its mark changed.
+            for mark in session.job_marks() {
+                if seen.contains(&mark) {
                     continue;
                 }
-                seen.retain(|k| k.0 != job.id);
-                seen.push(key);
+                let Some(job) = session.job(mark.id) else {
+                    continue;
+                };
+                seen.retain(|k| k.id != mark.id);
+                seen.push(mark);
                 if job.state.is_final()
                     && let Some(result) = &job.result
                 {

@@ -296,6 +296,15 @@ impl JobState {
     }
 }
 
+/// What changes about a job as it runs (see [`Jobs::marks`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct JobMark {
+    pub id: u64,
+    pub state: JobState,
+    pub done: u32,
+    pub logged: usize,
+}
+
 /// A job as the API shows it.
 #[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
 pub struct JobInfo {
@@ -424,6 +433,20 @@ impl Jobs {
                 log_dropped,
             }
         })
+    }
+
+    /// Each job's id, state, steps done and entries logged — what changes as it runs —
+    /// without copying its result or log (the stream's feeders ask this many times a second).
+    pub(super) fn marks(&self) -> Vec<JobMark> {
+        self.entries
+            .iter()
+            .map(|e| JobMark {
+                id: e.id,
+                state: e.state,
+                done: e.progress.get().0,
+                logged: e.progress.logged(),
+            })
+            .collect()
     }
 
     pub(super) fn all(&self) -> Vec<JobInfo> {

@@ -204,6 +204,11 @@ impl Session<Live> {
         lock(&self.mode.jobs).info(id)
     }
 
+    /// Every job's id, state and progress, oldest first, without its result or log.
+    pub fn job_marks(&self) -> Vec<super::jobs::JobMark> {
+        lock(&self.mode.jobs).marks()
+    }
+
     /// Every job of this session, oldest first.
     pub fn jobs(&self) -> Vec<JobInfo> {
         lock(&self.mode.jobs).all()

@@ -23,8 +23,8 @@ mod taps;
 pub use common::Session;
 pub use headless::Headless;
 pub use jobs::{
-    JobContext, JobEnd, JobError, JobFailure, JobInfo, JobProgress, JobSpec, JobState, OnEnd,
-    Tracked,
+    JobContext, JobEnd, JobError, JobFailure, JobInfo, JobMark, JobProgress, JobSpec, JobState,
+    OnEnd, Tracked,
 };
 pub use live::Live;
 pub use taps::{FinishedRecording, LoopStatus};
