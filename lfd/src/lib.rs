@@ -4,8 +4,10 @@
 //! The modules follow the paper's pipeline: [`segmentation`] (Sec. V-A) → [`fitting`] →
 //! [`policy`] (the hybrid automaton, its initial form and its augmentation, Sec. IV-B, V-C) →
 //! [`executor`] (Sec. V-D–F), which runs the [`primitives`] (Sec. V-B) and their
-//! [`trackers`].
+//! [`trackers`], and asks for a correction where an expected event does not come →
+//! [`correction`] (Sec. V-E), which folds the technician's answer into a new policy version.
 
+pub mod correction;
 mod demonstration;
 mod error;
 pub mod executor;

@@ -18,6 +18,8 @@ fn sample() -> PolicyGraph {
         }),
         expected_event: ev,
         evidence: Vec::new(),
+        recovery: Vec::new(),
+        corrected_by: None,
     };
     PolicyGraph {
         schema_version: SCHEMA_VERSION,

@@ -5,8 +5,11 @@
 //! the stream, and the wrist camera's reference pictures taken) → the policy runs on the green
 //! puzzle and succeeds → with the board moved 6 cm it succeeds too, the camera finding the
 //! board → with the board moved 15 cm (past what the alignment accepts) the run fails and its
-//! correction request arrives on the stream with what was expected and what was observed → the
-//! server restarts and the catalogue lists all of it.
+//! correction request arrives on the stream with what was expected and what was observed → a
+//! correction for a node that did not fail is refused (409), an empty one too (422) → the
+//! task's scripted correction is recorded from the failed state and accepted: version 2 of the
+//! policy, which succeeds on the trial that failed → version 1 fails there again and its
+//! correction is refused, superseded → the server restarts and the catalogue lists all of it.
 
 mod common;
 
@@ -512,23 +515,26 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
         "position_m": r["position_m"],
         "rpy_deg": [roll.to_degrees(), pitch.to_degrees(), yaw.to_degrees()],
     }});
-    let (code, g) = json(
-        &addr,
-        "POST",
-        "/api/v1/cell/guide",
-        &token,
-        Some(&back.to_string()),
-    );
-    assert_eq!(code, 202, "{g}");
-    std::thread::sleep(Duration::from_millis(800));
-    json(
-        &addr,
-        "POST",
-        "/api/v1/cell/guide",
-        &token,
-        Some(r#"{"stop":true}"#),
-    );
-    wait_job(&addr, &token, g["id"].as_u64().expect("id"));
+    let go_back = || {
+        let (code, g) = json(
+            &addr,
+            "POST",
+            "/api/v1/cell/guide",
+            &token,
+            Some(&back.to_string()),
+        );
+        assert_eq!(code, 202, "{g}");
+        std::thread::sleep(Duration::from_millis(800));
+        json(
+            &addr,
+            "POST",
+            "/api/v1/cell/guide",
+            &token,
+            Some(r#"{"stop":true}"#),
+        );
+        wait_job(&addr, &token, g["id"].as_u64().expect("id"));
+    };
+    go_back();
     let (code, job) = json(&addr, "POST", &record, &token, Some("{}"));
     assert_eq!(code, 202, "back at the failed state: {job}");
     assert_eq!(job["kind"], "correction_recording");
@@ -566,14 +572,143 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
         "{job}"
     );
     assert_eq!(job["result"]["recording"]["kind"], "correction", "{job}");
-    let (code, e) = json(&addr, "POST", &record, &token, Some("{}"));
-    assert_eq!(code, 409, "recorded already: {e}");
     let (_, recs) = json(&addr, "GET", "/api/v1/recordings", &token, None);
     assert_eq!(
         count(&recs),
         recordings_before + 1,
         "the refusals stored nothing"
     );
+
+    // Accepting it for a node that did not fail: 409 with the reason, the policy unchanged.
+    let accept = format!("/api/v1/corrections/{correction}/accept");
+    let (code, e) = json(&addr, "POST", &accept, &token, Some(r#"{"node":"p3"}"#));
+    assert_eq!(code, 409, "{e}");
+    assert!(
+        e["error"].as_str().unwrap_or("").contains("did not fail"),
+        "{e}"
+    );
+    // Recorded again (back at the failed state first) and finished at once: the recording
+    // replaces the first as the request's, and accepting an empty correction is refused with
+    // the reason (422), nothing changed.
+    go_back();
+    let (code, job) = json(&addr, "POST", &record, &token, Some("{}"));
+    assert_eq!(code, 202, "a recorded request can be recorded again: {job}");
+    let (code, e) = json(&addr, "POST", &format!("{record}/finish"), &token, None);
+    assert_eq!(code, 200, "{e}");
+    let job = wait_job(&addr, &token, job["id"].as_u64().expect("a job"));
+    assert_eq!(
+        job["result"]["correction"]["recording"], "correction-1-2",
+        "{job}"
+    );
+    let (code, e) = json(&addr, "POST", &accept, &token, None);
+    assert_eq!(code, 422, "{e}");
+    assert!(e["error"].as_str().unwrap_or("").contains("empty"), "{e}");
+    let (_, policies) = json(&addr, "GET", "/api/v1/policies", &token, None);
+    assert_eq!(count(&policies), 1, "no version made: {policies}");
+
+    // The task's scripted correction stands in for the technician: the part lifted over the
+    // board where the camera sees it and put down there. Accepted, it makes version 2 of the
+    // policy, its parent version 1, the request accepted.
+    let (code, job) = json(
+        &addr,
+        "POST",
+        &record,
+        &token,
+        Some(r#"{"script":"over_the_board"}"#),
+    );
+    assert_eq!(code, 202, "{job}");
+    let job = wait_job(&addr, &token, job["id"].as_u64().expect("a job"));
+    assert_eq!(job["state"], "succeeded", "{job}");
+    assert_eq!(
+        job["result"]["correction"]["recording"], "correction-1-3",
+        "{job}"
+    );
+    let (code, accepted) = json(&addr, "POST", &accept, &token, Some("{}"));
+    assert_eq!(code, 201, "{accepted}");
+    assert_eq!(accepted["kind"], "replace", "{accepted}");
+    assert_eq!(accepted["node"], "p1", "{accepted}");
+    assert_eq!(accepted["policy"]["version"], 2, "{accepted}");
+    assert_eq!(accepted["policy"]["parent_id"], policy, "{accepted}");
+    assert_eq!(accepted["correction"]["status"], "accepted", "{accepted}");
+    assert_eq!(
+        accepted["correction"]["policy_id"], accepted["policy"]["id"],
+        "{accepted}"
+    );
+    let corrected = accepted["policy"]["id"].as_i64().expect("an id");
+    let (code, e) = json(&addr, "POST", &accept, &token, None);
+    assert_eq!(code, 409, "accepted already: {e}");
+    let (_, diff) = json(
+        &addr,
+        "GET",
+        &format!("/api/v1/policies/{policy}/diff/{corrected}"),
+        &token,
+        None,
+    );
+    let changed = diff["nodes_changed"]["p1"].to_string();
+    assert!(
+        changed.contains("params") && changed.contains("corrected_by"),
+        "{diff}"
+    );
+    let (_, v2) = json(
+        &addr,
+        "GET",
+        &format!("/api/v1/policies/{corrected}"),
+        &token,
+        None,
+    );
+    assert_eq!(
+        v2["nodes"][0]["corrected_by"]["request"], correction,
+        "{}",
+        v2["nodes"][0]["corrected_by"]
+    );
+    assert_eq!(
+        v2["nodes"][0]["corrected_by"]["recording"],
+        "correction-1-3"
+    );
+
+    // The new version succeeds on the trial that failed.
+    let shifted = |policy: i64| {
+        format!(
+            r#"{{"policy_id":{policy},"variant":"green","seed":1000,"fixture_shift":[0.15,0.0,0.0]}}"#
+        )
+    };
+    let id = start_job(&addr, &token, "/api/v1/executions", &shifted(corrected));
+    let job = wait_job(&addr, &token, id);
+    assert_eq!(job["state"], "succeeded", "{job}");
+
+    // Version 1 fails there again; correcting that run is refused: version 1 is superseded.
+    let id = start_job(&addr, &token, "/api/v1/executions", &shifted(policy));
+    let job = wait_job(&addr, &token, id);
+    assert_eq!(job["state"], "failed", "{job}");
+    let second = job["result"]["correction_request"]["id"]
+        .as_i64()
+        .expect("a second request");
+    let (code, job) = json(
+        &addr,
+        "POST",
+        &format!("/api/v1/corrections/{second}/recording"),
+        &token,
+        Some(r#"{"script":"over_the_board"}"#),
+    );
+    assert_eq!(code, 202, "{job}");
+    wait_job(&addr, &token, job["id"].as_u64().expect("a job"));
+    let (code, e) = json(
+        &addr,
+        "POST",
+        &format!("/api/v1/corrections/{second}/accept"),
+        &token,
+        None,
+    );
+    assert_eq!(code, 409, "{e}");
+    assert!(
+        e["error"]
+            .as_str()
+            .unwrap_or("")
+            .contains("superseded by v2"),
+        "{e}"
+    );
+    let (_, policies) = json(&addr, "GET", "/api/v1/policies", &token, None);
+    assert_eq!(count(&policies), 2, "the policy unchanged: {policies}");
 
     // Who holds control reaches every client.
     let (code, granted) = json(
@@ -620,7 +755,12 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
             ("execution-1", "complete"),
             ("execution-2", "complete"),
             ("execution-3", "complete"),
-            ("correction-1", "complete")
+            ("correction-1", "complete"),
+            ("correction-1-2", "complete"),
+            ("correction-1-3", "complete"),
+            ("execution-4", "complete"),
+            ("execution-5", "complete"),
+            ("correction-2", "complete"),
         ]
     );
     let (_, demos) = json(&addr, "GET", "/api/v1/demonstrations", &token, None);
@@ -631,7 +771,7 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
         (Some(3), Some(true))
     );
     let (_, policies) = json(&addr, "GET", "/api/v1/policies", &token, None);
-    assert_eq!(count(&policies), 1);
+    assert_eq!(count(&policies), 2);
     let (code, graph) = json(
         &addr,
         "GET",
@@ -652,12 +792,16 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
         .iter()
         .map(|e| e["status"].as_str().unwrap_or(""))
         .collect();
-    assert_eq!(states, vec!["succeeded", "succeeded", "failed"]);
+    assert_eq!(
+        states,
+        vec!["succeeded", "succeeded", "failed", "succeeded", "failed"]
+    );
     let (_, corrections) = json(&addr, "GET", "/api/v1/corrections", &token, None);
-    assert_eq!(count(&corrections), 1);
+    assert_eq!(count(&corrections), 2);
     assert_eq!(corrections[0]["execution_id"], 3);
-    assert_eq!(corrections[0]["status"], "recorded");
-    assert_eq!(corrections[0]["recording"], "correction-1");
+    assert_eq!(corrections[0]["status"], "accepted");
+    assert_eq!(corrections[0]["recording"], "correction-1-3");
+    assert_eq!(corrections[1]["status"], "recorded");
     let (_, evals) = json(&addr, "GET", "/api/v1/evaluations", &token, None);
     let states: Vec<&str> = evals
         .as_array()

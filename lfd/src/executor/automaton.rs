@@ -75,6 +75,10 @@ enum Ending {
     },
 }
 
+/// A recovery whose replay has not advanced for this long is over: the EC motion takes over
+/// from where the hand is, s.
+const RECOVERY_STALL_SECS: f64 = 3.0;
+
 /// The farthest the hand backs off after letting go while it still feels contact (a handle
 /// springing back against the palm follows it), in steps of `release_retreat_m`, m.
 const RETREAT_MAX_M: f64 = 0.12;
@@ -88,6 +92,8 @@ struct Active {
     index: usize,
     started_secs: f64,
     primitive: Running,
+    /// A correction's recovery, replayed before the primitive's EC motion.
+    recovery: Option<Box<FreeSpacePrimitive>>,
     after: Option<After>,
     /// The force kept while breaking-contact is expected.
     hold: Option<HeldForce>,
@@ -251,11 +257,12 @@ impl Executor {
         self.scene_from_demo
     }
 
-    fn start(&mut self, index: usize, obs: &Observation) {
+    /// The primitive of node `index` (carried into the scene), instantiated where the hand is.
+    fn build(&self, index: usize, obs: &Observation) -> Running {
         let node = &carried(&self.graph.nodes[index], &self.scene_from_demo);
         let seed = self.config.seed ^ ((index as u64 + 1) * 0x9e37_79b9);
         let c = &self.config;
-        let primitive = match &node.params {
+        match &node.params {
             PrimitiveParams::FreeSpace { trajectory, .. } => {
                 Running::FreeSpace(Box::new(FreeSpacePrimitive::new(
                     c.free_space,
@@ -309,7 +316,37 @@ impl Executor {
                 }
                 Running::Rotation(Box::new(RotationPrimitive::new(rc, u, p, seed)))
             }
-        };
+        }
+    }
+
+    fn start(&mut self, index: usize, obs: &Observation) {
+        let node = &carried(&self.graph.nodes[index], &self.scene_from_demo);
+        let primitive = self.build(index, obs);
+        let recovery = (!node.recovery.is_empty()).then(|| {
+            // The correction's recovery, replayed relative to where the node starts.
+            let here = obs.base_from_ee * node.recovery[0].pose().inverse();
+            let path: Vec<_> = node
+                .recovery
+                .iter()
+                .map(|p| {
+                    let mut q = *p;
+                    q.set_pose(&(here * p.pose()));
+                    q.force_n = (here.rotation * Vector3::from(p.force_n)).into();
+                    q
+                })
+                .collect();
+            let config = crate::primitives::FreeSpaceConfig {
+                align: false,
+                replay_force: true,
+                stall_secs: RECOVERY_STALL_SECS,
+                ..self.config.free_space
+            };
+            Box::new(FreeSpacePrimitive::new(
+                config,
+                path,
+                Box::new(IdentityAligner),
+            ))
+        });
         let mut hold = if node.expected_event == TransitionEvent::BreakingContact {
             self.graph
                 .expected_next(&node.id)
@@ -333,6 +370,7 @@ impl Executor {
             index,
             started_secs: obs.time_secs,
             primitive,
+            recovery,
             after: None,
             hold: hold.map(HeldForce::along),
             servo_said: false,
@@ -514,6 +552,21 @@ impl Executor {
             .expected_next(&node_id)
             .and_then(|n| constraint_direction(n, &self.scene_from_demo));
         let c = self.config;
+        if let Some(r) = a.recovery.as_mut() {
+            let mut s = r.step(obs);
+            if s.event.is_some() {
+                a.recovery = None;
+                a.primitive = self.build(index, obs);
+                self.events.push(ExecEvent::Recovered {
+                    node: node_id.clone(),
+                    time_secs: obs.time_secs,
+                });
+                s.event = None;
+            }
+            s.setpoint.gripper_g = s.setpoint.gripper_g.or(self.gripper_cmd);
+            self.active = Some(a);
+            return s;
+        }
         let mut step = match a.after {
             None => {
                 let mut s = a.primitive.step(obs);

@@ -27,7 +27,9 @@ pub struct ExecutorConfig {
     /// drawers profile's 25 N: 5 N).
     pub hold_fraction: f64,
     pub hold_min_n: f64,
-    /// The longest a node may run, s.
+    /// The longest a node may run, s: longer than a plane's whole search (its replay, its
+    /// servo, and the spiral — Table I's spans π r² / (pitch · v) = 71 s), so that a plane
+    /// that finds nothing ends with no-contact, an event a correction can be taken on.
     pub node_timeout_secs: f64,
     /// The grasp is lost when the opening falls below this fraction of the grasped width.
     pub lost_grasp_fraction: f64,
@@ -49,7 +51,7 @@ impl Default for ExecutorConfig {
             approach_speed_m_s: 0.02,
             hold_fraction: 0.2,
             hold_min_n: 3.0,
-            node_timeout_secs: 60.0,
+            node_timeout_secs: 120.0,
             lost_grasp_fraction: 0.5,
             release_retreat_m: 0.03,
             seed: 0,

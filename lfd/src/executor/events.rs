@@ -35,6 +35,11 @@ pub enum ExecEvent {
         report: String,
         time_secs: f64,
     },
+    /// A corrected node's recovery has been replayed; its EC motion starts.
+    Recovered {
+        node: String,
+        time_secs: f64,
+    },
     CorrectionRequested(CorrectionRequest),
     /// The gripper opened after the last node (the policy lets go at the end).
     Released {

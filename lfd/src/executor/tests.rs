@@ -18,6 +18,8 @@ fn node(id: &str, kind: PrimitiveKind, params: PrimitiveParams, e: TransitionEve
         source_segment: None,
         expected_event: e,
         evidence: Vec::new(),
+        recovery: Vec::new(),
+        corrected_by: None,
     }
 }
 
@@ -63,6 +65,32 @@ struct Hand {
     floor_z: f64,
     force_z: f64,
     path: Vec<(f64, Vector3<f64>)>,
+    /// Where the floor is lower (a hole, a ledge's end) and a wall stands.
+    world: World,
+}
+
+/// Obstacles beyond the floor: a hole of `hole_r_m` at `hole_xy` 3 cm deep, the floor ending
+/// at `floor_end_x` (3 cm lower beyond), a wall at `wall_x` for `y < wall_y_max`.
+#[derive(Default, Clone, Copy)]
+struct World {
+    hole_xy: Option<[f64; 2]>,
+    hole_r_m: f64,
+    floor_end_x: Option<f64>,
+    wall: Option<(f64, f64)>,
+}
+
+impl World {
+    fn floor(&self, floor_z: f64, p: &Vector3<f64>) -> f64 {
+        let in_hole = self
+            .hole_xy
+            .is_some_and(|[x, y]| ((p.x - x).powi(2) + (p.y - y).powi(2)).sqrt() < self.hole_r_m);
+        let beyond = self.floor_end_x.is_some_and(|x| p.x > x);
+        if in_hole || beyond {
+            floor_z - 0.03
+        } else {
+            floor_z
+        }
+    }
 }
 
 impl Hand {
@@ -86,10 +114,17 @@ impl Hand {
             let vmax = c.twist_limit[i] * 0.01;
             self.p[i] += (goal[i] - self.p[i]).clamp(-vmax, vmax);
         }
+        if let Some((x, y_max)) = self.world.wall
+            && self.p.y < y_max
+            && self.p.x > x
+        {
+            self.p.x = x;
+        }
         self.force_z = 0.0;
-        if self.p.z < self.floor_z {
-            self.force_z = (c.stiffness[2] * (self.floor_z - goal.z)).min(c.wrench_limit[2]);
-            self.p.z = self.floor_z;
+        let floor = self.world.floor(self.floor_z, &self.p);
+        if self.p.z < floor {
+            self.force_z = (c.stiffness[2] * (floor - goal.z)).min(c.wrench_limit[2]);
+            self.p.z = floor;
         }
         self.t += 0.01;
         self.path.push((self.t, self.p));
@@ -161,6 +196,7 @@ fn the_funnel_approaches_the_next_plane_at_the_approach_speed_and_makes_contact(
         floor_z: 0.22,
         force_z: 0.0,
         path: Vec::new(),
+        world: World::default(),
     };
     let events = run(&mut exec, &mut hand, 20.0);
     let funnel = events
@@ -213,6 +249,7 @@ fn the_held_force_follows_a_constraint_that_gives_way_at_the_approach_speed() {
         floor_z: f64::NEG_INFINITY,
         force_z: 0.0,
         path: Vec::new(),
+        world: World::default(),
     };
     let events = run(&mut exec, &mut hand, 6.0);
     let broke = started(&events, "p2").unwrap_or(hand.t);
@@ -251,6 +288,7 @@ fn a_policy_that_lets_go_at_the_end_opens_the_gripper_then_backs_off_along_the_t
             floor_z: f64::NEG_INFINITY,
             force_z: 0.0,
             path: Vec::new(),
+            world: World::default(),
         };
         let mut gripper = Vec::new();
         let mut events = Vec::new();
@@ -348,4 +386,190 @@ fn a_turn_about_the_tool_axis_turns_in_place_whatever_the_fit_says() {
     // The same node without the flag orbits the fitted point (the hand is carried with it).
     let (_, orbit) = first_turn_goal(false, tilted.into(), point);
     assert!((orbit.translation.vector - start.translation.vector).norm() > 5e-4);
+}
+
+/// What the technician shows from where a run stopped: the hand's path from there by `by` over
+/// `secs`, pressing on the floor with `force_z` N.
+fn correction(
+    from: Vector3<f64>,
+    by: Vector3<f64>,
+    secs: f64,
+    force_z: f64,
+) -> crate::Demonstration {
+    let n = (secs / 0.01) as usize + 1;
+    let waypoints = (0..n)
+        .map(|k| {
+            let p = from + by * (k as f64 / (n - 1) as f64);
+            crate::Waypoint {
+                time_secs: k as f64 * 0.01,
+                base_from_ee: Isometry3::from_parts(
+                    Translation3::from(p),
+                    UnitQuaternion::identity(),
+                ),
+                wrench_ee: [0.0, 0.0, -force_z, 0.0, 0.0, 0.0],
+                wrench_base: [0.0, 0.0, force_z, 0.0, 0.0, 0.0],
+                gripper_g: 1.0,
+                q: [0.0; 7],
+                dq: [0.0; 7],
+            }
+        })
+        .collect();
+    crate::Demonstration {
+        waypoints,
+        events: Vec::new(),
+    }
+}
+
+/// Runs `g` from `start` in `world` until it ends: the events, the status, where the hand is.
+fn run_in(
+    g: &PolicyGraph,
+    start: Vector3<f64>,
+    world: World,
+) -> (Vec<ExecEvent>, Status, Vector3<f64>) {
+    let mut exec = Executor::new(g.clone(), ExecutorConfig::default());
+    let mut hand = Hand {
+        p: start,
+        t: 0.0,
+        floor_z: start.z,
+        force_z: 0.0,
+        path: Vec::new(),
+        world,
+    };
+    let events = run(&mut exec, &mut hand, 200.0);
+    (events, exec.status().clone(), hand.p)
+}
+
+fn fold(g: &PolicyGraph, status: &Status, recovery: &crate::Demonstration) -> PolicyGraph {
+    let Status::NeedsCorrection(r) = status else {
+        panic!("the run did not ask for a correction: {status:?}");
+    };
+    crate::correction::fold_correction(
+        g,
+        &r.node,
+        r,
+        recovery,
+        None,
+        (None, None),
+        &crate::correction::CorrectionConfig::default(),
+    )
+    .expect("the correction is folded in")
+    .graph
+}
+
+#[test]
+fn a_plane_that_finds_no_hole_asks_and_its_correction_slides_there_next_time() {
+    // On the floor, pressing; the hole is 5 cm away, beyond the 3 cm spiral.
+    let start = Vector3::new(0.5, 0.0, 0.2);
+    let world = World {
+        hole_xy: Some([0.55, 0.0]),
+        hole_r_m: 0.004,
+        ..World::default()
+    };
+    let g = graph(vec![
+        node(
+            "p1",
+            PrimitiveKind::Plane,
+            PrimitiveParams::Plane {
+                normal: [0.0, 0.0, 1.0],
+                residual_m: 0.0,
+                trajectory: Vec::new(),
+                visual_reference: None,
+            },
+            TransitionEvent::BreakingContact,
+        ),
+        node(
+            "p2",
+            PrimitiveKind::FreeSpace,
+            PrimitiveParams::FreeSpace {
+                waypoints: [0, 1],
+                trajectory: vec![vertical_point(
+                    &Vector3::new(0.55, 0.0, 0.0),
+                    0.0,
+                    0.185,
+                    1.0,
+                )],
+                visual_reference: None,
+            },
+            TransitionEvent::Done,
+        ),
+    ]);
+    let (_, status, at) = run_in(&g, start, world);
+    let Status::NeedsCorrection(r) = &status else {
+        panic!("{status:?}")
+    };
+    assert_eq!(r.observed, Observed::Event(TransitionEvent::NoContact));
+    // The technician slides the part from where it stopped to the hole.
+    let to_hole = Vector3::new(0.55, 0.0, at.z) - at;
+    let corrected = fold(&g, &status, &correction(at, to_hole, 3.0, 5.0));
+    let (events, status, end) = run_in(&corrected, start, world);
+    assert_eq!(status, Status::Finished, "{events:?}");
+    assert!(
+        started(&events, "p1c1").is_some(),
+        "the new plane ran: {events:?}"
+    );
+    assert!(
+        end.z < start.z - 0.01 && (end.xy() - Vector3::new(0.55, 0.0, 0.0).xy()).norm() < 0.004,
+        "the hand went down the hole: {end:?}"
+    );
+}
+
+#[test]
+fn a_blocked_translation_asks_and_its_correction_replays_a_recovery_then_tracks_again() {
+    // Sliding along +x on the floor, a wall in the way (y < 2 cm); the floor ends at 0.6 m,
+    // where the held force takes the hand down (breaking contact, as expected).
+    let start = Vector3::new(0.5, 0.0, 0.2);
+    let world = World {
+        floor_end_x: Some(0.6),
+        wall: Some((0.55, 0.02)),
+        ..World::default()
+    };
+    let g = graph(vec![
+        node(
+            "p1",
+            PrimitiveKind::Translation,
+            PrimitiveParams::Translation {
+                direction: [1.0, 0.0, 0.0],
+                residual_m: 0.0,
+            },
+            TransitionEvent::BreakingContact,
+        ),
+        node(
+            "p2",
+            PrimitiveKind::Translation,
+            PrimitiveParams::Translation {
+                direction: [0.0, 0.0, -1.0],
+                residual_m: 0.0,
+            },
+            TransitionEvent::Done,
+        ),
+    ]);
+    let (events, status, at) = run_in(&g, start, world);
+    let Status::NeedsCorrection(r) = &status else {
+        panic!("{status:?} {events:?}")
+    };
+    assert_eq!(r.observed, Observed::Event(TransitionEvent::MakingContact));
+    assert!((at.x - 0.55).abs() < 1e-6, "stopped at the wall: {at:?}");
+    // The recovery: back off 1 cm and slide 4 cm to the side, pressing on the floor.
+    let mut recovery = correction(at, Vector3::new(-0.01, 0.04, 0.0), 3.0, 5.0);
+    for w in recovery.waypoints.iter_mut() {
+        w.wrench_base[2] = 5.0;
+    }
+    let corrected = fold(&g, &status, &recovery);
+    let n = corrected.node("p1c1").expect("a new translation");
+    assert_eq!(n.recovery.len(), 301);
+    let (events, status, end) = run_in(&corrected, start, world);
+    assert_eq!(status, Status::Finished, "{events:?}");
+    let recovered = events
+        .iter()
+        .position(|e| matches!(e, ExecEvent::Recovered { node, .. } if node == "p1c1"))
+        .expect("the recovery was replayed");
+    let p2 = events
+        .iter()
+        .position(|e| matches!(e, ExecEvent::NodeStarted { node, .. } if node == "p2"))
+        .expect("p2 ran");
+    assert!(recovered < p2);
+    assert!(
+        end.x > 0.6 && end.y > 0.02 && end.z < start.z - 0.02,
+        "past the wall and down beyond the floor's end: {end:?}"
+    );
 }

@@ -199,6 +199,44 @@ pub struct Node {
     /// What augmentation observed to decide this node's kind and event (empty before).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub evidence: Vec<Evidence>,
+    /// A recovery a correction demonstrated (paper Sec. V-E): replayed from where the node
+    /// starts, relative to that pose and pushing as it was demonstrated, before the
+    /// primitive's EC motion. Empty for a node taught from the demonstration (a plane made by
+    /// a correction carries its recovery as its trajectory instead).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub recovery: Vec<TrajectoryPoint>,
+    /// The correction that made or changed this node.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corrected_by: Option<CorrectionOrigin>,
+}
+
+/// How a correction changed a policy (paper Sec. V-E).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum CorrectionKind {
+    /// A free-space node that ended wrongly: the correction's demonstration replaced its
+    /// trajectory from where it failed, and its reference image.
+    Replace,
+    /// A contact node that ended wrongly: the correction's recovery became a new node of the
+    /// same EC type, taken from the failed node on the event it observed.
+    Recovery,
+}
+
+/// Where a node's correction came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CorrectionOrigin {
+    pub kind: CorrectionKind,
+    /// The node that failed.
+    pub failed_node: String,
+    /// What it observed instead of its expected event, in words.
+    pub observed: String,
+    /// The correction's recording, when it was recorded to a file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recording: Option<String>,
+    /// The correction request it answers, when the catalogue keeps one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub request: Option<i64>,
 }
 
 /// A transition: when `from` ends with `on`, continue with `to`.
@@ -273,10 +311,14 @@ fn gerr(path: impl Into<String>, reason: impl Into<String>) -> GraphError {
     }
 }
 
-fn check_trajectory(node: usize, t: &[TrajectoryPoint]) -> Result<(), GraphError> {
+fn check_trajectory(node: usize, field: &str, t: &[TrajectoryPoint]) -> Result<(), GraphError> {
     let mut last = f64::NEG_INFINITY;
     for (k, p) in t.iter().enumerate() {
-        let path = format!("nodes[{node}].params.trajectory[{k}]");
+        let path = if field == "recovery" {
+            format!("nodes[{node}].recovery[{k}]")
+        } else {
+            format!("nodes[{node}].params.{field}[{k}]")
+        };
         let finite = p
             .position_m
             .iter()
@@ -464,12 +506,15 @@ impl PolicyGraph {
                 ..
             } = &n.params
             {
-                check_trajectory(i, trajectory)?;
+                check_trajectory(i, "trajectory", trajectory)?;
                 if let Some(r) = visual_reference {
                     r.check()
                         .map_err(|e| gerr(format!("nodes[{i}].params.visual_reference"), e))?;
                 }
             }
+        }
+        for (i, n) in self.nodes.iter().enumerate() {
+            check_trajectory(i, "recovery", &n.recovery)?;
         }
         if self.nodes.is_empty() {
             return Err(gerr("nodes", "a policy needs at least one node"));

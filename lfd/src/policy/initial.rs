@@ -201,6 +201,8 @@ pub fn initial_policy(
             }),
             expected_event: event_after(seg, i),
             evidence: Vec::new(),
+            recovery: Vec::new(),
+            corrected_by: None,
         });
     }
     let edges = PolicyGraph::chain_edges(&nodes);

@@ -7,8 +7,9 @@ mod initial;
 
 pub use augmentation::{AugmentConfig, Augmenter};
 pub use graph::{
-    Edge, Evidence, GraphError, Node, PolicyGraph, PrimitiveKind, PrimitiveParams, SCHEMA_VERSION,
-    SourceSegment, TaughtFrom, TrajectoryPoint, TransitionEvent, policy_graph_schema,
+    CorrectionKind, CorrectionOrigin, Edge, Evidence, GraphError, Node, PolicyGraph, PrimitiveKind,
+    PrimitiveParams, SCHEMA_VERSION, SourceSegment, TaughtFrom, TrajectoryPoint, TransitionEvent,
+    policy_graph_schema,
 };
 pub use initial::{
     ROTATION_THRESHOLD_RAD, TOOL_AXIS_MAX_OFFSET_M, TOOL_AXIS_MAX_TILT_RAD, TRAJECTORY_PERIOD_SECS,

@@ -278,6 +278,12 @@ impl Demonstrator {
                         0.0
                     }
             }
+            Step::MoveToFixture { .. } => {
+                // Resolved against the scene before a program runs; never here.
+                self.problem =
+                    Some("move_to_fixture was not resolved against the scene".to_string());
+                true
+            }
             Step::Turn { axis, deg, secs } => {
                 let secs = secs / scale;
                 *nominal = turn(axis, &run.from, deg.to_radians() * smooth(tau / secs));

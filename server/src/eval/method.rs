@@ -51,6 +51,8 @@ pub fn baseline_policy(demo: &Demonstration, task: &str) -> PolicyGraph {
         source_segment: None,
         expected_event: TransitionEvent::Done,
         evidence: Vec::new(),
+        recovery: Vec::new(),
+        corrected_by: None,
     };
     PolicyGraph {
         schema_version: SCHEMA_VERSION,

@@ -125,6 +125,8 @@ impl From<crate::studio::StudioError> for ApiError {
             S::NoTask => ApiError::Conflict(e.to_string()),
             S::Conflict(m) => ApiError::Conflict(m),
             S::Edit(e) => ApiError::Unprocessable(e.to_string()),
+            S::Correction(c) if c.is_conflict() => ApiError::Conflict(c.to_string()),
+            S::Correction(c) => ApiError::Unprocessable(c.to_string()),
             S::Job(j) => j.into(),
             S::Store(s) => s.into(),
             S::Recording(r) => r.into(),

@@ -65,6 +65,7 @@ use super::{cell, control, error, events, recordings, status, stream, studio};
         studio::corrections,
         studio::record_correction,
         studio::finish_correction,
+        studio::accept_correction,
         stream::stream,
         studio::jobs,
         studio::job,

@@ -70,6 +70,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("GET", "/api/v1/corrections"),
     ("POST", "/api/v1/corrections/{id}/recording"),
     ("POST", "/api/v1/corrections/{id}/recording/finish"),
+    ("POST", "/api/v1/corrections/{id}/accept"),
     ("GET", "/api/v1/stream"),
     ("GET", "/api/v1/jobs"),
     ("GET", "/api/v1/jobs/{id}"),
@@ -173,6 +174,10 @@ pub fn router(state: AppState) -> Router {
         .route(
             "/api/v1/corrections/{id}/recording/finish",
             c(post(studio::finish_correction)),
+        )
+        .route(
+            "/api/v1/corrections/{id}/accept",
+            c(post(studio::accept_correction)),
         )
         .route("/api/v1/stream", get(stream::stream))
         .route("/api/v1/jobs", get(studio::jobs))

@@ -10,9 +10,9 @@ use super::state::AppState;
 use crate::session::JobInfo;
 use crate::store::{CorrectionRow, DemonstrationRow, ExecutionRow, PolicyVersion};
 use crate::studio::{
-    AugmentRequest, DemonstrationRequest, EvaluationInfo, EvaluationRequest, ExecutionRequest,
-    GuideRequest, GuidedRequest, LoadRequest, LoadedInfo, PerturbRequest, Perturbed,
-    SegmentationView,
+    AcceptRequest, Accepted, AugmentRequest, CorrectionRecordingRequest, DemonstrationRequest,
+    EvaluationInfo, EvaluationRequest, ExecutionRequest, GuideRequest, GuidedRequest, LoadRequest,
+    LoadedInfo, PerturbRequest, Perturbed, SegmentationView,
 };
 
 type Body = Result<axum::body::Bytes, axum::extract::rejection::BytesRejection>;
@@ -496,12 +496,17 @@ fn diff(a: &serde_json::Value, b: &serde_json::Value, from: i64, to: i64) -> Pol
     let mut changed = BTreeMap::new();
     for (id, x) in &na {
         if let Some(y) = nb.get(id) {
-            let fields: Vec<String> = x
+            // Every field either side has (a correction adds `corrected_by`).
+            let keys: std::collections::BTreeSet<&String> = x
                 .as_object()
                 .into_iter()
-                .flatten()
-                .filter(|(k, v)| y.get(k.as_str()) != Some(v))
-                .map(|(k, _)| k.clone())
+                .chain(y.as_object())
+                .flat_map(|o| o.keys())
+                .collect();
+            let fields: Vec<String> = keys
+                .into_iter()
+                .filter(|k| x.get(k.as_str()) != y.get(k.as_str()))
+                .cloned()
                 .collect();
             if !fields.is_empty() {
                 changed.insert(id.clone(), fields);
@@ -639,23 +644,64 @@ pub(super) async fn cancel_evaluation(
     Ok(Json(s.studio.cancel_evaluation(id_of("evaluation", &id)?)?))
 }
 
-/// Starts recording the technician's correction for an open request (202): a guided
-/// recording from the failed state, where the robot holds — move the hand with `POST
-/// /api/v1/cell/guide`, then finish. 409 when the request is not open, the robot is no longer
-/// at the failed state (beyond 1 cm / 5°) or stopped, or a job runs; 404 for an unknown
-/// request.
+/// Starts recording the technician's correction for an open (or recorded) request (202): a
+/// guided recording from the failed state, where the robot holds — move the hand with `POST
+/// /api/v1/cell/guide`, then finish — or, with `{"script": name}`, the loaded task's scripted
+/// correction played from there, ending by itself. A request already recorded takes the new
+/// recording. 409 when the request is accepted or dismissed, the robot is no longer at the
+/// failed state (beyond 1 cm / 5°) or stopped, or a job runs; 404 for an unknown request or
+/// script. The body may be empty.
 #[utoipa::path(post, path = "/api/v1/corrections/{id}/recording", tag = "executions",
     params(("id" = i64, Path, description = "the correction request's id")),
+    request_body(content = CorrectionRecordingRequest, description = "optional"),
     responses((status = 202, body = JobInfo), (status = 404, body = ErrorBody),
         (status = 409, body = ErrorBody)))]
 pub(super) async fn record_correction(
     State(s): State<AppState>,
     Path(id): Path<String>,
+    body: Body,
 ) -> Result<(axum::http::StatusCode, Json<JobInfo>), ApiError> {
     let id = id_of("correction request", &id)?;
+    let req: CorrectionRecordingRequest = optional_json("correction recording", body)?;
     let studio = s.studio.clone();
-    let job = blocking(move || Ok(studio.record_correction(id)?)).await?;
+    let job = blocking(move || Ok(studio.record_correction(id, &req)?)).await?;
     Ok((axum::http::StatusCode::ACCEPTED, Json(job)))
+}
+
+/// Accepts a recorded correction into the policy (201): a new version of the policy the
+/// execution ran — a free-space node's trajectory and reference replaced, or a new node of the
+/// failed one's EC type taken on the event it observed — with the request it answers as its
+/// reason and the version it was made from as its parent; the request is `accepted`. 409 when
+/// the request is not recorded, for a node that did not fail, or when the version the
+/// execution ran has been superseded; 422 when the recording does not answer the request
+/// (empty, not from the failed state, without the contact the EC needs). A refusal changes
+/// nothing. The body may be empty.
+#[utoipa::path(post, path = "/api/v1/corrections/{id}/accept", tag = "executions",
+    params(("id" = i64, Path, description = "the correction request's id")),
+    request_body(content = AcceptRequest, description = "optional"),
+    responses((status = 201, body = Accepted), (status = 404, body = ErrorBody),
+        (status = 409, body = ErrorBody), (status = 422, body = ErrorBody)))]
+pub(super) async fn accept_correction(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+    body: Body,
+) -> Result<(axum::http::StatusCode, Json<Accepted>), ApiError> {
+    let id = id_of("correction request", &id)?;
+    let req: AcceptRequest = optional_json("accept", body)?;
+    let studio = s.studio.clone();
+    let accepted = blocking(move || Ok(studio.accept_correction(id, &req)?)).await?;
+    Ok((axum::http::StatusCode::CREATED, Json(accepted)))
+}
+
+/// A JSON body that may be left out (empty: the defaults).
+fn optional_json<T: serde::de::DeserializeOwned + Default>(
+    what: &str,
+    body: Body,
+) -> Result<T, ApiError> {
+    match &body {
+        Ok(b) if b.iter().all(|c| c.is_ascii_whitespace()) => Ok(T::default()),
+        _ => parse_json(what, body),
+    }
 }
 
 /// Finishes the correction recording: its job ends with the recording listed and the request

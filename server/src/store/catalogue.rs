@@ -116,6 +116,31 @@ const MIGRATIONS: &[M<'static>] = &[
     M::up(
         "ALTER TABLE correction_requests ADD COLUMN recording_id INTEGER REFERENCES recordings(id);",
     ),
+    // A correction accepted into the policy: the status `accepted` and the version it made
+    // (SQLite cannot widen a CHECK in place: the table is rebuilt, rows kept).
+    M::up(
+        "CREATE TABLE correction_requests_v2 (
+        id           INTEGER PRIMARY KEY,
+        execution_id INTEGER NOT NULL REFERENCES executions(id),
+        node         TEXT NOT NULL,
+        expected     TEXT NOT NULL,
+        observed     TEXT NOT NULL,
+        message      TEXT NOT NULL,
+        request      TEXT NOT NULL,
+        status       TEXT NOT NULL DEFAULT 'open'
+                     CHECK (status IN ('open', 'recorded', 'accepted', 'dismissed')),
+        created_at   TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
+        recording_id INTEGER REFERENCES recordings(id),
+        policy_id    INTEGER REFERENCES policies(id)
+    );
+    INSERT INTO correction_requests_v2
+        (id, execution_id, node, expected, observed, message, request, status, created_at,
+         recording_id)
+        SELECT id, execution_id, node, expected, observed, message, request, status,
+               created_at, recording_id FROM correction_requests;
+    DROP TABLE correction_requests;
+    ALTER TABLE correction_requests_v2 RENAME TO correction_requests;",
+    ),
 ];
 
 /// What a recording is of.
@@ -342,11 +367,14 @@ pub struct CorrectionRow {
     /// The whole request (pose, wrench, gripper where it stopped).
     #[schema(value_type = Object)]
     pub request: serde_json::Value,
-    /// `open`, `recorded`, `dismissed`.
+    /// `open`, `recorded` (a correction was recorded), `accepted` (it was folded into a new
+    /// policy version), `dismissed`.
     pub status: String,
     pub created_at: String,
     /// The technician's correction recording, once one was recorded.
     pub recording: Option<String>,
+    /// The policy version the accepted correction made (its catalogue id).
+    pub policy_id: Option<i64>,
 }
 
 const EXECUTION_COLUMNS: &str = "e.id, e.policy_id, e.task, e.variant, e.seed, e.setup, r.name, \
@@ -371,7 +399,8 @@ fn execution_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<ExecutionRow> {
 }
 
 const CORRECTION_COLUMNS: &str = "id, execution_id, node, expected, observed, message, request, \
-    status, created_at, (SELECT name FROM recordings WHERE recordings.id = recording_id)";
+    status, created_at, (SELECT name FROM recordings WHERE recordings.id = recording_id), \
+    policy_id";
 
 fn correction_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<CorrectionRow> {
     let request: String = r.get(6)?;
@@ -386,6 +415,7 @@ fn correction_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<CorrectionRow> {
         status: r.get(7)?,
         created_at: r.get(8)?,
         recording: r.get(9)?,
+        policy_id: r.get(10)?,
     })
 }
 
@@ -958,21 +988,22 @@ impl Catalogue {
             })
     }
 
-    /// Marks open correction request `id` recorded by the recording `name`.
+    /// Marks open correction request `id` recorded by the recording `name` (a request already
+    /// recorded takes the new recording).
     pub fn mark_correction_recorded(&self, id: i64, name: &str) -> Result<CorrectionRow> {
         let n = self
             .lock()
             .execute(
                 "UPDATE correction_requests SET status = 'recorded',
                  recording_id = (SELECT id FROM recordings WHERE name = ?2)
-                 WHERE id = ?1 AND status = 'open'",
+                 WHERE id = ?1 AND status IN ('open', 'recorded')",
                 params![id, name],
             )
             .map_err(sql_error(&self.path))?;
         let row = self.correction_request(id)?;
         if n == 0 {
             return Err(StoreError::Conflict(format!(
-                "correction request {id} is {}, not open",
+                "correction request {id} is {}, not open or recorded",
                 row.status
             )));
         }
@@ -1106,17 +1137,83 @@ impl Catalogue {
         new: NewPolicyVersion<'_>,
     ) -> Result<PolicyVersion> {
         let err = sql_error(&self.path);
-        if new.reason.trim().is_empty() || new.author.trim().is_empty() {
-            return Err(StoreError::Invalid(
-                "a policy version needs a reason and an author".into(),
-            ));
-        }
         let mut conn = self.lock();
         // IMMEDIATE: the write lock from the start, so the version number read is the one
         // inserted.
         let tx = conn
             .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
             .map_err(&err)?;
+        let row = self.insert_policy_version(&tx, root, new)?;
+        tx.commit().map_err(&err)?;
+        Ok(row)
+    }
+
+    /// Accepts the correction recorded for request `id`: the policy version `new` (made from
+    /// it) stored and the request marked `accepted` with it, together; refused unless the
+    /// request is `recorded`. Returns both rows.
+    pub(super) fn accept_correction(
+        &self,
+        root: &Path,
+        id: i64,
+        new: NewPolicyVersion<'_>,
+    ) -> Result<(PolicyVersion, CorrectionRow)> {
+        let err = sql_error(&self.path);
+        let mut conn = self.lock();
+        let tx = conn
+            .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
+            .map_err(&err)?;
+        let status: Option<String> = tx
+            .query_row(
+                "SELECT status FROM correction_requests WHERE id = ?1",
+                [id],
+                |r| r.get(0),
+            )
+            .optional()
+            .map_err(&err)?;
+        match status.as_deref() {
+            None => {
+                return Err(StoreError::NotFound {
+                    what: "correction request",
+                    name: id.to_string(),
+                });
+            }
+            Some("recorded") => {}
+            Some(other) => {
+                return Err(StoreError::Conflict(format!(
+                    "correction request {id} is {other}, not recorded"
+                )));
+            }
+        }
+        let version = self.insert_policy_version(&tx, root, new)?;
+        tx.execute(
+            "UPDATE correction_requests SET status = 'accepted', policy_id = ?2 WHERE id = ?1",
+            params![id, version.id],
+        )
+        .map_err(&err)?;
+        let row = tx
+            .query_row(
+                &format!("SELECT {CORRECTION_COLUMNS} FROM correction_requests WHERE id = ?1"),
+                [id],
+                correction_row,
+            )
+            .map_err(&err)?;
+        tx.commit().map_err(&err)?;
+        Ok((version, row))
+    }
+
+    /// Inserts a policy version inside `tx`: its file written atomically first.
+    fn insert_policy_version(
+        &self,
+        tx: &rusqlite::Transaction<'_>,
+        root: &Path,
+        new: NewPolicyVersion<'_>,
+    ) -> Result<PolicyVersion> {
+        let err = sql_error(&self.path);
+        if new.reason.trim().is_empty() || new.author.trim().is_empty() {
+            return Err(StoreError::Invalid(
+                "a policy version needs a reason and an author".into(),
+            ));
+        }
         // The parent's (name, version), when it has one.
         let parent: Option<(String, i64)> = match new.parent_id {
             None => None,
@@ -1176,14 +1273,11 @@ impl Catalogue {
                 |r| r.get::<_, i64>(0),
             )
             .map_err(&err)?;
-        let row = tx
-            .query_row(
-                &format!("SELECT {POLICY_COLUMNS} FROM policies WHERE id = ?1"),
-                [id],
-                policy_row,
-            )
-            .map_err(&err)?;
-        tx.commit().map_err(&err)?;
-        Ok(row)
+        tx.query_row(
+            &format!("SELECT {POLICY_COLUMNS} FROM policies WHERE id = ?1"),
+            [id],
+            policy_row,
+        )
+        .map_err(&err)
     }
 }

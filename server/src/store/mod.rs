@@ -158,6 +158,17 @@ impl DataDir {
         self.catalogue.add_policy_version(&self.root, new)
     }
 
+    /// Accepts request `id`'s recorded correction as the policy version `new` (see
+    /// [`Catalogue::accept_correction`]).
+    pub fn accept_correction(
+        &self,
+        id: i64,
+        new: NewPolicyVersion<'_>,
+    ) -> Result<(PolicyVersion, CorrectionRow)> {
+        files::check_name("policy", new.name)?;
+        self.catalogue.accept_correction(&self.root, id, new)
+    }
+
     /// Marks the recording written at `path` (under `recordings/`) complete with what it
     /// holds; returns its row.
     pub fn finish_recording(&self, path: &Path, samples: u64, events: u64) -> Result<Recording> {

@@ -15,7 +15,10 @@ mod guide;
 mod segmentation;
 
 pub use augment::AugmentRequest;
-pub use correct::{AT_FAILED_STATE_DEG, AT_FAILED_STATE_M, MAX_CORRECTION_SECS};
+pub use correct::{
+    AT_FAILED_STATE_DEG, AT_FAILED_STATE_M, AcceptRequest, Accepted, CorrectionRecordingRequest,
+    MAX_CORRECTION_SECS,
+};
 pub use demonstrate::{DemonstrationRequest, GuidedRequest, MAX_GUIDED_SECS};
 pub use evaluate::{EvaluationInfo, EvaluationRequest, Evaluations};
 pub use execute::ExecutionRequest;
@@ -54,6 +57,10 @@ pub enum StudioError {
     Task(#[from] TaskError),
     #[error(transparent)]
     Recording(#[from] crate::recording::RecordingError),
+    /// A correction the teaching core refused (409 when it does not fit the policy, 422 when
+    /// the recording does not do what the request needs).
+    #[error(transparent)]
+    Correction(#[from] lfd::correction::CorrectionError),
     /// The cell or a file failed.
     #[error("{0}")]
     Internal(String),
@@ -398,9 +405,24 @@ impl Studio {
     }
 
     /// Starts recording the technician's correction for request `id`, guided from the failed
-    /// state where the robot holds (see [`correct`]).
-    pub fn record_correction(&self, id: i64) -> Result<crate::session::JobInfo, StudioError> {
-        correct::start(self, id)
+    /// state where the robot holds, or played by the task's scripted correction (see
+    /// [`correct`]).
+    pub fn record_correction(
+        &self,
+        id: i64,
+        req: &correct::CorrectionRecordingRequest,
+    ) -> Result<crate::session::JobInfo, StudioError> {
+        correct::start(self, id, req)
+    }
+
+    /// Accepts request `id`'s recorded correction into a new policy version (see
+    /// [`correct::accept`]).
+    pub fn accept_correction(
+        &self,
+        id: i64,
+        req: &correct::AcceptRequest,
+    ) -> Result<correct::Accepted, StudioError> {
+        correct::accept(self, id, req)
     }
 
     /// Finishes the correction recording for request `id`: listed, the request `recorded`.

@@ -156,6 +156,22 @@ pub struct TaskFile {
     pub initial: Initial,
     pub variants: Vec<Variant>,
     pub demo: Demo,
+    /// Scripted corrections: what a technician shows when a run stops with a correction
+    /// request, for tests and evaluations (`studio correct`).
+    #[serde(default)]
+    pub corrections: Vec<ScriptedCorrection>,
+}
+
+/// A technician's correction as a program, played from the state a run failed in.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScriptedCorrection {
+    /// Its name (what `studio correct --correction` and the API's `script` take).
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// The steps, from where the robot holds; `move_to_fixture` steps allowed.
+    pub steps: Vec<Step>,
 }
 
 fn default_profile() -> String {
@@ -172,6 +188,31 @@ pub struct Task {
 }
 
 impl Task {
+    /// The scripted correction named `name`; the error lists the known ones.
+    pub fn correction(&self, name: &str) -> Result<&ScriptedCorrection, TaskError> {
+        self.file
+            .corrections
+            .iter()
+            .find(|c| c.name == name)
+            .ok_or_else(|| TaskError::Field {
+                path: self.dir.join("task.toml").display().to_string(),
+                field: "corrections".into(),
+                reason: format!(
+                    "no scripted correction '{name}'; known: {}",
+                    if self.file.corrections.is_empty() {
+                        "none".to_string()
+                    } else {
+                        self.file
+                            .corrections
+                            .iter()
+                            .map(|c| c.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    }
+                ),
+            })
+    }
+
     /// The variant named `name`; the error lists the known ones.
     pub fn variant(&self, name: &str) -> Result<&Variant, TaskError> {
         self.file
@@ -283,6 +324,30 @@ pub fn load_task(dir: &Path) -> Result<Task, TaskError> {
     for (i, s) in file.demo.steps.iter().enumerate() {
         s.validate()
             .map_err(|reason| field(format!("demo.steps[{i}]"), reason))?;
+        if matches!(s, Step::MoveToFixture { .. }) {
+            return Err(field(
+                format!("demo.steps[{i}]"),
+                "move_to_fixture is for scripted corrections only: the demonstration starts \
+                 where the task does"
+                    .into(),
+            ));
+        }
+    }
+    let mut seen = BTreeSet::new();
+    for (i, c) in file.corrections.iter().enumerate() {
+        if c.name.is_empty() || !seen.insert(c.name.as_str()) {
+            return Err(field(
+                format!("corrections[{i}].name"),
+                format!("'{}' is empty or used twice", c.name),
+            ));
+        }
+        if c.steps.is_empty() {
+            return Err(field(format!("corrections[{i}].steps"), "no steps".into()));
+        }
+        for (k, s) in c.steps.iter().enumerate() {
+            s.validate()
+                .map_err(|reason| field(format!("corrections[{i}].steps[{k}]"), reason))?;
+        }
     }
     Ok(Task {
         file,

@@ -23,9 +23,9 @@ pub use episode::{
     shift_fixtures, task_cell, task_cell_at,
 };
 pub use file::{
-    Demo, FixtureOffset, Grasped, Initial, StartPose, Task, TaskError, TaskFile, Variant,
-    find_task, load_task, load_tasks,
+    Demo, FixtureOffset, Grasped, Initial, ScriptedCorrection, StartPose, Task, TaskError,
+    TaskFile, Variant, find_task, load_task, load_tasks,
 };
-pub use script::{Step, TurnAxis};
+pub use script::{Step, TurnAxis, resolve_fixture_moves};
 pub use style::{Hesitation, STYLE_PRESETS, Span, Style, StyleRanges, parse_span};
 pub use success::{Axis, SuccessStage};

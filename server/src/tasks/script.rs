@@ -24,6 +24,16 @@ pub enum TurnAxis {
 pub enum Step {
     /// Move the hand by `by_m` over `secs`, smoothly.
     Move { by_m: [f64; 3], secs: f64 },
+    /// Move the hand's TCP to `offset_m` in the frame of fixture `body` over `secs`: a person
+    /// taking the part to where they see the fixture. Only in a scripted correction (the
+    /// person sees the scene the run failed in), where it is resolved against the scene into a
+    /// `move` before the program runs ([`resolve_fixture_moves`]); it must come before any
+    /// step whose end is not known in advance.
+    MoveToFixture {
+        body: String,
+        offset_m: [f64; 3],
+        secs: f64,
+    },
     /// Turn the hand by `deg` about `axis` over `secs`.
     Turn { axis: TurnAxis, deg: f64, secs: f64 },
     /// Open or close the gripper to g and wait `secs` for it.
@@ -93,6 +103,19 @@ impl Step {
                 }
                 pos("secs", *secs)
             }
+            Step::MoveToFixture {
+                body,
+                offset_m,
+                secs,
+            } => {
+                if body.is_empty() {
+                    return Err("body must name a fixture".into());
+                }
+                if !offset_m.iter().all(|x| x.is_finite()) {
+                    return Err("offset_m must be finite".into());
+                }
+                pos("secs", *secs)
+            }
             Step::Turn { deg, secs, .. } => {
                 if !deg.is_finite() {
                     return Err("deg must be finite".into());
@@ -149,4 +172,52 @@ impl Step {
             }
         }
     }
+}
+
+/// `steps` with each `move_to_fixture` turned into the `move` that takes the TCP from where
+/// the program has it by then (starting at `tcp_m`, moved by the `move`s before) to its
+/// target, `fixture_pose(body)` giving a fixture's pose in the base frame. Refused, naming the
+/// step, when a fixture is unknown or a step before it ends where the scene decides (a push
+/// until contact, a move until free).
+pub fn resolve_fixture_moves(
+    steps: &[Step],
+    tcp_m: Vector3<f64>,
+    fixture_pose: impl Fn(&str) -> Option<nalgebra::Isometry3<f64>>,
+) -> Result<Vec<Step>, String> {
+    let mut at = Some(tcp_m);
+    let mut out = Vec::with_capacity(steps.len());
+    for (i, s) in steps.iter().enumerate() {
+        match s {
+            Step::MoveToFixture {
+                body,
+                offset_m,
+                secs,
+            } => {
+                let from = at.ok_or_else(|| {
+                    format!(
+                        "steps[{i}]: move_to_fixture after a step that ends where the scene \
+                         decides: put it first"
+                    )
+                })?;
+                let pose = fixture_pose(body)
+                    .ok_or_else(|| format!("steps[{i}]: no fixture body '{body}'"))?;
+                let to = pose * nalgebra::Point3::from(Vector3::from(*offset_m));
+                let by = to.coords - from;
+                at = Some(to.coords);
+                out.push(Step::Move {
+                    by_m: by.into(),
+                    secs: *secs,
+                });
+                continue;
+            }
+            Step::Move { by_m, .. } => at = at.map(|p| p + Vector3::from(*by_m)),
+            Step::Turn { axis, .. } if *axis != TurnAxis::ToolZ => at = None,
+            Step::PushUntilContact { .. }
+            | Step::MoveUntilFree { .. }
+            | Step::TurnUntilFree { .. } => at = None,
+            _ => {}
+        }
+        out.push(s.clone());
+    }
+    Ok(out)
 }

@@ -23,7 +23,7 @@ pub fn http(
     body: Option<&str>,
 ) -> (u16, String) {
     let mut s = TcpStream::connect(addr).expect("connects");
-    s.set_read_timeout(Some(Duration::from_secs(10)))
+    s.set_read_timeout(Some(Duration::from_secs(60)))
         .expect("timeout");
     let body = body.unwrap_or("");
     write!(

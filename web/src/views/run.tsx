@@ -52,6 +52,8 @@ export function eventLine(e: Record<string, any>): string {
       return `${e.node} ended on ${eventWords(e.event)}`;
     case 'servoed':
       return `${e.node}: visual servo, ${e.looks} looks, slid ${(e.moved_m * 1000).toFixed(1)} mm — ${e.report}`;
+    case 'recovered':
+      return `${e.node}: the correction's recovery replayed, its EC motion starts`;
     case 'correction_requested':
       return `asked for a correction at ${e.node}: expected ${eventWords(e.expected)}`;
     case 'released':
