@@ -371,3 +371,90 @@ fn bad_styles_and_generator_ranges_are_refused_by_name_and_write_nothing() {
         assert!(!gen_dir.exists(), "{args:?}: something was written");
     }
 }
+
+#[test]
+fn correct_answers_a_failed_run_with_the_scripted_correction_and_the_new_version_succeeds() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let policy = dir.path().join("puzzle.json");
+    let taught = studio()
+        .args(["teach", "--task", "insertion_puzzle", "--out"])
+        .arg(&policy)
+        .output()
+        .expect("studio runs");
+    assert!(
+        taught.status.success(),
+        "{}",
+        String::from_utf8_lossy(&taught.stderr)
+    );
+    let correct = |extra: &[&str], out: &std::path::Path| {
+        studio()
+            .args([
+                "correct",
+                "--task",
+                "insertion_puzzle",
+                "--variant",
+                "green",
+                "--seed",
+                "7",
+                "--json",
+                "--policy",
+            ])
+            .arg(&policy)
+            .arg("--out")
+            .arg(out)
+            .args(extra)
+            .output()
+            .expect("studio runs")
+    };
+    // The board 15 cm from where it was taught: the camera does not accept it, the run asks.
+    let out = dir.path().join("corrected.json");
+    let shifted = [
+        "--fixture-shift",
+        "0.15,0,0",
+        "--correction",
+        "over_the_board",
+    ];
+    let o = correct(&shifted, &out);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_str(&stdout).expect("JSON");
+    assert_eq!(r["request"]["observed"]["kind"], "alignment_failed", "{r}");
+    assert_eq!(
+        (r["kind"].as_str(), r["node"].as_str()),
+        (Some("replace"), Some("p1"))
+    );
+    assert_eq!(r["before"]["success"], false, "{r}");
+    assert_eq!(
+        r["after"]["success"], true,
+        "the corrected policy succeeds there: {r}"
+    );
+    let v2 = lfd::policy::PolicyGraph::from_json(&std::fs::read_to_string(&out).expect("written"))
+        .expect("a valid policy");
+    let v1 =
+        lfd::policy::PolicyGraph::from_json(&std::fs::read_to_string(&policy).expect("taught"))
+            .expect("a valid policy");
+    assert_eq!(v2.parent_version, Some(v1.version));
+    assert!(v2.nodes[0].corrected_by.is_some());
+    assert!(dir.path().join("corrected.correction.mcap").is_file());
+    // Nothing to correct where the run succeeds; an unknown correction is named; an existing
+    // --out is not overwritten.
+    let o = correct(
+        &["--correction", "over_the_board"],
+        &dir.path().join("x.json"),
+    );
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && stderr.contains("nothing to correct"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("x.json").exists());
+    let o = correct(&["--correction", "wiggle"], &dir.path().join("y.json"));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("no scripted correction 'wiggle'; known: over_the_board"),
+        "{stderr}"
+    );
+    let o = correct(&shifted, &out);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && stderr.contains("exists"), "{stderr}");
+}

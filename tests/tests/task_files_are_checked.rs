@@ -141,6 +141,46 @@ fn bad_profiles_demo_variants_and_steps_are_named() {
 }
 
 #[test]
+fn scripted_corrections_are_checked_and_fixture_moves_stay_out_of_demonstrations() {
+    let to_fixture =
+        r#"{ do = "move_to_fixture", body = "board", offset_m = [0.0, 0.0, 0.1], secs = 2.0 }"#;
+    let e = error_for(&GOOD.replace(
+        r#"steps = [{ do = "move", by_m = [0.02, 0.0, 0.0], secs = 0.5 }]"#,
+        &format!("steps = [{to_fixture}]"),
+    ));
+    assert!(
+        e.contains("demo.steps[0]") && e.contains("scripted corrections only"),
+        "{e}"
+    );
+    let correction = |name: &str, steps: &str| {
+        format!("\n[[corrections]]\nname = \"{name}\"\nsteps = [{steps}]\n")
+    };
+    let twice = format!(
+        "{GOOD}{}{}",
+        correction("lift", to_fixture),
+        correction("lift", to_fixture)
+    );
+    let e = error_for(&twice);
+    assert!(
+        e.contains("corrections[1].name") && e.contains("used twice"),
+        "{e}"
+    );
+    let e = error_for(&format!("{GOOD}{}", correction("none", "")));
+    assert!(
+        e.contains("corrections[0].steps") && e.contains("no steps"),
+        "{e}"
+    );
+    let e = error_for(&format!(
+        "{GOOD}{}",
+        correction("neg", &to_fixture.replace("secs = 2.0", "secs = 0.0"))
+    ));
+    assert!(
+        e.contains("corrections[0].steps[0]") && e.contains("secs"),
+        "{e}"
+    );
+}
+
+#[test]
 fn one_bad_task_does_not_stop_the_others_from_loading() {
     let dir = tempfile::tempdir().expect("temp dir");
     write_task(dir.path(), "a_good", GOOD);

@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 
 mod args;
 mod bench;
+mod correct;
 mod demo;
 mod eval;
 mod experiment;
@@ -58,6 +59,9 @@ enum Cmd {
     },
     Teach(teach::Args),
     Run(run::Args),
+    /// Run a policy until it asks for a correction, answer it with a task's scripted
+    /// correction, and write the corrected policy (then run the same trial again).
+    Correct(correct::Args),
     Eval(eval::Args),
     Record(record::Args),
     Snapshot(snapshot::Args),
@@ -76,6 +80,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Cmd::Policy { what } => policy::run(what),
         Cmd::Teach(a) => teach::run(a),
         Cmd::Run(a) => run::run(a),
+        Cmd::Correct(a) => correct::run(a),
         Cmd::Eval(a) => eval::run(a),
         Cmd::Record(a) => record::run(a),
         Cmd::Snapshot(a) => snapshot::run(a),

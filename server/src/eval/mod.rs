@@ -11,5 +11,5 @@ pub use plan::{Cancelled, EvalPlan, evaluate, evaluate_until};
 pub use report::{EvalReport, ForceAt, Provenance, VariantReport, summarise};
 pub use trial::{
     MAX_TRIAL_SECS, StageResult, TrialOptions, TrialOutcome, check_policy_for_task, judge,
-    run_trial,
+    run_trial, run_trial_keeping_cell, stage_trial,
 };

@@ -150,16 +150,15 @@ impl Default for TrialOptions {
     }
 }
 
-/// Runs one trial of `policy` with `method` on `variant`, perturbed by `seed`.
-pub fn run_trial(
+/// The cell of a trial before it runs: `variant` staged at the start pose perturbed by `seed`,
+/// the fixtures moved as `opts` says. Returns the cell, the start draw used and how the
+/// fixtures were moved.
+pub fn stage_trial(
     task: &Task,
     variant: &str,
-    policy: &PolicyGraph,
-    method: Method,
     seed: u64,
-    opts: TrialOptions,
-) -> anyhow::Result<TrialOutcome> {
-    let wall = Instant::now();
+    opts: &TrialOptions,
+) -> anyhow::Result<(robot_bridge::SimCell, u64, nalgebra::Isometry3<f64>)> {
     let v = task.variant(variant)?;
     let (mut cell, start_draw) = perturbed_task_cell(task, v, seed, opts.sensor)?;
     let fixtures_moved = if let Some([dx, dy, dyaw]) = opts.fixture_shift {
@@ -169,6 +168,34 @@ pub fn run_trial(
     } else {
         nalgebra::Isometry3::identity()
     };
+    Ok((cell, start_draw, fixtures_moved))
+}
+
+/// Runs one trial of `policy` with `method` on `variant`, perturbed by `seed`.
+pub fn run_trial(
+    task: &Task,
+    variant: &str,
+    policy: &PolicyGraph,
+    method: Method,
+    seed: u64,
+    opts: TrialOptions,
+) -> anyhow::Result<TrialOutcome> {
+    Ok(run_trial_keeping_cell(task, variant, policy, method, seed, opts)?.0)
+}
+
+/// [`run_trial`], and the cell as the trial left it (holding where a correction was asked
+/// for: the failed state a technician corrects from).
+pub fn run_trial_keeping_cell(
+    task: &Task,
+    variant: &str,
+    policy: &PolicyGraph,
+    method: Method,
+    seed: u64,
+    opts: TrialOptions,
+) -> anyhow::Result<(TrialOutcome, robot_bridge::SimCell)> {
+    let wall = Instant::now();
+    let v = task.variant(variant)?;
+    let (mut cell, start_draw, fixtures_moved) = stage_trial(task, variant, seed, &opts)?;
     let aligns = !crate::vision::reference_sizes(policy).is_empty();
     let mut config = ExecutorConfig::for_profile(cell.profile(), seed);
     if let Some(v) = opts.approach_speed_m_s {
@@ -275,7 +302,7 @@ pub fn run_trial(
         _ => None,
     };
     let (nodes, force_node) = nodes_run(&source.executor_events, force.at_secs);
-    Ok(TrialOutcome {
+    let outcome = TrialOutcome {
         variant: v.name.clone(),
         seed,
         method,
@@ -297,7 +324,8 @@ pub fn run_trial(
         final_mode: cell.state().mode,
         start_draw,
         alignment_error,
-    })
+    };
+    Ok((outcome, session.into_cell()))
 }
 
 /// The nodes run, in order, with the event each ended with; and the node (or its funnel) that

@@ -221,3 +221,54 @@ pub fn resolve_fixture_moves(
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fixture_moves_become_moves_from_where_the_program_has_the_hand() {
+        let board = nalgebra::Isometry3::new(
+            Vector3::new(0.5, 0.1, 0.1),
+            Vector3::z() * std::f64::consts::FRAC_PI_2,
+        );
+        let pose = |b: &str| (b == "board").then_some(board);
+        let steps = vec![
+            Step::Move {
+                by_m: [0.0, 0.0, 0.05],
+                secs: 1.0,
+            },
+            Step::MoveToFixture {
+                body: "board".into(),
+                offset_m: [0.02, 0.0, 0.1],
+                secs: 2.0,
+            },
+        ];
+        let out = resolve_fixture_moves(&steps, Vector3::new(0.4, 0.0, 0.2), pose).unwrap();
+        // The board turned 90°: its x is the base's y. From (0.4, 0, 0.25) to (0.5, 0.12, 0.2).
+        let Step::Move { by_m, secs } = &out[1] else {
+            panic!("{out:?}")
+        };
+        assert!((Vector3::from(*by_m) - Vector3::new(0.1, 0.12, -0.05)).norm() < 1e-12);
+        assert_eq!(*secs, 2.0);
+        assert_eq!(out[0], steps[0]);
+        let unknown = vec![Step::MoveToFixture {
+            body: "table".into(),
+            offset_m: [0.0; 3],
+            secs: 1.0,
+        }];
+        let e = resolve_fixture_moves(&unknown, Vector3::zeros(), pose).unwrap_err();
+        assert!(e.contains("no fixture body 'table'"), "{e}");
+        let after_push = vec![
+            Step::PushUntilContact {
+                dir: [0.0, 0.0, -1.0],
+                speed_m_s: 0.02,
+                force_n: 5.0,
+                max_m: 0.05,
+            },
+            steps[1].clone(),
+        ];
+        let e = resolve_fixture_moves(&after_push, Vector3::zeros(), pose).unwrap_err();
+        assert!(e.contains("steps[1]") && e.contains("put it first"), "{e}");
+    }
+}
