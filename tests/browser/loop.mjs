@@ -3,7 +3,8 @@
 // puzzle → record a demonstration by guiding with keys and one by the scripted demonstrator →
 // inspect the segments, merge two, undo, approve → augment with progress → the graph shows
 // seven nodes → run on green, the active node moves, success → move the board, run, the
-// correction prompt says what was expected and what was observed. Bad input on the way: a
+// correction prompt says what was expected and what was observed → record the correction by
+// guiding, accept it: the new version's diff against the one that ran. Bad input on the way: a
 // wrong token, a refused edit (422), control taken by another page (409), a lost stream.
 //
 // Every step is kept as a screenshot in target/figures/browser/ (CI artefacts), axe-core
@@ -420,20 +421,23 @@ try {
   check(zc1 - zc0 > 0.005, `the correction was guided: the hand rose ${((zc1 - zc0) * 100).toFixed(1)} cm`);
   await shot(page, 'correction-guiding');
   await page.click('text=Finish the correction');
-  await page.waitForSelector('text=is recorded and kept with it', { timeout: 60000 });
+  await page.waitForSelector('text=is recorded: accept it into the policy', { timeout: 60000 });
+  await page.waitForSelector('[role="dialog"] button:has-text("Accept into the policy")');
   await shot(page, 'correction-recorded');
+  await axe(page, 'the prompt with a recorded correction');
 
-  // A second augmentation: a new version, and the diff of two versions on the graph.
-  await view(page, 'augment');
-  await page.click('button:has-text("Start augmentation")');
-  await page.waitForSelector('text=version 2', { timeout: 120000 });
-  await page.click('button:has-text("See its graph")');
-  await page.waitForSelector('svg.graph g.node');
-  await page.selectOption('label:has-text("Compare with") select', { index: 1 });
-  await page.waitForSelector('text=What changed from id 1 to id 2');
+  // Accepted: a new version of the policy, shown against the version that ran.
+  await page.click('[role="dialog"] button:has-text("Accept into the policy")');
+  await page.waitForSelector('nav.tabs [data-view="policy"][aria-current="page"]', { timeout: 60000 });
+  await page.waitForSelector('text=What changed from id 1 to id 2', { timeout: 30000 });
   const diffText = await page.textContent('section[aria-labelledby="diff-h"]');
-  check(/nodes added: none/.test(diffText) && /nodes changed:/.test(diffText), `the diff of two versions is listed ("${diffText.replace(/\s+/g, ' ').slice(0, 200)}")`);
-  await shot(page, 'policy-diff-of-two-versions');
+  check(
+    /nodes added: none/.test(diffText) && /p1/.test(diffText) && /corrected_by/.test(diffText),
+    `the correction's version differs in p1 ("${diffText.replace(/\s+/g, ' ').slice(0, 200)}")`,
+  );
+  const made = await page.textContent('.notices');
+  check(/Version 2 of '.*' made: 'p1' replays the correction/.test(made ?? ''), `the studio says what the correction made ("${(made ?? '').replace(/\s+/g, ' ').slice(0, 200)}")`);
+  await shot(page, 'policy-diff-of-the-correction');
   await axe(page, 'Policy with a diff');
 
   frames = await until('the 30 s frame measurement ends', () => page.evaluate(() => (window.__frames.done ? window.__frames : null)), 60000, 500);
@@ -450,9 +454,9 @@ try {
   await page.waitForSelector('#node-h:has-text("p4")');
   await shot(page, 'policy-by-keyboard');
 
-  const requests = await until('the answered request is listed as recorded', async () => {
+  const requests = await until('the answered request is listed as accepted', async () => {
     const r = await page.evaluate(() => window.ecStudio.s.corrections.map((c) => c.status));
-    return r.length === 1 && r[0] === 'recorded' ? r : null;
+    return r.length === 1 && r[0] === 'accepted' ? r : null;
   }, 10000);
   check(!(await page.$('button.requests')), `no correction request left open (${requests.join(', ')})`);
 

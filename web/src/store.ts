@@ -83,6 +83,19 @@ export interface Correction {
   status: string;
   created_at: string;
   recording?: string | null;
+  /** The policy version an accepted correction made. */
+  policy_id?: number | null;
+}
+
+/** What accepting a correction made (`POST /api/v1/corrections/{id}/accept`). */
+export interface Accepted {
+  policy: { id: number; name: string; version: number; parent_id: number | null };
+  correction: Correction;
+  kind: 'replace' | 'recovery';
+  node: string;
+  edges_added: { from: string; to: string; on: string }[];
+  summary: string;
+  vision: string;
 }
 
 export interface Notice {
@@ -111,6 +124,8 @@ export interface State {
   policies: PolicyVersion[];
   policyGraphs: Record<number, Policy>;
   corrections: Correction[];
+  /** Two versions the Policy view is asked to show the diff of (after a correction). */
+  diffAsked: { from: number; to: number } | null;
   /** The correction request the prompt shows (null: none open). */
   prompt: { correction: Correction; snapshot: string | null; shownAt: number } | null;
   events: CellEvent[];
@@ -145,6 +160,7 @@ export class Store {
     policies: [],
     policyGraphs: {},
     corrections: [],
+    diffAsked: null,
     prompt: null,
     events: [],
     notices: [],
@@ -493,10 +509,30 @@ export class Store {
   }
 
   async showPrompt(c: Correction): Promise<void> {
-    if (c.status !== 'open') return;
+    if (c.status !== 'open' && c.status !== 'recorded') return;
     const snapshot = await this.snapshotUrl('scene');
     this.closePrompt();
     this.set({ prompt: { correction: c, snapshot, shownAt: Date.now() } });
+  }
+
+  /** The prompt's request as the studio lists it now (after its recording ended). */
+  async refreshPrompt(id: number): Promise<void> {
+    await this.refreshCorrections();
+    const now = this.s.corrections.find((x) => x.id === id);
+    if (now && this.s.prompt?.correction.id === id) this.set({ prompt: { ...this.s.prompt, correction: now } });
+  }
+
+  /** Accepts request `id`'s recorded correction into a new policy version; the Policy view is
+   * asked to show how it differs from the version the run used. */
+  async acceptCorrection(id: number): Promise<Accepted | null> {
+    const what = `accept the correction for request ${id}`;
+    const a = await this.act(what, () => this.api.post<Accepted>(`/api/v1/corrections/${id}/accept`, {}));
+    if (!a) return null;
+    this.notice('ok', `Version ${a.policy.version} of '${a.policy.name}' made: ${a.summary}. ${a.vision}.`);
+    await Promise.all([this.refreshCorrections(), this.refreshPolicies()]);
+    if (a.policy.parent_id !== null) this.set({ diffAsked: { from: a.policy.parent_id, to: a.policy.id } });
+    this.closePrompt();
+    return a;
   }
 
   closePrompt(): void {

@@ -1,7 +1,7 @@
 // The correction prompt: when the executor stops and asks, it says in plain words what was
 // expected and what happened, with the snapshot at that moment, and offers to record the
-// correction by guiding (the recording is kept with the request; folding it into the policy
-// comes with the corrections work).
+// correction by guiding; once recorded, to accept it into the policy (a new version, shown
+// against the one that ran) or to record it again.
 import { useEffect, useRef, useState } from 'preact/hooks';
 import { promptWords, requestReason } from '../words';
 import type { ViewId } from '../main';
@@ -22,6 +22,14 @@ export function CorrectionPrompt({ store, go }: { store: Store; go: (v: ViewId) 
     (running?.kind === 'correction_recording' ? (store.s.jobs[running.id] ?? running) : null);
   const recording = !!job && (job.state === 'running' || job.state === 'finishing');
   const [finishing, setFinishing] = useState(false);
+  const [accepting, setAccepting] = useState(false);
+  const recorded = c.status === 'recorded' && !recording;
+  const accept = async () => {
+    setAccepting(true);
+    const a = await store.acceptCorrection(c.id);
+    setAccepting(false);
+    if (a) go('policy');
+  };
   const first = useRef<HTMLButtonElement>(null);
   useEffect(() => first.current?.focus(), [c.id]);
   useEffect(() => {
@@ -50,9 +58,8 @@ export function CorrectionPrompt({ store, go }: { store: Store; go: (v: ViewId) 
       const j = await store.act(what, () => store.api.get<Job>(`/api/v1/jobs/${r.id}`));
       if (!j) break;
       if (j.state === 'succeeded') {
-        store.notice('ok', `The correction for request ${c.id} is recorded and kept with it.`);
-        void store.refreshCorrections();
-        store.closePrompt();
+        store.notice('ok', `The correction for request ${c.id} is recorded: accept it into the policy, or record it again.`);
+        await store.refreshPrompt(c.id);
         break;
       }
       if (j.state === 'failed' || j.state === 'cancelled') {
@@ -88,10 +95,24 @@ export function CorrectionPrompt({ store, go }: { store: Store; go: (v: ViewId) 
         ) : (
           <p class="muted">(no snapshot could be taken)</p>
         )}
-        <p class="explain">Show the robot how to go on: guide it from here to where the step can resume. The recording is kept with this request.</p>
+        {recorded ? (
+          <p class="explain">
+            The correction is recorded (<code>{c.recording}</code>). Accept it to make a new version of the policy this run used: {c.request?.kind === 'free_space' ? 'the step replays your demonstration from where it failed' : 'a new step of the same kind takes over when this happens again, replaying your recovery'} — or record it again.
+          </p>
+        ) : (
+          <p class="explain">Show the robot how to go on: guide it from here to where the step can resume. The recording is kept with this request.</p>
+        )}
         {recording && <p class="docked-only">Recording the correction: guide the hand with the keys or the pad, then finish.</p>}
         <div class="row">
-          {!recording ? (
+          {recorded ? (
+            <>
+              <button ref={first} class="primary" disabled={accepting} onClick={() => void accept()}>
+                {accepting ? 'Folding it into the policy…' : 'Accept into the policy'}
+              </button>
+              <button onClick={() => void start()}>Record it again</button>
+              <button onClick={() => store.closePrompt()}>Later</button>
+            </>
+          ) : !recording ? (
             <>
               <button ref={first} class="primary" onClick={() => void start()}>
                 Record a correction by guiding

@@ -152,6 +152,14 @@ export function PolicyView({ store }: { store: Store }) {
   useEffect(() => {
     if (id !== null) void store.policyGraph(id);
   }, [id]);
+  // A correction just made a version: show it against the one the run used.
+  const asked = store.s.diffAsked;
+  useEffect(() => {
+    if (!asked) return;
+    setPick(asked.to);
+    setAgainst(asked.from);
+    store.set({ diffAsked: null });
+  }, [asked]);
   useEffect(() => {
     setDiff(null);
     if (id === null || against === null || against === id) return;
@@ -178,7 +186,7 @@ export function PolicyView({ store }: { store: Store }) {
               <select value={id ?? ''} onChange={(e) => setPick(Number((e.target as HTMLSelectElement).value))}>
                 {versions.map((v) => (
                   <option key={v.id} value={v.id}>
-                    {v.name} v{v.version} (id {v.id}) · {v.reason}
+                    {v.name} v{v.version} (id {v.id}) · {v.reason.length > 60 ? `${v.reason.slice(0, 59)}…` : v.reason}
                   </option>
                 ))}
               </select>

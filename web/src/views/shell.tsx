@@ -9,6 +9,7 @@ export function Header({ store }: { store: Store }) {
   const mine = store.haveControl;
   const holder = s.control.holder;
   const openRequests = s.corrections.filter((c) => c.status === 'open');
+  const toAccept = s.corrections.filter((c) => c.status === 'recorded');
   const streamText: Record<string, string> = {
     connecting: 'connecting…',
     open: 'live',
@@ -70,6 +71,11 @@ export function Header({ store }: { store: Store }) {
       {openRequests.length > 0 && !s.prompt && (
         <button class="requests" onClick={() => void store.showPrompt(openRequests.at(-1)!)}>
           {openRequests.length === 1 ? '1 correction request' : `${openRequests.length} correction requests`} open
+        </button>
+      )}
+      {toAccept.length > 0 && openRequests.length === 0 && !s.prompt && (
+        <button class="requests" onClick={() => void store.showPrompt(toAccept.at(-1)!)}>
+          {toAccept.length === 1 ? '1 correction' : `${toAccept.length} corrections`} to accept
         </button>
       )}
       {stopped && (
