@@ -1,7 +1,8 @@
 //! The scripted demonstrations, recorded through the kinesthetic teaching hand and read back
 //! like a person's, segment into the paper's phase counts for 10 seeds each: the drawer into
 //! three (grasp; push the handle down; pull), the insertion puzzle into seven (approach; slide
-//! on the board; push down; turn; push down; turn; push down).
+//! on the board; push down; turn; push down; turn; push down), the door lock into three
+//! (approach; slide the key into the keyhole; turn it).
 
 use lfd::segmentation::SegmentLabel;
 use studio_server::tasks::load_task;
@@ -71,6 +72,21 @@ fn the_puzzle_demonstration_has_seven_phases_for_ten_seeds() {
         assert!(
             stages.iter().all(|(_, ok)| *ok),
             "seed {seed}: the demonstration itself must complete the puzzle: {stages:?}"
+        );
+    }
+}
+
+#[test]
+fn the_door_lock_demonstration_has_three_phases_for_ten_seeds() {
+    // The paper's Sec. VI-D: approach, slide the key on the lock's face into the keyhole,
+    // turn it 120° (the push to the keyhole's bottom lies within the turn's phase: it moves
+    // less than the 2 cm merge).
+    use SegmentLabel::{FreeSpace, InContact};
+    for (seed, labels, stages) in phases("door_locks", 0..10) {
+        assert_eq!(labels, [FreeSpace, InContact, InContact], "seed {seed}");
+        assert!(
+            stages.iter().all(|(_, ok)| *ok),
+            "seed {seed}: the demonstration itself must toggle the lock: {stages:?}"
         );
     }
 }

@@ -75,6 +75,11 @@ enum Ending {
     },
 }
 
+/// A last rotation node is done once it has turned this share of the demonstrated angle: a
+/// turn to a stop ends before pressing against it (the person turned into the stop, and its
+/// angle is the fit's).
+const DONE_TURN_FRACTION: f64 = 0.95;
+
 /// A recovery whose replay has not advanced for this long is over: the EC motion takes over
 /// from where the hand is, s.
 const RECOVERY_STALL_SECS: f64 = 3.0;
@@ -298,6 +303,10 @@ impl Executor {
             } => {
                 let mut rc = c.rotation;
                 rc.direction = if *angle_rad < 0.0 { -1.0 } else { 1.0 };
+                if node.expected_event == TransitionEvent::Done {
+                    // The last phase turns as far as it was demonstrated.
+                    rc.done_at_rad = Some(DONE_TURN_FRACTION * angle_rad.abs());
+                }
                 let (mut u, mut p) = (Vector3::from(*axis), Vector3::from(*point_m));
                 if let Some(h) = hand_start {
                     // The axis where it was relative to the hand in the demonstration.

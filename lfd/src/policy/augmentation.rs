@@ -8,7 +8,9 @@
 //! both ways. Blocked both ways: the phase is the candidate (a translation or rotation EC);
 //! free: a plane EC (the direction lies in the surface). Then, still at the midpoint, it
 //! executes the next phase's motion compliantly: blocked means the current contact has to give
-//! way first (breaking-contact), free means a new contact ends the phase (making-contact).
+//! way first (breaking-contact), free means a new contact ends the phase (making-contact). A
+//! next phase that advances along its axis by more than `turn_advance_m` before it has turned
+//! much (a key pushed on into its keyhole, then turned) is tried as that advance.
 //! Gripper transitions are the demonstration's. The result is the augmented policy graph,
 //! with every probe kept as evidence in its node.
 //!
@@ -42,6 +44,10 @@ use crate::policy::{
 use crate::primitives::{FreeSpaceConfig, FreeSpacePrimitive, IdentityAligner};
 use crate::primitives::{Observation, Primitive, Setpoint, Step};
 
+/// The share of a turn's angle within which its advance along the axis counts as the turn's
+/// start (see `turn_advance_m`).
+const TURN_START_SHARE: f64 = 0.3;
+
 /// Parameters of augmentation.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -50,6 +56,10 @@ pub struct AugmentConfig {
     pub probe_m: f64,
     /// How far trying the next phase's turn asks the hand to turn, rad.
     pub turn_rad: f64,
+    /// A next phase that advances along its axis by more than this before it has turned a
+    /// third of its angle is tried as the advance (a key pushed on into its keyhole before it
+    /// turns), m.
+    pub turn_advance_m: f64,
     /// How long each probe pushes, s.
     pub probe_secs: f64,
     /// A probe is blocked when the hand moved less than this fraction of what was asked…
@@ -96,6 +106,7 @@ impl Default for AugmentConfig {
         AugmentConfig {
             probe_m: 0.02,
             turn_rad: 0.26,
+            turn_advance_m: 0.005,
             probe_secs: 1.5,
             blocked_fraction: 0.4,
             resisting_fraction: 0.5,
@@ -321,11 +332,36 @@ impl Augmenter {
                     point_m,
                     angle_rad,
                     ..
-                } => Motion::Turn {
-                    axis: unit(axis),
-                    point: Vector3::from(point_m),
-                    rad: config.turn_rad * angle_rad.signum(),
-                },
+                } => {
+                    // A turn that first advances along its axis (a key pushed on into its
+                    // keyhole before it turns) is tried as that advance: it is what the
+                    // current contact has to give way to. Only the start counts: a part that
+                    // drops through a gap at the end of its turn advanced too, as the turn's
+                    // own breaking-contact.
+                    let u = unit(axis);
+                    let (na, nb) = ranges[i + 1];
+                    let last = trajectory.len() - 1;
+                    let (na, nb) = (na.min(last), nb.saturating_sub(1).min(last));
+                    let q0 = trajectory[na].pose().rotation;
+                    let early = (na..=nb)
+                        .find(|&k| {
+                            trajectory[k].pose().rotation.angle_to(&q0)
+                                > TURN_START_SHARE * angle_rad.abs()
+                        })
+                        .unwrap_or(nb);
+                    let advance = (Vector3::from(trajectory[early].position_m)
+                        - Vector3::from(trajectory[na].position_m))
+                    .dot(&u);
+                    if advance.abs() > config.turn_advance_m {
+                        Motion::Along(u * advance.signum())
+                    } else {
+                        Motion::Turn {
+                            axis: u,
+                            point: Vector3::from(point_m),
+                            rad: config.turn_rad * angle_rad.signum(),
+                        }
+                    }
+                }
                 PrimitiveParams::FreeSpace { .. } => {
                     let (na, nb) = ranges[i + 1];
                     let from = Vector3::from(trajectory[na.min(trajectory.len() - 1)].position_m);

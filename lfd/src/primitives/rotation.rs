@@ -8,6 +8,8 @@
 //! a known axis (`hold_when_giving_way`), once the hand has moved a quarter of that along it
 //! the turn stops where the hand is, so a part falling through a gap drops straight instead of
 //! jamming against the gap's far side.
+//! With `done_at_rad` it ends with **done** once the estimated angle has turned that far (the
+//! last phase of a task, turned as far as demonstrated).
 //! With `adapt = false` the belief is never updated: a fixed-axis replay of the fitted model,
 //! for comparison.
 
@@ -55,6 +57,11 @@ pub struct RotationConfig {
     /// the executor sets it for turns about the tool's axis — since motion along an axis still
     /// 20° wrong is the model's error, not the constraint giving way.
     pub hold_when_giving_way: bool,
+    /// End with `Done` once the estimated angle has turned this far, rad: the last phase of a
+    /// task turned as far as it was demonstrated (a key to its stop), instead of pressing on
+    /// against the stop until the belief wanders. None: no such end (the executor sets it for
+    /// a node that is expected to run to its end).
+    pub done_at_rad: Option<f64>,
     pub compliance: Gains,
 }
 
@@ -72,6 +79,7 @@ impl Default for RotationConfig {
             tracker: RevoluteConfig::default(),
             tool_axis_tracker: RevoluteConfig::about_the_tool_axis(),
             hold_when_giving_way: false,
+            done_at_rad: None,
             compliance: Gains::TABLE_I,
         }
     }
@@ -191,6 +199,8 @@ impl Primitive for RotationPrimitive {
                 (obs.base_from_ee.translation.vector - r.base_from_init.translation.vector).dot(&u);
             if along.abs() > c.bce_m {
                 self.ended = Some(TransitionEvent::BreakingContact);
+            } else if c.done_at_rad.is_some_and(|d| q_now * c.direction >= d) {
+                self.ended = Some(TransitionEvent::Done);
             } else if r.tracker.attempts_without_update >= c.mce_attempts {
                 self.ended = Some(TransitionEvent::MakingContact);
             } else {

@@ -9,6 +9,7 @@ use crate::tasks::generate::{
     DRAWER_VARIANTS, Includes, PUZZLE_VARIANTS, PuzzleFamily, drawer_scene, puzzle_scene,
     write_drawer, write_files, write_puzzle_family,
 };
+use crate::tasks::lock::lock_scenes;
 use crate::tasks::{Span, parse_span};
 
 /// Generate task variants.
@@ -52,6 +53,14 @@ pub enum Args {
         #[arg(long, default_value_t = 17.0)]
         latch_deg: f64,
     },
+    /// The door locks (Lock 1 and Lock 2, each in two mounting poses): the repository's scenes
+    /// rewritten (`--repo`) or written into `--out`.
+    Locks {
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        repo: bool,
+    },
     /// The stickers (SIFT textures) the scenes put on the board and the cabinet, rewritten
     /// into `assets/textures` (or `--out`).
     Stickers {
@@ -64,6 +73,15 @@ pub enum Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args {
         Args::Stickers { out } => report_stickers(out),
+        Args::Locks { out, repo } => {
+            let (dir, inc) = match (out, repo) {
+                (None, true) => (paths::tasks_dir().join("door_locks"), Includes::repo()),
+                (Some(out), false) => (out, Includes::absolute()?),
+                _ => anyhow::bail!("give exactly one of --out and --repo"),
+            };
+            let files = lock_scenes(&inc);
+            report(&write_files(&dir, &files)?)
+        }
         Args::Puzzle {
             out,
             repo,
