@@ -247,7 +247,9 @@ pub fn lock_scene(name: &str, p: &LockParams, pose: &MountPose, inc: &Includes) 
     <body name="key" pos="0.3 0.3 0.05">
       <freejoint name="key_free"/>
       <geom name="key_blade" class="object" type="box" size="0.0041 0.0011 0.0242" pos="0 0 0.0242" density="800" rgba="0.85 0.75 0.35 1" friction="0.2 0.005 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005"/>
-      <geom name="key_bow" class="object" type="box" size="0.008 0.01 0.02" pos="0 0 0.0684" density="800" rgba="0.7 0.6 0.25 1" solref="0.002 1"/>
+      <!-- The bow is 4 mm thicker than the fingers' target opening: they squeeze it (some 6 N),
+           so the key does not slide between the pads as its tip is dragged across the face. -->
+      <geom name="key_bow" class="object" type="box" size="0.008 0.012 0.02" pos="0 0 0.0684" density="800" rgba="0.7 0.6 0.25 1" solref="0.002 1"/>
     </body>
   </worldbody>
 </mujoco>
