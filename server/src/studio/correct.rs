@@ -199,30 +199,26 @@ pub(super) fn start(
             .map_err(|e| format!("marking the request recorded: {e}"))?;
         Ok(serde_json::json!({ "correction": correction, "recording": rec }))
     });
-    if let Some(steps) = script {
-        let demo = Demonstrator::new(steps, loaded.hand_stiffness_n_per_m, 0.0, id as u64);
-        let progress = Arc::new(JobProgress::default());
-        let source = Tracked::new(
-            demo,
-            Arc::clone(&progress),
-            Demonstrator::progress,
-            MAX_CORRECTION_SECS,
-        );
-        return studio.start_recorded_job(
-            &recording,
-            RecordingKind::Correction,
-            &scene,
-            options,
-            JobSpec {
-                kind: "correction_recording",
-                source: Box::new(source),
-                progress,
-                on_end,
-            },
-        );
-    }
-    let (source, progress, parts) = guiding_source(studio, None, MAX_CORRECTION_SECS);
-    let mut guiding = studio.lock_guiding();
+    // The technician's hand (guiding, with its handle kept for the guide requests) or the
+    // scripted one.
+    let (source, progress, parts): (Box<dyn robot_bridge::LiveSource>, _, _) = match script {
+        Some(steps) => {
+            let demo = Demonstrator::new(steps, loaded.hand_stiffness_n_per_m, 0.0, id as u64);
+            let progress = Arc::new(JobProgress::default());
+            let source = Tracked::new(
+                demo,
+                Arc::clone(&progress),
+                Demonstrator::progress,
+                MAX_CORRECTION_SECS,
+            );
+            (Box::new(source), progress, None)
+        }
+        None => {
+            let (source, progress, parts) = guiding_source(studio, None, MAX_CORRECTION_SECS);
+            (Box::new(source), progress, Some(parts))
+        }
+    };
+    let mut guiding = parts.is_some().then(|| studio.lock_guiding());
     let info = studio.start_recorded_job(
         &recording,
         RecordingKind::Correction,
@@ -230,12 +226,14 @@ pub(super) fn start(
         options,
         JobSpec {
             kind: "correction_recording",
-            source: Box::new(source),
+            source,
             progress,
             on_end,
         },
     )?;
-    *guiding = Some(parts.into_handle(info.id, Some(Recorded::Correction(id))));
+    if let (Some(guiding), Some(parts)) = (guiding.as_mut(), parts) {
+        **guiding = Some(parts.into_handle(info.id, Some(Recorded::Correction(id))));
+    }
     Ok(info)
 }
 
