@@ -75,10 +75,11 @@ enum Ending {
     },
 }
 
-/// A last rotation node is done once it has turned this share of the demonstrated angle: a
-/// turn to a stop ends before pressing against it (the person turned into the stop, and its
-/// angle is the fit's).
-const DONE_TURN_FRACTION: f64 = 0.95;
+/// A last rotation node is done once it has turned this share of the demonstrated angle (the
+/// fit's): a turn to a stop ends there instead of pressing on against the stop until the
+/// belief wanders. All of it: the demonstrated turn ended at the stop, and the key's play in
+/// its keyhole (±3°) lets the hand reach that angle with the plug at its stop.
+const DONE_TURN_FRACTION: f64 = 1.0;
 
 /// A recovery whose replay has not advanced for this long is over: the EC motion takes over
 /// from where the hand is, s.
