@@ -33,8 +33,8 @@ fn opening_makes_the_layout_and_migrates_the_schema() {
     assert!(dir.recordings().is_dir() && dir.policies().is_dir());
     assert_eq!(
         dir.catalogue().schema_version().expect("version"),
-        6,
-        "six migrations so far"
+        7,
+        "seven migrations so far"
     );
     drop(dir);
     // Opening again migrates nothing and finds nothing to mend.
@@ -49,7 +49,7 @@ fn a_catalogue_newer_than_this_code_is_refused_and_left_as_it_is() {
     drop(DataDir::open(tmp.path()).expect("opens"));
     let db = tmp.path().join("catalogue.sqlite3");
     let conn = rusqlite::Connection::open(&db).expect("opens the file");
-    conn.pragma_update(None, "user_version", 7).expect("sets");
+    conn.pragma_update(None, "user_version", 8).expect("sets");
     drop(conn);
     let e = DataDir::open(tmp.path()).expect_err("from a newer studio");
     assert!(e.to_string().contains("migrating the schema"), "{e}");
@@ -57,7 +57,7 @@ fn a_catalogue_newer_than_this_code_is_refused_and_left_as_it_is() {
     let v: i64 = conn
         .query_row("PRAGMA user_version", [], |r| r.get(0))
         .expect("reads");
-    assert_eq!(v, 7, "untouched");
+    assert_eq!(v, 8, "untouched");
 }
 
 #[test]
@@ -298,4 +298,62 @@ fn an_evaluation_running_when_the_studio_stopped_is_found_interrupted() {
             ..
         })
     ));
+}
+
+#[test]
+fn a_correction_is_accepted_with_its_version_together_and_only_once_recorded() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let (dir, _) = DataDir::open(tmp.path()).expect("opens");
+    let v1 = dir
+        .add_policy_version(NewPolicyVersion {
+            name: "p",
+            parent_id: None,
+            reason: "taught",
+            author: "test",
+            policy: &policy(),
+        })
+        .expect("stored");
+    let c = dir.catalogue();
+    let exec = c
+        .add_execution(v1.id, "t", "v", 0, &serde_json::json!({}), None)
+        .expect("listed");
+    let req = c
+        .add_correction_request(
+            exec.id,
+            "p1",
+            "MakingContact",
+            "a timeout",
+            "m",
+            &serde_json::json!({}),
+        )
+        .expect("listed");
+    let graph = policy();
+    let new = |reason| NewPolicyVersion {
+        name: "p",
+        parent_id: Some(v1.id),
+        reason,
+        author: "test",
+        policy: &graph,
+    };
+    // Open: nothing is recorded yet — refused, no version stored.
+    let e = dir
+        .accept_correction(req.id, new("correction"))
+        .expect_err("not recorded");
+    assert!(e.to_string().contains("is open, not recorded"), "{e}");
+    assert_eq!(c.policy_versions(Some("p")).expect("lists").len(), 1);
+    c.mark_correction_recorded(req.id, "correction-1")
+        .expect("recorded");
+    let (v2, row) = dir
+        .accept_correction(req.id, new("correction"))
+        .expect("accepted");
+    assert_eq!((v2.version, v2.parent_id), (2, Some(v1.id)));
+    assert_eq!(
+        (row.status.as_str(), row.policy_id),
+        ("accepted", Some(v2.id))
+    );
+    let e = dir
+        .accept_correction(req.id, new("again"))
+        .expect_err("accepted already");
+    assert!(e.to_string().contains("is accepted"), "{e}");
+    assert_eq!(c.policy_versions(Some("p")).expect("lists").len(), 2);
 }
