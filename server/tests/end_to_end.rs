@@ -606,6 +606,22 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
     let (_, policies) = json(&addr, "GET", "/api/v1/policies", &token, None);
     assert_eq!(count(&policies), 1, "no version made: {policies}");
 
+    // A script the task does not have: 404 naming the ones it has, nothing recorded.
+    let (code, e) = json(
+        &addr,
+        "POST",
+        &record,
+        &token,
+        Some(r#"{"script":"wiggle"}"#),
+    );
+    assert_eq!(code, 404, "{e}");
+    assert!(
+        e["error"]
+            .as_str()
+            .unwrap_or("")
+            .contains("known: over_the_board"),
+        "{e}"
+    );
     // The task's scripted correction stands in for the technician: the part lifted over the
     // board where the camera sees it and put down there. Accepted, it makes version 2 of the
     // policy, its parent version 1, the request accepted.

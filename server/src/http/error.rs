@@ -132,7 +132,9 @@ impl From<crate::studio::StudioError> for ApiError {
             S::Recording(r) => r.into(),
             S::Task(t) => match &t {
                 crate::tasks::TaskError::NoSuchTask { .. } => ApiError::NotFound(t.to_string()),
-                crate::tasks::TaskError::Field { field, .. } if field == "variants" => {
+                crate::tasks::TaskError::Field { field, .. }
+                    if field == "variants" || field == "corrections" =>
+                {
                     ApiError::NotFound(t.to_string())
                 }
                 // The request was fine; the task's files are not.
