@@ -458,3 +458,61 @@ fn correct_answers_a_failed_run_with_the_scripted_correction_and_the_new_version
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && stderr.contains("exists"), "{stderr}");
 }
+
+#[test]
+fn lock_2_with_the_lock_1_policy_asks_at_once_and_the_first_correction_takes_it_past_the_camera() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let policy = dir.path().join("lock1.json");
+    let taught = studio()
+        .args(["teach", "--task", "door_locks", "--out"])
+        .arg(&policy)
+        .output()
+        .expect("studio runs");
+    assert!(
+        taught.status.success(),
+        "{}",
+        String::from_utf8_lossy(&taught.stderr)
+    );
+    let out = dir.path().join("lock2.json");
+    let o = studio()
+        .args([
+            "correct",
+            "--task",
+            "door_locks",
+            "--variant",
+            "lock2_pose1",
+            "--seed",
+            "7",
+            "--correction",
+            "to_the_lock",
+            "--json",
+            "--policy",
+        ])
+        .arg(&policy)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("studio runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    // Lock 2 looks different: the camera does not find the lock it was taught on.
+    assert_eq!(r["request"]["node"], "p1", "{r}");
+    assert_eq!(r["request"]["observed"]["kind"], "alignment_failed", "{r}");
+    assert_eq!(r["kind"], "replace", "{r}");
+    assert!(
+        r["vision"]
+            .as_str()
+            .unwrap_or("")
+            .contains("reference features"),
+        "{r}"
+    );
+    // With the correction the same trial gets past the camera: it does not ask at p1 again.
+    assert_ne!(r["after"]["correction"]["node"], "p1", "{r}");
+    assert!(
+        !r["after"]["failure"]
+            .as_str()
+            .unwrap_or("")
+            .contains("failed alignment"),
+        "{r}"
+    );
+}

@@ -27,7 +27,8 @@ pub struct LockParams {
     pub stickers: [usize; 4],
 }
 
-/// Where a lock is mounted: the keyhole's centre (base frame, m) and the mount's orientation
+/// Where a lock is mounted: Lock 1's keyhole centre (base frame, m; a taller lock's stands out
+/// further along the face's normal, its plate in the same place) and the mount's orientation
 /// (MuJoCo `euler`, x-y-z, degrees).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MountPose {
@@ -89,6 +90,10 @@ const HOUSING_OUT: f64 = 0.026;
 /// The plug turns from 0 to its stop, rad (122°), clockwise seen from the front (about the
 /// mount's −z): the way the hand turns with joint 7 room to spare from the task's start.
 pub const PLUG_STOP_RAD: f64 = 2.129;
+
+fn round6(x: f64) -> f64 {
+    (x * 1e6).round() / 1e6
+}
 
 fn bx(class: &str, pos: [f64; 3], half: [f64; 3], rgba: &str) -> String {
     format!(
@@ -200,7 +205,17 @@ pub fn lock_scene(name: &str, p: &LockParams, pose: &MountPose, inc: &Includes) 
         "<geom class=\"sticker\" type=\"box\" size=\"0.0015 0.004 0.0003\" pos=\"0 0.0105 0.0003\" rgba=\"0.8 0.1 0.1 1\"/>".to_string(),
     ];
     let [ex, ey, ez] = pose.euler_deg.map(f64::to_radians);
-    let [px, py, pz] = pose.pos_m;
+    // The plate stays where the pose puts Lock 1's; a taller lock's face (and keyhole) stands
+    // out from it by the difference, along the face's normal.
+    let r = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::x_axis(), ex)
+        * nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::y_axis(), ey)
+        * nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), ez);
+    let out = r * nalgebra::Vector3::z() * (h - LOCK_1.proud_m);
+    let [px, py, pz] = [
+        round6(pose.pos_m[0] + out.x),
+        round6(pose.pos_m[1] + out.y),
+        round6(pose.pos_m[2] + out.z),
+    ];
     let indent = |v: &[String], n: usize| {
         v.iter()
             .map(|g| format!("{}{g}\n", " ".repeat(n)))
