@@ -5,6 +5,20 @@
 
 use std::process::Command;
 
+/// Teaches `task` from its scripted demonstration into `out`.
+fn teach(task: &str, out: &std::path::Path) {
+    let taught = studio()
+        .args(["teach", "--task", task, "--out"])
+        .arg(out)
+        .output()
+        .expect("studio runs");
+    assert!(
+        taught.status.success(),
+        "{}",
+        String::from_utf8_lossy(&taught.stderr)
+    );
+}
+
 fn studio() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_studio"));
     c.current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
@@ -201,16 +215,7 @@ fn a_broken_task_file_is_named_by_run_eval_and_teach() {
 fn run_draws_the_force_against_time_with_its_nodes() {
     let dir = tempfile::tempdir().expect("temp dir");
     let policy = dir.path().join("drawer.json");
-    let taught = studio()
-        .args(["teach", "--task", "drawer", "--out"])
-        .arg(&policy)
-        .output()
-        .expect("studio runs");
-    assert!(
-        taught.status.success(),
-        "{}",
-        String::from_utf8_lossy(&taught.stderr)
-    );
+    teach("drawer", &policy);
     // Kept where the other figures are, to be looked at.
     let figures = concat!(env!("CARGO_MANIFEST_DIR"), "/../target/figures");
     std::fs::create_dir_all(figures).expect("figures dir");
@@ -376,16 +381,7 @@ fn bad_styles_and_generator_ranges_are_refused_by_name_and_write_nothing() {
 fn correct_answers_a_failed_run_with_the_scripted_correction_and_the_new_version_succeeds() {
     let dir = tempfile::tempdir().expect("temp dir");
     let policy = dir.path().join("puzzle.json");
-    let taught = studio()
-        .args(["teach", "--task", "insertion_puzzle", "--out"])
-        .arg(&policy)
-        .output()
-        .expect("studio runs");
-    assert!(
-        taught.status.success(),
-        "{}",
-        String::from_utf8_lossy(&taught.stderr)
-    );
+    teach("insertion_puzzle", &policy);
     let correct = |extra: &[&str], out: &std::path::Path| {
         studio()
             .args([
@@ -463,16 +459,7 @@ fn correct_answers_a_failed_run_with_the_scripted_correction_and_the_new_version
 fn lock_2_with_the_lock_1_policy_asks_at_once_and_the_first_correction_takes_it_past_the_camera() {
     let dir = tempfile::tempdir().expect("temp dir");
     let policy = dir.path().join("lock1.json");
-    let taught = studio()
-        .args(["teach", "--task", "door_locks", "--out"])
-        .arg(&policy)
-        .output()
-        .expect("studio runs");
-    assert!(
-        taught.status.success(),
-        "{}",
-        String::from_utf8_lossy(&taught.stderr)
-    );
+    teach("door_locks", &policy);
     let out = dir.path().join("lock2.json");
     let o = studio()
         .args([

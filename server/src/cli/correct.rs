@@ -138,13 +138,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let shown = read_recording(&recording)?.demonstration;
 
     // 3. Folded in, the reference image taken in the trial's scene as it was staged.
-    let (scene, _, _) = stage_trial(&task, &args.variant, args.seed, &opts)?;
     let origin = (
         recording
             .file_name()
             .map(|n| n.to_string_lossy().into_owned()),
         None,
     );
+    let scene = || Ok(stage_trial(&task, &args.variant, args.seed, &opts)?.0);
     let corrected = correct_in_scene(scene, &graph, &request.node, &request, &shown, origin)
         .map_err(|e| match e {
             CorrectError::Refused(r) => anyhow::anyhow!("the correction was refused: {r}"),

@@ -290,20 +290,9 @@ pub(super) fn accept(
     let task = crate::tasks::find_task(studio.tasks_dir(), &execution.task)?;
     let shift: Option<[f64; 3]> =
         serde_json::from_value(execution.setup["fixture_shift"].clone()).unwrap_or(None);
-    // The request is checked against the policy before any cell is staged.
-    lfd::correction::fold_correction(
-        &graph,
-        &node,
-        &request,
-        &readout.demonstration,
-        None,
-        (None, None),
-        &lfd::correction::CorrectionConfig::default(),
-    )?;
-    let scene = crate::teach::failed_scene(&task, &execution.variant, execution.seed, shift)
-        .map_err(|e| StudioError::Internal(format!("staging the failed scene: {e:#}")))?;
+    // The cell is staged only for a correction that passed its checks.
     let corrected = crate::teach::correct_in_scene(
-        scene,
+        || crate::teach::failed_scene(&task, &execution.variant, execution.seed, shift),
         &graph,
         &node,
         &request,

@@ -9,6 +9,7 @@
 //! A reference that cannot be taken (too few features) is said, and the node keeps none: a
 //! free-space node then replays unaligned, a plane spirals from where its recovery ends.
 
+use anyhow::Context;
 use lfd::Demonstration;
 use lfd::correction::{CorrectionConfig, CorrectionError, Folded, fold_correction};
 use lfd::executor::CorrectionRequest;
@@ -49,9 +50,10 @@ fn look_pose(g: &PolicyGraph, node: &str) -> Option<lfd::policy::TrajectoryPoint
 }
 
 /// `request` answered by `recording` for `node` of `graph`, the reference image taken in
-/// `scene` (a cell staged as the failed run's scene, the hand free to move).
+/// the cell `scene` stages (the failed run's scene, the hand free to move) — staged only once the
+/// correction has passed its checks and the corrected node looks somewhere.
 pub fn correct_in_scene(
-    scene: SimCell,
+    scene: impl FnOnce() -> anyhow::Result<SimCell>,
     graph: &PolicyGraph,
     node: &str,
     request: &CorrectionRequest,
@@ -72,7 +74,7 @@ pub fn correct_in_scene(
         .node(&plain.node)
         .is_some_and(|n| n.kind == lfd::policy::PrimitiveKind::FreeSpace);
     let reference = (|| -> anyhow::Result<_> {
-        let mut cell = move_to(scene, at.pose())?;
+        let mut cell = move_to(scene().context("staging the failed scene")?, at.pose())?;
         let cam = WristCamera::of(&mut cell)?;
         let mut r = reference_here(&mut cell, &cam)?;
         if free_space {
