@@ -71,6 +71,9 @@
          blade's tip; the blade along +z, its long side along x. -->
     <body name="key" pos="0.3 0.3 0.05">
       <freejoint name="key_free"/>
+      <!-- The tip: narrower for its last 1.5 mm, as a key's is bevelled, so that a blade which
+           finds the keyhole's mouth a fraction of a millimetre off is led in by it. -->
+      <geom name="key_tip" class="object" type="box" size="0.0031 0.0007 0.00075" pos="0 0 -0.00075" density="800" rgba="0.85 0.75 0.35 1" friction="0.2 0.005 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005"/>
       <geom name="key_blade" class="object" type="box" size="0.0041 0.0011 0.0242" pos="0 0 0.0242" density="800" rgba="0.85 0.75 0.35 1" friction="0.2 0.005 0.0001" solref="0.002 1" solimp="0.95 0.99 0.0005"/>
       <!-- The bow is 4 mm thicker than the fingers' target opening: they squeeze it (some 6 N),
            so the key does not slide between the pads as its tip is dragged across the face. -->

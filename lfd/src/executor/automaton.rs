@@ -81,6 +81,10 @@ enum Ending {
 /// its keyhole (±3°) lets the hand reach that angle with the plug at its stop.
 const DONE_TURN_FRACTION: f64 = 1.0;
 
+/// A turn about the tool's axis waits up to this long for the part to come to rest first (a
+/// key still dropping on into its keyhole from the slide that found it), s.
+const TOOL_TURN_SETTLE_SECS: f64 = 0.5;
+
 /// A recovery whose replay has not advanced for this long is over: the EC motion takes over
 /// from where the hand is, s.
 const RECOVERY_STALL_SECS: f64 = 3.0;
@@ -323,6 +327,7 @@ impl Executor {
                     p = obs.base_from_ee.translation.vector;
                     rc.tracker = rc.tool_axis_tracker;
                     rc.hold_when_giving_way = true;
+                    rc.settle_secs = TOOL_TURN_SETTLE_SECS;
                 }
                 Running::Rotation(Box::new(RotationPrimitive::new(rc, u, p, seed)))
             }
@@ -557,10 +562,6 @@ impl Executor {
         }
         let node_id = self.graph.nodes[index].id.clone();
         let expected = self.graph.nodes[index].expected_event;
-        let next_dir = self
-            .graph
-            .expected_next(&node_id)
-            .and_then(|n| constraint_direction(n, &self.scene_from_demo));
         let c = self.config;
         if let Some(r) = a.recovery.as_mut() {
             let mut s = r.step(obs);
@@ -633,8 +634,15 @@ impl Executor {
                         a.after = Some(After::Gripper(GripperPhase::new(g, obs)));
                         s.event = None;
                     } else if expected == TransitionEvent::MakingContact {
-                        let dir = next_dir.unwrap_or(-Vector3::z());
-                        a.after = Some(After::Funnel(Funnel::new(dir, obs)));
+                        // Into the next node's constraint as the scene has it: carried by the
+                        // transform this node's alignment has just found.
+                        let dir = self
+                            .graph
+                            .expected_next(&node_id)
+                            .and_then(|n| constraint_direction(n, &self.scene_from_demo))
+                            .unwrap_or(-Vector3::z());
+                        let anchor = fs.end_goal().unwrap_or(obs.base_from_ee);
+                        a.after = Some(After::Funnel(Funnel::new(dir, anchor, obs)));
                         self.events.push(ExecEvent::FunnelStarted {
                             node: node_id.clone(),
                             direction: [dir.x, dir.y, dir.z],

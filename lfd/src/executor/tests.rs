@@ -362,8 +362,10 @@ fn first_turn_goal(
         wrench_base: [0.0; 6],
         gripper_g: 0.2,
     };
-    // The first sample's goal: the belief's mean, turned one step.
-    let goal = exec.step(&obs(0.0)).setpoint.base_from_goal;
+    // The first sample's goal: the belief's mean, turned one step (a turn about the tool's
+    // axis first waits for the hand to be still, which it is at once here).
+    exec.step(&obs(0.0));
+    let goal = exec.step(&obs(0.05)).setpoint.base_from_goal;
     (start, goal)
 }
 

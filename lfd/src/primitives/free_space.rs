@@ -208,6 +208,11 @@ impl FreeSpacePrimitive {
         self.transform
     }
 
+    /// Its last waypoint, aligned: where it sends the hand at its end.
+    pub fn end_goal(&self) -> Option<Isometry3<f64>> {
+        (!self.trajectory.is_empty()).then(|| self.goal(self.trajectory.len() - 1))
+    }
+
     fn index_at(&self, clock: f64) -> usize {
         let t0 = self.trajectory.first().map_or(0.0, |p| p.time_secs);
         self.trajectory

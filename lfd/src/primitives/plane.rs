@@ -13,6 +13,14 @@
 //! features) or a step longer than `servo_max_m` ends the servo where the hand is, said in
 //! [`PlaneServo::report`]: the spiral searches from there, it never slides blindly.
 //!
+//! **Giving way**: once the hand drops by more than [`GIVING_WAY_OF_BCE`] of `bce_m` below the
+//! height it had just before (a peak that sinks at [`SLOPE_M_S`], so that a fitted normal a few
+//! degrees off, the surface rising or falling under a slide, is not taken for a drop), the
+//! motion on the surface (replay, servo or spiral) stops and it only presses, where the hand is:
+//! a part that has begun to drop into a hole drops straight instead of being dragged on across
+//! its mouth (tilting in the grasp). It slides on if the hand comes back up within half of that,
+//! or once it has not sunk any further for [`GIVING_WAY_SECS`].
+//!
 //! Ends on a tangential force over `mce_tangential_n` (making-contact), a displacement along
 //! the normal over `bce_m` (breaking-contact: the part dropped into a hole), or no event when
 //! the spiral is done (no-contact).
@@ -81,7 +89,29 @@ struct Instance {
     spiral_s: Option<f64>,
     spiral_centre: Vector3<f64>,
     spiral_rotation: UnitQuaternion<f64>,
+    /// The last goal sent (the pose held while the surface gives way).
+    last_goal: Isometry3<f64>,
+    /// Where the hand is held on the surface while it gives way.
+    /// With the lowest height it has reached, and when it last got lower.
+    giving_way: Option<(Isometry3<f64>, f64, f64)>,
+    /// The hand's recent height along the normal: its peak, sinking at `SLOPE_M_S`, m.
+    recent_m: f64,
 }
+
+/// The fraction of `bce_m` the hand may drop below its recent height before the motion on the
+/// surface stops (the surface is giving way: a hole); it slides on if the hand comes back
+/// within half of it.
+pub const GIVING_WAY_OF_BCE: f64 = 0.1;
+/// The longest the hand is held without sinking further (by `SINKING_M`), s: then the motion on
+/// the surface resumes (a dent, or a mouth the part is tilted too much to enter) from the
+/// height the hand has then. A part sliding down a tight hole slowly is held on.
+pub const GIVING_WAY_SECS: f64 = 1.0;
+const SINKING_M: f64 = 0.0002;
+/// The share of the rotational stiffness kept while the surface gives way.
+pub const GIVING_WAY_TURN_STIFFNESS: f64 = 0.03;
+/// How fast the recent height follows the hand down, m/s: a slide at the spiral's speed over a
+/// surface 5° off the fitted plane rises or falls about this fast.
+pub const SLOPE_M_S: f64 = 0.001;
 
 /// The visual servo on the surface after the replay (see the module's doc).
 pub struct PlaneServo {
@@ -210,6 +240,9 @@ impl Primitive for PlanePrimitive {
             spiral_s: None,
             spiral_centre: p,
             spiral_rotation: obs.base_from_ee.rotation,
+            last_goal: obs.base_from_ee,
+            giving_way: None,
+            recent_m: p.dot(&n),
         });
         if self.ended.is_none() {
             let f = Vector3::new(obs.wrench_base[0], obs.wrench_base[1], obs.wrench_base[2]);
@@ -234,6 +267,43 @@ impl Primitive for PlanePrimitive {
         let dt = (obs.time_secs - inst.last_secs).max(0.0);
         let mut next = inst;
         next.last_secs = obs.time_secs;
+        let h = p.dot(&n);
+        if inst.giving_way.is_none() {
+            next.recent_m = h.max(inst.recent_m - SLOPE_M_S * dt);
+        }
+        let sunk = next.recent_m - h;
+        match inst.giving_way {
+            None if sunk > GIVING_WAY_OF_BCE * c.bce_m => {
+                let rotation = inst.last_goal.rotation;
+                let hold = Isometry3::from_parts(Translation3::from(p), rotation);
+                next.giving_way = Some((hold, h, obs.time_secs));
+            }
+            Some((_, _, since))
+                if sunk < 0.5 * GIVING_WAY_OF_BCE * c.bce_m
+                    || obs.time_secs - since > GIVING_WAY_SECS =>
+            {
+                next.giving_way = None;
+                next.recent_m = h;
+            }
+            Some((hold, lowest, _)) if h < lowest - SINKING_M => {
+                // Deeper: the hole has led the hand to where it is, so it is held there (a
+                // spring back towards where the drop began would press the part against the
+                // hole's side); not sinking, it stays put, so it does not wander off the mouth.
+                let here = Isometry3::from_parts(Translation3::from(p), hold.rotation);
+                next.giving_way = Some((here, h, obs.time_secs));
+            }
+            _ => {}
+        }
+        if let Some((hold, _, _)) = next.giving_way {
+            self.instance = Some(next);
+            // Turning compliantly, so that the hole can straighten a part that tilted in the
+            // grasp on the way (a remote-centre compliance's job).
+            let mut step = self.pressing(obs, hold);
+            for k in 3..6 {
+                step.setpoint.compliance.stiffness[k] *= GIVING_WAY_TURN_STIFFNESS;
+            }
+            return step;
+        }
         let goal = match inst.spiral_s {
             None if !self.trajectory.is_empty() => {
                 let (goal, _) = self.replayed(&inst, inst.clock);
@@ -248,11 +318,10 @@ impl Primitive for PlanePrimitive {
                 {
                     match self.servo_step(obs, goal.translation.vector) {
                         Some(g) => {
+                            let at = Isometry3::from_parts(Translation3::from(g), goal.rotation);
+                            next.last_goal = at;
                             self.instance = Some(next);
-                            return self.pressing(
-                                obs,
-                                Isometry3::from_parts(Translation3::from(g), goal.rotation),
-                            );
+                            return self.pressing(obs, at);
                         }
                         None => {
                             next.spiral_s = Some(0.0);
@@ -287,6 +356,7 @@ impl Primitive for PlanePrimitive {
                 Isometry3::from_parts(Translation3::from(pos), inst.spiral_rotation)
             }
         };
+        next.last_goal = goal;
         self.instance = Some(next);
         self.pressing(obs, goal)
     }
@@ -514,6 +584,58 @@ mod tests {
         assert_eq!(prim.step(&obs(0.0, p, [0.0, 0.0, 3.0])).event, None);
         let e = prim.step(&obs(0.01, p, [-6.0, 0.0, 3.0])).event;
         assert_eq!(e, Some(TransitionEvent::MakingContact));
+    }
+
+    /// The goal's position after feeding the plane primitive the hand at `heights[k]` above its
+    /// start (the hand where the goal was, across the normal) at 10 ms steps.
+    fn goals_with_heights(prim: &mut PlanePrimitive, heights: &[f64]) -> Vec<Vector3<f64>> {
+        let mut p = Vector3::new(0.5, 0.0, 0.1);
+        let mut goals = Vec::new();
+        for (k, h) in heights.iter().enumerate() {
+            p.z = 0.1 + h;
+            let step = prim.step(&obs(k as f64 * 0.01, p, [0.0, 0.0, 3.0]));
+            assert_eq!(step.event, None, "ended at step {k}");
+            let g = step.setpoint.base_from_goal.translation.vector;
+            goals.push(g);
+            p.x = g.x;
+            p.y = g.y;
+        }
+        goals
+    }
+
+    #[test]
+    fn the_slide_stops_where_the_surface_gives_way_and_goes_on_when_it_does_not_go_on() {
+        let demo = slide(Vector3::new(0.05, 0.0, 0.0));
+        let drop = GIVING_WAY_OF_BCE * PlaneConfig::default().bce_m + 0.0003;
+        // 1 s on the surface, then a 1 mm-deep dent (a mouth the part does not go into).
+        let mut heights = vec![0.0; 100];
+        heights.extend(std::iter::repeat_n(-drop, 300));
+        let mut prim = PlanePrimitive::new(PlaneConfig::default(), Vector3::z(), demo.clone());
+        let goals = goals_with_heights(&mut prim, &heights);
+        let x = |k: usize| goals[k].x;
+        assert!(
+            x(99) - x(0) > 0.005,
+            "the replay slid {:.1} mm",
+            (x(99) - x(0)) * 1e3
+        );
+        // Held while sinking, for GIVING_WAY_SECS…
+        let held = (GIVING_WAY_SECS * 100.0) as usize - 10;
+        assert!(
+            (x(100 + held) - x(101)).abs() < 1e-6,
+            "slid {:.2} mm while held",
+            (x(100 + held) - x(101)) * 1e3
+        );
+        // …pressing…
+        assert!(goals[150].z < 0.1 - drop - 0.002);
+        // …and sliding on once nothing more gives way.
+        assert!(x(399) - x(101) > 0.005, "never slid on");
+        // A slope (the surface 3° off the fitted plane) is no drop: the slide never stops.
+        let slope: Vec<f64> = (0..400).map(|k| -(k as f64) * 0.01 * 0.01 * 0.05).collect();
+        let mut prim = PlanePrimitive::new(PlaneConfig::default(), Vector3::z(), demo);
+        let goals = goals_with_heights(&mut prim, &slope);
+        for k in (10..390).step_by(10) {
+            assert!(goals[k + 10].x > goals[k].x, "stopped at step {k}");
+        }
     }
 
     /// An aligner that, given a frame, sends the hand to `target` (or fails, with `None`).

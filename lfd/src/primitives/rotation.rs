@@ -5,11 +5,12 @@
 //! **making-contact** after `mce_attempts` samples without an update, and with
 //! **breaking-contact** when the hand moves more than `bce_m` along the axis from where it
 //! started (the constraint that held it there gave way: a part dropping through a gap). About
-//! a known axis (`hold_when_giving_way`), once the hand has moved a quarter of that along it
-//! the turn stops where the hand is, so a part falling through a gap drops straight instead of
+//! a known axis (`hold_when_giving_way`), once the hand has moved a quarter of that further the
+//! way the grasped part points, the turn stops where the hand is, so a part falling through a gap drops straight instead of
 //! jamming against the gap's far side.
 //! With `done_at_rad` it ends with **done** once the estimated angle has turned that far (the
-//! last phase of a task, turned as far as demonstrated).
+//! last phase of a task, turned as far as demonstrated), judged only on an update from the
+//! observed pose: a prediction alone would turn on with the rate while the hand stands still.
 //! With `adapt = false` the belief is never updated: a fixed-axis replay of the fitted model,
 //! for comparison.
 
@@ -51,9 +52,10 @@ pub struct RotationConfig {
     /// under the contact's few newtons, would be read as a new axis and followed
     /// ([`RevoluteConfig::about_the_tool_axis`]).
     pub tool_axis_tracker: RevoluteConfig,
-    /// Stop turning where the hand is once it has moved a quarter of `bce_m` along the axis
-    /// (the constraint is giving way: a part falling through a gap drops straight instead of
-    /// jamming against the gap's far side). Only for an axis that is known from the start —
+    /// Stop turning where the hand is once it has moved a quarter of `bce_m` further the way
+    /// the grasped part points (the tool's z: the constraint is giving way, a part falling
+    /// through a gap drops straight instead of jamming against the gap's far side; the hand
+    /// backing off is not that). Only for an axis that is known from the start —
     /// the executor sets it for turns about the tool's axis — since motion along an axis still
     /// 20° wrong is the model's error, not the constraint giving way.
     pub hold_when_giving_way: bool,
@@ -62,6 +64,13 @@ pub struct RotationConfig {
     /// against the stop until the belief wanders. None: no such end (the executor sets it for
     /// a node that is expected to run to its end).
     pub done_at_rad: Option<f64>,
+    /// Before it turns, hold the hand where it is for up to this long while it still moves
+    /// faster than `settle_speed_m_s` (the part still settling from the previous phase: a key
+    /// dropping on into its keyhole after the breaking-contact that ended the slide), so that
+    /// the turn starts from where the part came to rest, s. 0: turn at once (the executor sets
+    /// it for turns about the tool's axis).
+    pub settle_secs: f64,
+    pub settle_speed_m_s: f64,
     pub compliance: Gains,
 }
 
@@ -80,6 +89,8 @@ impl Default for RotationConfig {
             tool_axis_tracker: RevoluteConfig::about_the_tool_axis(),
             hold_when_giving_way: false,
             done_at_rad: None,
+            settle_secs: 0.0,
+            settle_speed_m_s: 0.005,
             compliance: Gains::TABLE_I,
         }
     }
@@ -111,8 +122,13 @@ pub struct RotationPrimitive {
     point: Vector3<f64>,
     seed: u64,
     running: Option<Running>,
+    /// While settling: when it began, and the hand's last position and time looked at.
+    settling: Option<(f64, Vector3<f64>, f64)>,
     ended: Option<TransitionEvent>,
 }
+
+/// How often the settling hand's speed is measured, s.
+const SETTLE_LOOK_SECS: f64 = 0.02;
 
 impl RotationPrimitive {
     /// A rotation primitive initialised from the fitted revolute model (axis, point on it).
@@ -123,6 +139,7 @@ impl RotationPrimitive {
             point,
             seed,
             running: None,
+            settling: None,
             ended: None,
         }
     }
@@ -144,6 +161,23 @@ impl RotationPrimitive {
 impl Primitive for RotationPrimitive {
     fn step(&mut self, obs: &Observation) -> Step {
         let c = self.config;
+        if self.running.is_none() && c.settle_secs > 0.0 {
+            let p = obs.base_from_ee.translation.vector;
+            let (since, last_p, last_t) =
+                *self
+                    .settling
+                    .get_or_insert((obs.time_secs, p, obs.time_secs));
+            let dt = obs.time_secs - last_t;
+            if obs.time_secs - since < c.settle_secs {
+                if dt < SETTLE_LOOK_SECS {
+                    return Step::toward(obs, None, c.compliance, None);
+                }
+                if (p - last_p).norm() > c.settle_speed_m_s * dt {
+                    self.settling = Some((since, p, obs.time_secs));
+                    return Step::toward(obs, None, c.compliance, None);
+                }
+            }
+        }
         if self.running.is_none() {
             let tracker = RevoluteTracker::new(
                 c.tracker,
@@ -169,9 +203,11 @@ impl Primitive for RotationPrimitive {
         {
             // Checked every poll, not every sample: a part falls through a gap in a tenth of a
             // second, and the command would turn on by up to `max_lead_steps` meanwhile.
+            // Into the part's way: along the tool's z (the grasped part points along it, and
+            // drops further along it); the hand backing off is not the constraint giving way.
+            let into = r.base_from_init.rotation * Vector3::z();
             let along = (obs.base_from_ee.translation.vector - r.base_from_init.translation.vector)
-                .dot(&self.axis.normalize())
-                .abs();
+                .dot(&into);
             if !r.giving_way && along > GIVING_WAY_OF_BCE * c.bce_m {
                 r.giving_way = true;
                 r.goal = Isometry3::from_parts(r.goal.translation, obs.base_from_ee.rotation);
@@ -185,7 +221,12 @@ impl Primitive for RotationPrimitive {
         {
             r.sample_started_secs = obs.time_secs;
             r.tracker.predict(c.sample_period_secs);
+            let attempts = r.tracker.attempts_without_update;
             let updated = c.adapt && r.tracker.update(&obs.base_from_ee);
+            if r.giving_way && !updated {
+                // Not turning on purpose: no attempt, no widening of the search.
+                r.tracker.attempts_without_update = attempts;
+            }
             if !updated && !c.adapt {
                 // Fixed-axis replay: advance along the fitted model regardless.
                 r.tracker.attempts_without_update = 0;
@@ -199,7 +240,9 @@ impl Primitive for RotationPrimitive {
                 (obs.base_from_ee.translation.vector - r.base_from_init.translation.vector).dot(&u);
             if along.abs() > c.bce_m {
                 self.ended = Some(TransitionEvent::BreakingContact);
-            } else if c.done_at_rad.is_some_and(|d| q_now * c.direction >= d) {
+            } else if (updated || !c.adapt)
+                && c.done_at_rad.is_some_and(|d| q_now * c.direction >= d)
+            {
                 self.ended = Some(TransitionEvent::Done);
             } else if r.tracker.attempts_without_update >= c.mce_attempts {
                 self.ended = Some(TransitionEvent::MakingContact);
@@ -278,6 +321,65 @@ mod tests {
             q += (want - q).clamp(-0.003, 0.003);
         }
         (q, worst)
+    }
+
+    #[test]
+    fn a_turn_waits_for_the_part_to_settle_and_a_stalled_one_is_not_done() {
+        // A key turned about the tool's axis (down): at the start it still drops on into its
+        // keyhole at 2 cm/s for 0.15 s; then it turns freely to 0.5 rad and sticks there.
+        let axis = Vector3::z();
+        let start = Isometry3::from_parts(
+            Translation3::new(0.45, 0.0, 0.1),
+            UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0),
+        );
+        let point = start.translation.vector;
+        let config = RotationConfig {
+            hold_when_giving_way: true,
+            settle_secs: 0.5,
+            done_at_rad: Some(1.5),
+            tracker: RevoluteConfig::about_the_tool_axis(),
+            ..RotationConfig::default()
+        };
+        let mut prim = RotationPrimitive::new(config, axis, point, 3);
+        let (mut q, mut drop) = (0.0f64, 0.0f64);
+        let mut event = None;
+        let mut first_turn_at = None;
+        for k in 0..6000 {
+            let t = k as f64 * 0.01;
+            if t < 0.15 {
+                drop += 0.0002;
+            }
+            let pose = Translation3::from(axis * -drop) * turned(&start, &axis, &point, q);
+            let step = prim.step(&seen(t, pose));
+            if step.event.is_some() {
+                event = step.event;
+                break;
+            }
+            let goal = step.setpoint.base_from_goal;
+            let want = (goal.rotation * start.rotation.inverse())
+                .scaled_axis()
+                .dot(&axis);
+            if t < 0.15 {
+                // Settling: held where it is, not turned.
+                assert!(
+                    want.abs() < 1e-9,
+                    "turned {want} rad at {t} s while settling"
+                );
+            } else if want.abs() > 1e-6 && first_turn_at.is_none() {
+                first_turn_at = Some(t);
+            }
+            if q < 0.5 {
+                q += (want - q).clamp(-0.003, 0.003);
+            }
+        }
+        let began = first_turn_at.expect("it never turned");
+        assert!(began < 0.3, "began to turn only at {began} s");
+        // Settled where the key came to rest, the 3 mm it dropped is no breaking-contact; and
+        // stalled at 0.5 rad, it is not done (a prediction at the last rate would turn on to
+        // 1.5 rad): it ends with making-contact, or not at all.
+        assert_ne!(event, Some(TransitionEvent::Done));
+        assert_ne!(event, Some(TransitionEvent::BreakingContact));
+        assert!(q >= 0.5 - 1e-9, "turned only {q} rad");
     }
 
     #[test]

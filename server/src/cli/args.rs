@@ -63,6 +63,10 @@ pub struct TrialArgs {
     /// Plane nodes go straight from their replay to the spiral search, without servoing.
     #[arg(long)]
     no_plane_servo: bool,
+    /// Plane nodes end with their replay (and servo), without the spiral search. With
+    /// `--no-plane-servo`: the free-space and plane replay alone (paper Table III's remark).
+    #[arg(long)]
+    no_spiral: bool,
 }
 
 impl TrialArgs {
@@ -110,6 +114,7 @@ impl TrialArgs {
             vision_augmentation: !self.no_vision_augmentation,
             free_space_alignment: !self.no_free_space_alignment,
             plane_servo: !self.no_plane_servo,
+            plane_spiral: !self.no_spiral,
             perturb_fixtures: !self.fixed_fixtures,
             approach_speed_m_s: self.approach_speed,
             sensor: self.sensor,

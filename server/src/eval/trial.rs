@@ -130,6 +130,9 @@ pub struct TrialOptions {
     pub free_space_alignment: bool,
     /// Plane nodes with reference features servo after their replay.
     pub plane_servo: bool,
+    /// Plane nodes search by a spiral once their replay (and servo) is done (false: they end
+    /// there, with no-contact when no event came).
+    pub plane_spiral: bool,
 }
 
 impl Default for TrialOptions {
@@ -146,6 +149,7 @@ impl Default for TrialOptions {
             vision_augmentation: true,
             free_space_alignment: true,
             plane_servo: true,
+            plane_spiral: true,
         }
     }
 }
@@ -207,6 +211,9 @@ pub fn run_trial_keeping_cell(
         config.free_space.align = false;
     }
     config.node_timeout_secs = config.node_timeout_secs.min(opts.max_secs);
+    if !opts.plane_spiral {
+        config.plane.spiral_radius_m = 0.0;
+    }
     // Free-space nodes that carry reference features align by the wrist camera.
     let executor = if !aligns || !config.free_space.align {
         Executor::new(policy.clone(), config)
