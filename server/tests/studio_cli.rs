@@ -503,3 +503,37 @@ fn lock_2_with_the_lock_1_policy_asks_at_once_and_the_first_correction_takes_it_
         "{r}"
     );
 }
+
+#[test]
+fn lock_1s_policy_opens_lock_1_in_its_other_pose_knowing_where_it_stands() {
+    // Taught on pose 1; pose 2 stands 4 cm aside, tilted 10° more and turned 10°.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let policy = dir.path().join("lock1.json");
+    teach("door_locks", &policy);
+    let o = studio()
+        .args([
+            "run",
+            "--task",
+            "door_locks",
+            "--variant",
+            "lock1_pose2",
+            "--seed",
+            "11",
+            "--json",
+            "--policy",
+        ])
+        .arg(&policy)
+        .output()
+        .expect("studio runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(r["success"], true, "{}", r["failure"]);
+    // The alignment's error is judged against where the lock stood in the demonstration (pose
+    // 1, unmoved), not against this trial's own fixture move: a fraction of a millimetre.
+    let err = &r["alignment_error"];
+    let (mm, deg) = (err[0].as_f64().unwrap(), err[1].as_f64().unwrap());
+    assert!(
+        mm < 1.0 && deg < 1.0,
+        "alignment error {mm:.2} mm {deg:.2}°"
+    );
+}

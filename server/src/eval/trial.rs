@@ -98,9 +98,10 @@ pub struct TrialOutcome {
     pub final_mode: robot_bridge::ControlMode,
     /// Which draw of the start perturbation was used (0 unless earlier ones were out of reach).
     pub start_draw: u64,
-    /// How far the visual alignment's transform was from the fixtures' true displacement at
-    /// the (first) fixture body (judged from the simulator's ground truth, as success is), mm
-    /// and °; None when the policy did not align.
+    /// How far the visual alignment's transform was from the fixtures' true displacement since
+    /// the demonstration, at the (first) fixture body (judged from the simulator's ground
+    /// truth, as success is), mm and °; None when the policy did not align or the truth is not
+    /// known (a correction retook a reference).
     pub alignment_error: Option<[f64; 2]>,
 }
 
@@ -283,30 +284,10 @@ pub fn run_trial_keeping_cell(
     let success = failure.is_none();
     let force = source.force.record();
     let found = source.stepper.scene_from_demo();
-    // Judged at the (first) fixture body: where the found transform puts it against where
-    // it is.
-    let fixture_now = task
-        .file
-        .initial
-        .fixture_offset
-        .as_ref()
-        .and_then(|f| cell.ground_truth_body_pose(&f.bodies[0]))
-        .map(|p| nalgebra::Point3::from(p.translation.vector));
-    let alignment_error = match (
-        aligns && found != nalgebra::Isometry3::identity(),
-        fixture_now,
-    ) {
-        (true, Some(now)) => {
-            let demo = fixtures_moved.inverse() * now;
-            Some([
-                (found * demo - now).norm() * 1e3,
-                found
-                    .rotation
-                    .angle_to(&fixtures_moved.rotation)
-                    .to_degrees(),
-            ])
-        }
-        _ => None,
+    let alignment_error = if aligns && found != nalgebra::Isometry3::identity() {
+        alignment_error(task, v, policy, cell, &fixtures_moved, &found)
+    } else {
+        None
     };
     let (nodes, force_node) = nodes_run(&source.executor_events, force.at_secs);
     let outcome = TrialOutcome {
@@ -333,6 +314,48 @@ pub fn run_trial_keeping_cell(
         alignment_error,
     };
     Ok((outcome, session.into_cell()))
+}
+
+/// How far `found` (the transform the alignment found from the demonstration's scene to this
+/// one) is from the truth, judged at the task's (first) fixture body from the simulator's
+/// ground truth: where `found` puts the fixture as it stood in the demonstration against where
+/// it is, mm, and the angle between the two rotations, °. The demonstration's fixture stood
+/// where its variant (the policy's `taught_from`, else the task's demonstration variant)
+/// puts it, unmoved; for `variant` itself that is where the trial's fixture move
+/// (`fixtures_moved`) started from. None without a fixture, or when a correction retook a
+/// node's reference in a scene whose fixture pose is not known here.
+fn alignment_error(
+    task: &Task,
+    variant: &crate::tasks::Variant,
+    policy: &PolicyGraph,
+    cell: &robot_bridge::SimCell,
+    fixtures_moved: &nalgebra::Isometry3<f64>,
+    found: &nalgebra::Isometry3<f64>,
+) -> Option<[f64; 2]> {
+    let body = &task.file.initial.fixture_offset.as_ref()?.bodies[0];
+    if policy.nodes.iter().any(|n| n.corrected_by.is_some()) {
+        return None;
+    }
+    let now = cell.ground_truth_body_pose(body)?;
+    let demo_variant = policy
+        .taught_from
+        .as_ref()
+        .and_then(|t| t.variant.as_deref())
+        .unwrap_or(task.file.demo.variant.as_str());
+    let demo = if demo_variant == variant.name {
+        fixtures_moved.inverse() * now
+    } else {
+        let dv = task.variant(demo_variant).ok()?;
+        crate::tasks::task_cell(task, dv, robot_bridge::SensorModel::IDEAL)
+            .ok()?
+            .ground_truth_body_pose(body)?
+    };
+    let truth = now * demo.inverse();
+    let at = nalgebra::Point3::from(demo.translation.vector);
+    Some([
+        (found * at - truth * at).norm() * 1e3,
+        found.rotation.angle_to(&truth.rotation).to_degrees(),
+    ])
 }
 
 /// The nodes run, in order, with the event each ended with; and the node (or its funnel) that
