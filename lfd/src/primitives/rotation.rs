@@ -323,16 +323,40 @@ mod tests {
         (q, worst)
     }
 
-    #[test]
-    fn a_turn_waits_for_the_part_to_settle_and_a_stalled_one_is_not_done() {
-        // A key turned about the tool's axis (down): at the start it still drops on into its
-        // keyhole at 2 cm/s for 0.15 s; then it turns freely to 0.5 rad and sticks there.
-        let axis = Vector3::z();
+    /// A hand with its tool axis down at (0.45, 0, 0.1), turning about the vertical through
+    /// the TCP: (axis, start pose, point).
+    fn tool_down_about_the_vertical() -> (Vector3<f64>, Isometry3<f64>, Vector3<f64>) {
         let start = Isometry3::from_parts(
             Translation3::new(0.45, 0.0, 0.1),
             UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0),
         );
-        let point = start.translation.vector;
+        (Vector3::z(), start, start.translation.vector)
+    }
+
+    /// One step with the hand of [`tool_down_about_the_vertical`] turned by `q` and dropped by
+    /// `drop` along the axis: the event, and the angle the goal commands about the axis.
+    fn step_turned_and_dropped(
+        prim: &mut RotationPrimitive,
+        t: f64,
+        start: &Isometry3<f64>,
+        q: f64,
+        drop: f64,
+    ) -> (Option<TransitionEvent>, f64) {
+        let (axis, _, point) = tool_down_about_the_vertical();
+        let pose = Translation3::from(axis * -drop) * turned(start, &axis, &point, q);
+        let step = prim.step(&seen(t, pose));
+        let goal = step.setpoint.base_from_goal;
+        let want = (goal.rotation * start.rotation.inverse())
+            .scaled_axis()
+            .dot(&axis);
+        (step.event, want)
+    }
+
+    #[test]
+    fn a_turn_waits_for_the_part_to_settle_and_a_stalled_one_is_not_done() {
+        // A key turned about the tool's axis (down): at the start it still drops on into its
+        // keyhole at 2 cm/s for 0.15 s; then it turns freely to 0.5 rad and sticks there.
+        let (axis, start, point) = tool_down_about_the_vertical();
         let config = RotationConfig {
             hold_when_giving_way: true,
             settle_secs: 0.5,
@@ -349,16 +373,11 @@ mod tests {
             if t < 0.15 {
                 drop += 0.0002;
             }
-            let pose = Translation3::from(axis * -drop) * turned(&start, &axis, &point, q);
-            let step = prim.step(&seen(t, pose));
-            if step.event.is_some() {
-                event = step.event;
+            let (e, want) = step_turned_and_dropped(&mut prim, t, &start, q, drop);
+            if e.is_some() {
+                event = e;
                 break;
             }
-            let goal = step.setpoint.base_from_goal;
-            let want = (goal.rotation * start.rotation.inverse())
-                .scaled_axis()
-                .dot(&axis);
             if t < 0.15 {
                 // Settling: held where it is, not turned.
                 assert!(
@@ -386,12 +405,7 @@ mod tests {
     fn stops_turning_once_the_part_drops_along_the_axis() {
         // A part turned about the vertical until, at 0.6 rad, its lug meets a gap: it cannot
         // turn further and drops along the axis at 2 cm/s.
-        let axis = Vector3::z();
-        let start = Isometry3::from_parts(
-            Translation3::new(0.45, 0.0, 0.1),
-            UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0),
-        );
-        let point = start.translation.vector;
+        let (axis, start, point) = tool_down_about_the_vertical();
         let config = RotationConfig {
             hold_when_giving_way: true,
             ..RotationConfig::default()
@@ -402,16 +416,11 @@ mod tests {
         let mut event = None;
         for k in 0..3000 {
             let t = k as f64 * 0.01;
-            let pose = Translation3::from(axis * -drop) * turned(&start, &axis, &point, q);
-            let step = prim.step(&seen(t, pose));
-            if step.event.is_some() {
-                event = step.event;
+            let (e, want) = step_turned_and_dropped(&mut prim, t, &start, q, drop);
+            if e.is_some() {
+                event = e;
                 break;
             }
-            let goal = step.setpoint.base_from_goal;
-            let want = (goal.rotation * start.rotation.inverse())
-                .scaled_axis()
-                .dot(&axis);
             match dropped_at {
                 None if q >= 0.6 => dropped_at = Some(t),
                 None => q += (want - q).clamp(-0.003, 0.003),
