@@ -16,10 +16,12 @@
 //! **Giving way**: once the hand drops by more than [`GIVING_WAY_OF_BCE`] of `bce_m` below the
 //! height it had just before (a peak that sinks at [`SLOPE_M_S`], so that a fitted normal a few
 //! degrees off, the surface rising or falling under a slide, is not taken for a drop), the
-//! motion on the surface (replay, servo or spiral) stops and it only presses, where the hand is:
-//! a part that has begun to drop into a hole drops straight instead of being dragged on across
-//! its mouth (tilting in the grasp). It slides on if the hand comes back up within half of that,
-//! or once it has not sunk any further for [`GIVING_WAY_SECS`].
+//! motion on the surface (replay, servo or spiral) stops and it only presses, held where the
+//! drop began and moved only as the hand sinks deeper (the hole leads it), turning with
+//! [`GIVING_WAY_TURN_STIFFNESS`] of its rotational stiffness (the hole straightens a part that
+//! tilted in the grasp): a part that has begun to drop into a hole drops straight instead of
+//! being dragged on across its mouth. It slides on if the hand comes back up within half of
+//! that, or once it has not sunk any further for [`GIVING_WAY_SECS`].
 //!
 //! Ends on a tangential force over `mce_tangential_n` (making-contact), a displacement along
 //! the normal over `bce_m` (breaking-contact: the part dropped into a hole), or no event when
@@ -89,10 +91,10 @@ struct Instance {
     spiral_s: Option<f64>,
     spiral_centre: Vector3<f64>,
     spiral_rotation: UnitQuaternion<f64>,
-    /// The last goal sent (the pose held while the surface gives way).
+    /// The last goal sent (its orientation is held while the surface gives way).
     last_goal: Isometry3<f64>,
-    /// Where the hand is held on the surface while it gives way.
-    /// With the lowest height it has reached, and when it last got lower.
+    /// While the surface gives way: where the hand is held, the lowest height it has reached
+    /// and when it last got lower.
     giving_way: Option<(Isometry3<f64>, f64, f64)>,
     /// The hand's recent height along the normal: its peak, sinking at `SLOPE_M_S`, m.
     recent_m: f64,
@@ -618,7 +620,7 @@ mod tests {
             "the replay slid {:.1} mm",
             (x(99) - x(0)) * 1e3
         );
-        // Held while sinking, for GIVING_WAY_SECS…
+        // Held where the surface gave way, for GIVING_WAY_SECS…
         let held = (GIVING_WAY_SECS * 100.0) as usize - 10;
         assert!(
             (x(100 + held) - x(101)).abs() < 1e-6,

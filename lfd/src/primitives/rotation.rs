@@ -6,8 +6,9 @@
 //! **breaking-contact** when the hand moves more than `bce_m` along the axis from where it
 //! started (the constraint that held it there gave way: a part dropping through a gap). About
 //! a known axis (`hold_when_giving_way`), once the hand has moved a quarter of that further the
-//! way the grasped part points, the turn stops where the hand is, so a part falling through a gap drops straight instead of
-//! jamming against the gap's far side.
+//! way the grasped part points, the turn stops where the hand is, so a part falling through a
+//! gap drops straight instead of jamming against the gap's far side; such a turn may first wait
+//! for the part to come to rest (`settle_secs`).
 //! With `done_at_rad` it ends with **done** once the estimated angle has turned that far (the
 //! last phase of a task, turned as far as demonstrated), judged only on an update from the
 //! observed pose: a prediction alone would turn on with the rate while the hand stands still.
@@ -70,6 +71,7 @@ pub struct RotationConfig {
     /// the turn starts from where the part came to rest, s. 0: turn at once (the executor sets
     /// it for turns about the tool's axis).
     pub settle_secs: f64,
+    /// The speed below which the settling hand counts as at rest, m/s.
     pub settle_speed_m_s: f64,
     pub compliance: Gains,
 }

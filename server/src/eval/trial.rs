@@ -345,8 +345,9 @@ fn alignment_error(
     let demo = if demo_variant == variant.name {
         fixtures_moved.inverse() * now
     } else {
+        // The scene loaded, nothing staged: a fixture stands where its scene puts it.
         let dv = task.variant(demo_variant).ok()?;
-        crate::tasks::task_cell(task, dv, robot_bridge::SensorModel::IDEAL)
+        robot_bridge::SimCell::new(robot_bridge::CellConfig::new(task.scene(dv)))
             .ok()?
             .ground_truth_body_pose(body)?
     };
