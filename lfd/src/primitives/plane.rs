@@ -14,14 +14,15 @@
 //! [`PlaneServo::report`]: the spiral searches from there, it never slides blindly.
 //!
 //! **Giving way**: once the hand drops by more than [`GIVING_WAY_OF_BCE`] of `bce_m` below the
-//! height it had just before (a peak that sinks at [`SLOPE_M_S`], so that a fitted normal a few
-//! degrees off, the surface rising or falling under a slide, is not taken for a drop), the
-//! motion on the surface (replay, servo or spiral) stops and it only presses, held where the
-//! drop began and moved only as the hand sinks deeper (the hole leads it), turning with
-//! [`GIVING_WAY_TURN_STIFFNESS`] of its rotational stiffness (the hole straightens a part that
-//! tilted in the grasp): a part that has begun to drop into a hole drops straight instead of
-//! being dragged on across its mouth. It slides on if the hand comes back up within half of
-//! that, or once it has not sunk any further for [`GIVING_WAY_SECS`].
+//! height it had just before (a peak that sinks by [`SLOPE`] of the distance slid on the
+//! surface, so that a fitted normal a few degrees off, the surface rising or falling under a
+//! slide, is not taken for a drop, while a hand that sinks where it stands — a part settling
+//! slowly into a hole's mouth — is), the motion on the surface (replay, servo or spiral) stops
+//! and it only presses, held where the drop began and moved only as the hand sinks deeper (the
+//! hole leads it), turning with [`GIVING_WAY_TURN_STIFFNESS`] of its rotational stiffness (the
+//! hole straightens a part that tilted in the grasp): a part that has begun to drop into a hole
+//! drops straight instead of being dragged on across its mouth. It slides on if the hand comes
+//! back up within half of that, or once it has not sunk any further for [`GIVING_WAY_SECS`].
 //!
 //! Ends on a tangential force over `mce_tangential_n` (making-contact), a displacement along
 //! the normal over `bce_m` (breaking-contact: the part dropped into a hole), or no event when
@@ -96,8 +97,10 @@ struct Instance {
     /// While the surface gives way: where the hand is held, the lowest height it has reached
     /// and when it last got lower.
     giving_way: Option<(Isometry3<f64>, f64, f64)>,
-    /// The hand's recent height along the normal: its peak, sinking at `SLOPE_M_S`, m.
+    /// The hand's recent height along the normal: its peak, sinking by `SLOPE` of the distance
+    /// slid, m; and where the hand was at the last step.
     recent_m: f64,
+    last_p: Vector3<f64>,
 }
 
 /// The fraction of `bce_m` the hand may drop below its recent height before the motion on the
@@ -111,9 +114,9 @@ pub const GIVING_WAY_SECS: f64 = 1.0;
 const SINKING_M: f64 = 0.0002;
 /// The share of the rotational stiffness kept while the surface gives way.
 pub const GIVING_WAY_TURN_STIFFNESS: f64 = 0.03;
-/// How fast the recent height follows the hand down, m/s: a slide at the spiral's speed over a
-/// surface 5° off the fitted plane rises or falls about this fast.
-pub const SLOPE_M_S: f64 = 0.001;
+/// How much the recent height follows the hand down per metre slid on the surface: a surface
+/// 5° off the fitted plane rises or falls about this much (tan 5°).
+pub const SLOPE: f64 = 0.09;
 
 /// The visual servo on the surface after the replay (see the module's doc).
 pub struct PlaneServo {
@@ -245,6 +248,7 @@ impl Primitive for PlanePrimitive {
             last_goal: obs.base_from_ee,
             giving_way: None,
             recent_m: p.dot(&n),
+            last_p: p,
         });
         if self.ended.is_none() {
             let f = Vector3::new(obs.wrench_base[0], obs.wrench_base[1], obs.wrench_base[2]);
@@ -269,9 +273,11 @@ impl Primitive for PlanePrimitive {
         let dt = (obs.time_secs - inst.last_secs).max(0.0);
         let mut next = inst;
         next.last_secs = obs.time_secs;
+        next.last_p = p;
         let h = p.dot(&n);
         if inst.giving_way.is_none() {
-            next.recent_m = h.max(inst.recent_m - SLOPE_M_S * dt);
+            let slid = self.tangential(&(p - inst.last_p)).norm();
+            next.recent_m = h.max(inst.recent_m - SLOPE * slid);
         }
         let sunk = next.recent_m - h;
         match inst.giving_way {
@@ -638,6 +644,29 @@ mod tests {
         for k in (10..390).step_by(10) {
             assert!(goals[k + 10].x > goals[k].x, "stopped at step {k}");
         }
+        // A part settling slowly into a mouth while the hand stands still (0.4 mm/s, as slow
+        // as a slide over such a slope would sink) gives way too: held, turning compliantly.
+        let mut prim = PlanePrimitive::new(
+            PlaneConfig::default(),
+            Vector3::z(),
+            slide(Vector3::zeros()),
+        );
+        let full = PlaneConfig::default().compliance.stiffness[3];
+        let mut p = Vector3::new(0.5, 0.0, 0.1);
+        let mut held_at = None;
+        for k in 0..400usize {
+            p.z = 0.1 - k.saturating_sub(100) as f64 * 0.01 * 0.0004;
+            let step = prim.step(&obs(k as f64 * 0.01, p, [0.0, 0.0, 3.0]));
+            if step.setpoint.compliance.stiffness[3] < 0.5 * full {
+                held_at.get_or_insert(0.1 - p.z);
+            }
+        }
+        let sunk = held_at.expect("a slow sink where the hand stands is never held");
+        assert!(
+            sunk >= drop - 0.0003 && sunk < drop,
+            "held after sinking {:.2} mm",
+            sunk * 1e3
+        );
     }
 
     /// An aligner that, given a frame, sends the hand to `target` (or fails, with `None`).

@@ -111,6 +111,15 @@ pub enum AlignError {
         inliers: usize,
         need: usize,
     },
+    #[error(
+        "one camera pose explains only {inliers} of the reference's {reference} features ({need} \
+         needed): the scene does not look like the one the reference was taken in"
+    )]
+    Unlike {
+        inliers: usize,
+        reference: usize,
+        need: usize,
+    },
     #[error("OpenCV: {0}")]
     OpenCv(String),
 }
@@ -136,6 +145,13 @@ pub struct AlignConfig {
     /// The fewest ratio-test matches and RANSAC inliers that give a pose.
     pub min_matches: usize,
     pub min_inliers: usize,
+    /// The smallest share of the reference's features that the pose must explain (RANSAC
+    /// inliers over reference features). Fewer, and the pose rests on a part of the scene
+    /// that looks the same while the rest does not — a sticker that another fixture carries
+    /// elsewhere — and is refused rather than trusted. A third: where the scene is the
+    /// demonstration's, moved, 42–80 % are found (drawers, puzzles, Lock 1); on Lock 2, which
+    /// shares one moved sticker with Lock 1, at most 25 %.
+    pub min_inlier_share: f64,
     /// RANSAC's reprojection threshold, px, its iterations and confidence.
     pub ransac_px: f32,
     pub ransac_iterations: i32,
@@ -150,6 +166,7 @@ impl Default for AlignConfig {
             min_features: 20,
             min_matches: 15,
             min_inliers: 12,
+            min_inlier_share: 1.0 / 3.0,
             ransac_px: 3.0,
             ransac_iterations: 300,
             ransac_confidence: 0.999,
@@ -399,6 +416,14 @@ pub fn align(
     };
     if !found || inliers.len() < config.min_inliers {
         return Err(no_pose);
+    }
+    let need = (config.min_inlier_share * reference.points.len() as f64).ceil() as usize;
+    if inliers.len() < need {
+        return Err(AlignError::Unlike {
+            inliers: inliers.len(),
+            reference: reference.points.len(),
+            need,
+        });
     }
     let r = Vector3::new(
         *rvec.at::<f64>(0)?,

@@ -92,9 +92,15 @@ fn sample(t: &[f32], x: f64, y: f64) -> f32 {
 impl Scene {
     /// The scene with textures drawn from `seed`.
     pub fn new(seed: u64) -> Self {
+        Scene::of(seed, seed ^ 0x5eed)
+    }
+
+    /// The scene with the plane's texture drawn from `plane_seed` and the plate's from
+    /// `plate_seed`: two scenes that share one look alike only on that one.
+    pub fn of(plane_seed: u64, plate_seed: u64) -> Self {
         Scene {
-            plane: texture(seed),
-            plate: texture(seed ^ 0x5eed),
+            plane: texture(plane_seed),
+            plate: texture(plate_seed),
         }
     }
 

@@ -152,3 +152,41 @@ fn images_of_the_wrong_size_are_refused_by_name() {
     .unwrap_err();
     assert!(matches!(e, AlignError::BadDepth { got: 10, .. }), "{e}");
 }
+
+#[test]
+fn a_pose_that_only_a_small_part_of_the_reference_agrees_with_is_refused() {
+    let k = d435();
+    // Close to the plate (12 cm), so that it fills a good part of the view.
+    let cam = Isometry3::translation(0.0, 0.0, 0.16);
+    let f = Scene::new(7).draw(&cam, &k);
+    let feats = extract(&image(&k, &f.rgb), &AlignConfig::default()).expect("SIFT runs");
+    let depth = Depth {
+        width: k.width,
+        height: k.height,
+        metres: &f.depth_m,
+    };
+    let r = lift(feats, &depth, &k, &AlignConfig::default()).expect("the reference lifts");
+    // Another scene with the same plate on another floor: the plate's features alone agree
+    // on a pose, the floor's match nothing.
+    let lookalike = Scene::of(8, 7 ^ 0x5eed).draw(&cam, &k);
+    match align(&r, &image(&k, &lookalike.rgb), &k, &AlignConfig::default()) {
+        Err(AlignError::Unlike {
+            inliers,
+            reference,
+            need,
+        }) => {
+            eprintln!("{inliers} of {reference} reference features agree, {need} needed");
+            assert!(inliers >= AlignConfig::default().min_inliers && inliers < need);
+            assert_eq!(reference, r.points.len());
+        }
+        other => panic!("expected a refusal for an unlike scene, got {other:?}"),
+    }
+    // The scene itself passes; the lookalike gives a pose only with the share waived.
+    align(&r, &image(&k, &f.rgb), &k, &AlignConfig::default()).expect("the scene aligns");
+    let waived = AlignConfig {
+        min_inlier_share: 0.0,
+        ..AlignConfig::default()
+    };
+    let a = align(&r, &image(&k, &lookalike.rgb), &k, &waived).expect("the plate gives a pose");
+    assert!(a.inliers >= waived.min_inliers);
+}
