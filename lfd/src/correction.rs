@@ -241,8 +241,13 @@ fn check_recording(
     }
     let mut trajectory = sample_trajectory(recording, 0, w.len());
     let t0 = first.time_secs;
+    // Checked in the run's frame; kept in the policy's (the demonstration's), as its other
+    // nodes are, so that each run carries it by what its own alignment finds.
+    let demo_from_scene = request.scene_from_demo.inverse();
     for p in &mut trajectory {
         p.time_secs -= t0;
+        p.set_pose(&(demo_from_scene * p.pose()));
+        p.force_n = (demo_from_scene.rotation * Vector3::from(p.force_n)).into();
     }
     Ok(Checked { trajectory })
 }
@@ -343,7 +348,9 @@ pub fn fold_correction(
                     ..
                 } = &mut n.params
                 {
-                    let failed_at = Vector3::from(request.position_m);
+                    let failed_at = request.scene_from_demo.inverse()
+                        * nalgebra::Point3::from(Vector3::from(request.position_m));
+                    let failed_at = failed_at.coords;
                     let keep = nearest(trajectory, &failed_at).map_or(0, |k| k + 1);
                     trajectory.truncate(keep);
                     let shift = trajectory.last().map_or(0.0, |p| p.time_secs + 0.01);
@@ -536,6 +543,7 @@ mod tests {
             wrench_base: [0.0; 6],
             gripper_g: 1.0,
             message: String::new(),
+            scene_from_demo: Isometry3::identity(),
         }
     }
 
@@ -642,6 +650,46 @@ mod tests {
             matches!(&again, Err(e @ CorrectionError::AlreadyCorrected { .. }) if e.is_conflict()),
             "{again:?}"
         );
+    }
+
+    #[test]
+    fn a_correction_after_an_alignment_is_kept_in_the_demonstrations_frame() {
+        // The run had found the scene 3 cm along y and turned 10° about z from the
+        // demonstration's; the technician's recovery, recorded in the run's frame, is kept in
+        // the policy's, where the run's own alignment carries it back.
+        let g = policy();
+        let d = Isometry3::new(
+            Vector3::new(0.0, 0.03, 0.0),
+            Vector3::z() * 10f64.to_radians(),
+        );
+        let at = [0.52, 0.03, 0.2];
+        let mut r = request(
+            "p2",
+            PrimitiveKind::Plane,
+            Observed::Event(TransitionEvent::NoContact),
+            at,
+        );
+        r.scene_from_demo = d;
+        let rec = recording(at, [0.04, 0.0, 0.0], 2.0, 6.0);
+        let f = fold(&g, "p2", &r, &rec).unwrap();
+        let Some(PrimitiveParams::Plane { trajectory, .. }) =
+            f.graph.node("p2c1").map(|n| &n.params)
+        else {
+            panic!("no plane p2c1");
+        };
+        for (k, p) in [(0, 0), (200, 200)] {
+            let back = d * trajectory[k].pose();
+            let recorded = rec.waypoints[p].base_from_ee;
+            assert!(
+                (back.translation.vector - recorded.translation.vector).norm() < 1e-9
+                    && back.rotation.angle_to(&recorded.rotation) < 1e-9,
+                "waypoint {k}: {back} carried back, {recorded} recorded"
+            );
+        }
+        let f_demo = Vector3::from(trajectory[0].force_n);
+        assert!((d.rotation * f_demo - Vector3::new(0.0, 0.0, 6.0)).norm() < 1e-9);
+        // Far from where it was recorded in the policy's frame: carried, not copied.
+        assert!((Vector3::from(trajectory[0].position_m) - Vector3::from(at)).norm() > 0.02);
     }
 
     #[test]

@@ -537,3 +537,86 @@ fn lock_1s_policy_opens_lock_1_in_its_other_pose_knowing_where_it_stands() {
         "alignment error {mm:.2} mm {deg:.2}°"
     );
 }
+
+#[test]
+fn a_key_slid_past_the_keyhole_grows_a_plane_node_that_the_next_run_takes() {
+    // The slide replayed alone (no servo, no spiral) on pose 2 passes the keyhole: the plane
+    // observes no-contact. The technician slides the key back until it drops in; the policy
+    // grows a plane node taken on that event, which a run on another seed takes too.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let policy = dir.path().join("lock1.json");
+    teach("door_locks", &policy);
+    let replay_alone = ["--no-plane-servo", "--no-spiral"];
+    let out = dir.path().join("keyhole.json");
+    let o = studio()
+        .args([
+            "correct",
+            "--task",
+            "door_locks",
+            "--variant",
+            "lock1_pose2",
+            "--seed",
+            "7",
+            "--correction",
+            "to_the_keyhole",
+            "--json",
+            "--policy",
+        ])
+        .arg(&policy)
+        .arg("--out")
+        .arg(&out)
+        .args(replay_alone)
+        .output()
+        .expect("studio runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(r["request"]["node"], "p2", "{r}");
+    assert_eq!(r["request"]["observed"]["event"], "no_contact", "{r}");
+    assert_eq!(
+        (r["kind"].as_str(), r["node"].as_str()),
+        (Some("recovery"), Some("p2c1"))
+    );
+    assert_eq!(r["after"]["success"], true, "{r}");
+    let v2 = lfd::policy::PolicyGraph::from_json(&std::fs::read_to_string(&out).expect("written"))
+        .expect("a valid policy");
+    assert_eq!(
+        v2.next("p2", lfd::policy::TransitionEvent::NoContact)
+            .map(|n| n.id.as_str()),
+        Some("p2c1")
+    );
+    let o = studio()
+        .args([
+            "run",
+            "--task",
+            "door_locks",
+            "--variant",
+            "lock1_pose2",
+            "--seed",
+            "12",
+            "--json",
+            "--policy",
+        ])
+        .arg(&out)
+        .args(replay_alone)
+        .output()
+        .expect("studio runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(r["success"], true, "{}", r["failure"]);
+    let nodes: Vec<(&str, &str)> = r["nodes"]
+        .as_array()
+        .expect("nodes")
+        .iter()
+        .map(|n| (n[0].as_str().unwrap_or(""), n[1].as_str().unwrap_or("")))
+        .collect();
+    assert_eq!(
+        nodes,
+        [
+            ("p1", "making_contact"),
+            ("p2", "no_contact"),
+            ("p2c1", "breaking_contact"),
+            ("p3", "done")
+        ],
+        "the original slide misses again, the grown node takes the key in"
+    );
+}

@@ -404,13 +404,18 @@ impl Executor {
         obs: &Observation,
         why: Option<&str>,
     ) {
-        let mut req = CorrectionRequest::new(&self.graph.nodes[index], observed, obs);
+        let mut req = CorrectionRequest::new(
+            &self.graph.nodes[index],
+            observed,
+            obs,
+            self.scene_from_demo,
+        );
         if let Some(why) = why {
             req.message = format!("{} ({why})", req.message);
         }
         self.events
             .push(ExecEvent::CorrectionRequested(req.clone()));
-        self.status = Status::NeedsCorrection(req);
+        self.status = Status::NeedsCorrection(Box::new(req));
         self.active = None;
     }
 

@@ -2,6 +2,7 @@
 //! (and no transition takes it), times out, loses its grasp or cannot align, execution stops
 //! in a safe hold and asks for a targeted correction, saying where and in which state.
 
+use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
 use crate::policy::{Node, PrimitiveKind, TransitionEvent};
@@ -46,11 +47,23 @@ pub struct CorrectionRequest {
     pub gripper_g: f64,
     /// The request in words, for the prompt.
     pub message: String,
+    /// Where the run had found the scene when it asked: the transform that carries the
+    /// demonstration's frame into this run's (what the last visual alignment found; the
+    /// identity before any). A correction is recorded in the run's frame; folded, it is
+    /// carried back by this into the policy's, so that every later run carries it by its own.
+    /// Requests stored before it existed read the identity.
+    #[serde(default = "Isometry3::identity")]
+    pub scene_from_demo: Isometry3<f64>,
 }
 
 impl CorrectionRequest {
     /// The request of `node`, which observed `observed` in the state `obs`.
-    pub(super) fn new(node: &Node, observed: Observed, obs: &Observation) -> Self {
+    pub(super) fn new(
+        node: &Node,
+        observed: Observed,
+        obs: &Observation,
+        scene_from_demo: Isometry3<f64>,
+    ) -> Self {
         let t = obs.base_from_ee.translation.vector;
         let q = obs.base_from_ee.rotation.coords;
         let message = format!(
@@ -73,6 +86,7 @@ impl CorrectionRequest {
             wrench_base: obs.wrench_base,
             gripper_g: obs.gripper_g,
             message,
+            scene_from_demo,
         }
     }
 }

@@ -60,5 +60,5 @@ pub enum Status {
     /// The last node ran to its end.
     Finished,
     /// Stopped in a safe hold, waiting for a correction.
-    NeedsCorrection(CorrectionRequest),
+    NeedsCorrection(Box<CorrectionRequest>),
 }

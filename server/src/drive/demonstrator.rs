@@ -278,10 +278,13 @@ impl Demonstrator {
                         0.0
                     }
             }
-            Step::MoveToFixture { .. } => {
+            Step::MoveToFixture { .. } | Step::SlideToFixture { .. } => {
                 // Resolved against the scene before a program runs; never here.
-                self.problem =
-                    Some("move_to_fixture was not resolved against the scene".to_string());
+                self.problem = Some(
+                    "a fixture move (move_to_fixture, slide_to_fixture) was not resolved \
+                     against the scene"
+                        .to_string(),
+                );
                 true
             }
             Step::Turn { axis, deg, secs } => {

@@ -271,7 +271,7 @@ pub fn run_trial_keeping_cell(
     let cell = session.cell();
     let stages = StageResult::judge_all(v, cell);
     let correction = match source.stepper.status() {
-        Status::NeedsCorrection(r) => Some(r.clone()),
+        Status::NeedsCorrection(r) => Some((**r).clone()),
         _ => None,
     };
     let failure = judge(
@@ -453,6 +453,7 @@ mod tests {
             wrench_base: [0.0; 6],
             gripper_g: 0.25,
             message: "translation primitive 'p7' expected Done but observed a timeout".into(),
+            scene_from_demo: nalgebra::Isometry3::identity(),
         }
     }
 

@@ -187,7 +187,7 @@ pub(super) fn start(studio: &Studio, req: &ExecutionRequest) -> Result<JobInfo, 
             })
             .map_err(|e| format!("judging the execution: {e}"))?;
         let correction = match exec.stepper.status() {
-            Status::NeedsCorrection(r) => Some(r.clone()),
+            Status::NeedsCorrection(r) => Some((**r).clone()),
             _ => None,
         };
         let problem = if src.timed_out {

@@ -324,11 +324,11 @@ pub fn load_task(dir: &Path) -> Result<Task, TaskError> {
     for (i, s) in file.demo.steps.iter().enumerate() {
         s.validate()
             .map_err(|reason| field(format!("demo.steps[{i}]"), reason))?;
-        if matches!(s, Step::MoveToFixture { .. }) {
+        if matches!(s, Step::MoveToFixture { .. } | Step::SlideToFixture { .. }) {
             return Err(field(
                 format!("demo.steps[{i}]"),
-                "move_to_fixture is for scripted corrections only: the demonstration starts \
-                 where the task does"
+                "move_to_fixture and slide_to_fixture are for scripted corrections only: the \
+                 demonstration starts where the task does"
                     .into(),
             ));
         }

@@ -34,6 +34,23 @@ pub enum Step {
         offset_m: [f64; 3],
         secs: f64,
     },
+    /// While pressing (after a `push_until_contact`), slide the hand on the surface towards
+    /// `offset_m` in the frame of fixture `body` — its part across the push's direction — at
+    /// `speed_m_s`, until the hand gives way along the push by `free_m`, going on up to
+    /// `past_m` beyond the target (friction holds the part behind the hand, which a person
+    /// follows by pushing on until it drops): a person sliding a key that missed the keyhole
+    /// back to it. Only in a scripted correction, resolved
+    /// against the scene into a `move_until_free` ([`resolve_fixture_moves`]); only moves the
+    /// scene does not decide may come before it, and pushes (which decide only how far the
+    /// hand goes along their own direction).
+    SlideToFixture {
+        body: String,
+        offset_m: [f64; 3],
+        speed_m_s: f64,
+        free_m: f64,
+        #[serde(default)]
+        past_m: f64,
+    },
     /// Turn the hand by `deg` about `axis` over `secs`.
     Turn { axis: TurnAxis, deg: f64, secs: f64 },
     /// Open or close the gripper to g and wait `secs` for it.
@@ -116,6 +133,25 @@ impl Step {
                 }
                 pos("secs", *secs)
             }
+            Step::SlideToFixture {
+                body,
+                offset_m,
+                speed_m_s,
+                free_m,
+                past_m,
+            } => {
+                if !(past_m.is_finite() && *past_m >= 0.0) {
+                    return Err("past_m must be 0 or more".into());
+                }
+                if body.is_empty() {
+                    return Err("body must name a fixture".into());
+                }
+                if !offset_m.iter().all(|x| x.is_finite()) {
+                    return Err("offset_m must be finite".into());
+                }
+                pos("speed_m_s", *speed_m_s)?;
+                pos("free_m", *free_m)
+            }
             Step::Turn { deg, secs, .. } => {
                 if !deg.is_finite() {
                     return Err("deg must be finite".into());
@@ -185,6 +221,8 @@ pub fn resolve_fixture_moves(
     fixture_pose: impl Fn(&str) -> Option<nalgebra::Isometry3<f64>>,
 ) -> Result<Vec<Step>, String> {
     let mut at = Some(tcp_m);
+    // After a push, where the hand is is known but for how far it went along the push.
+    let mut along: Option<Vector3<f64>> = None;
     let mut out = Vec::with_capacity(steps.len());
     for (i, s) in steps.iter().enumerate() {
         match s {
@@ -193,7 +231,7 @@ pub fn resolve_fixture_moves(
                 offset_m,
                 secs,
             } => {
-                let from = at.ok_or_else(|| {
+                let from = at.filter(|_| along.is_none()).ok_or_else(|| {
                     format!(
                         "steps[{i}]: move_to_fixture after a step that ends where the scene \
                          decides: put it first"
@@ -210,11 +248,47 @@ pub fn resolve_fixture_moves(
                 });
                 continue;
             }
+            Step::SlideToFixture {
+                body,
+                offset_m,
+                speed_m_s,
+                free_m,
+                past_m,
+            } => {
+                let from = at.ok_or_else(|| {
+                    format!(
+                        "steps[{i}]: slide_to_fixture after a step that ends where the scene \
+                         decides (other than a push): put it first"
+                    )
+                })?;
+                let pose = fixture_pose(body)
+                    .ok_or_else(|| format!("steps[{i}]: no fixture body '{body}'"))?;
+                let to = pose * nalgebra::Point3::from(Vector3::from(*offset_m));
+                let mut by = to.coords - from;
+                if let Some(d) = along {
+                    by -= d * by.dot(&d);
+                }
+                if let Some(u) = by.try_normalize(1e-9) {
+                    by += u * *past_m;
+                }
+                at = None;
+                out.push(Step::MoveUntilFree {
+                    by_m: by.into(),
+                    speed_m_s: *speed_m_s,
+                    free_m: *free_m,
+                });
+                continue;
+            }
             Step::Move { by_m, .. } => at = at.map(|p| p + Vector3::from(*by_m)),
             Step::Turn { axis, .. } if *axis != TurnAxis::ToolZ => at = None,
-            Step::PushUntilContact { .. }
-            | Step::MoveUntilFree { .. }
-            | Step::TurnUntilFree { .. } => at = None,
+            Step::PushUntilContact { dir, .. } => {
+                // Known but along the push; after a second push (another direction), not at all.
+                match along {
+                    None => along = Vector3::from(*dir).try_normalize(1e-9),
+                    Some(_) => at = None,
+                }
+            }
+            Step::MoveUntilFree { .. } | Step::TurnUntilFree { .. } => at = None,
             _ => {}
         }
         out.push(s.clone());
@@ -270,5 +344,60 @@ mod tests {
         ];
         let e = resolve_fixture_moves(&after_push, Vector3::zeros(), pose).unwrap_err();
         assert!(e.contains("steps[1]") && e.contains("put it first"), "{e}");
+    }
+
+    #[test]
+    fn a_slide_to_a_fixture_after_a_push_goes_across_the_push_and_on_past_the_target() {
+        let board = nalgebra::Isometry3::translation(0.5, 0.1, 0.1);
+        let pose = |b: &str| (b == "board").then_some(board);
+        let push = Step::PushUntilContact {
+            dir: [0.0, 0.0, -2.0],
+            speed_m_s: 0.01,
+            force_n: 6.0,
+            max_m: 0.02,
+        };
+        let slide = Step::SlideToFixture {
+            body: "board".into(),
+            offset_m: [0.0, 0.0, 0.045],
+            speed_m_s: 0.01,
+            free_m: 0.006,
+            past_m: 0.01,
+        };
+        // The hand 3 cm along x and 4 cm along y from over the board's origin, pressing down.
+        let from = Vector3::new(0.47, 0.06, 0.15);
+        let out = resolve_fixture_moves(&[push.clone(), slide.clone()], from, pose).unwrap();
+        assert_eq!(out[0], push);
+        let Step::MoveUntilFree {
+            by_m,
+            speed_m_s,
+            free_m,
+        } = out[1]
+        else {
+            panic!("{out:?}")
+        };
+        // Across the push only (the push decides the height), 5 cm to the target, 1 cm past.
+        let want = Vector3::new(0.03, 0.04, 0.0) * (0.06 / 0.05);
+        assert!((Vector3::from(by_m) - want).norm() < 1e-12, "{by_m:?}");
+        assert_eq!((speed_m_s, free_m), (0.01, 0.006));
+        // After a step that ends where the scene decides (not a push), it cannot be resolved.
+        let after_free = vec![
+            Step::MoveUntilFree {
+                by_m: [0.0, 0.01, 0.0],
+                speed_m_s: 0.01,
+                free_m: 0.005,
+            },
+            slide.clone(),
+        ];
+        let e = resolve_fixture_moves(&after_free, from, pose).unwrap_err();
+        assert!(e.contains("steps[1]: slide_to_fixture"), "{e}");
+        // A negative past_m is named.
+        let bad = Step::SlideToFixture {
+            body: "board".into(),
+            offset_m: [0.0; 3],
+            speed_m_s: 0.01,
+            free_m: 0.006,
+            past_m: -0.01,
+        };
+        assert!(bad.validate().unwrap_err().contains("past_m"));
     }
 }

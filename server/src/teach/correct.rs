@@ -74,7 +74,9 @@ pub fn correct_in_scene(
         .node(&plain.node)
         .is_some_and(|n| n.kind == lfd::policy::PrimitiveKind::FreeSpace);
     let reference = (|| -> anyhow::Result<_> {
-        let mut cell = move_to(scene().context("staging the failed scene")?, at.pose())?;
+        // The node keeps its trajectory in the policy's frame; the failed scene is the run's.
+        let here = request.scene_from_demo * at.pose();
+        let mut cell = move_to(scene().context("staging the failed scene")?, here)?;
         let cam = WristCamera::of(&mut cell)?;
         let mut r = reference_here(&mut cell, &cam)?;
         if free_space {
@@ -88,7 +90,7 @@ pub fn correct_in_scene(
                 "{}: {} reference features where it looks ({:.3} m up)",
                 plain.node,
                 r.len(),
-                at.position_m[2]
+                (request.scene_from_demo * at.pose()).translation.z
             );
             let folded = fold_correction(graph, node, request, recording, Some(r), origin, &c)?;
             Ok(Corrected { folded, vision })
