@@ -504,12 +504,8 @@ fn lock_2_with_the_lock_1_policy_asks_at_once_and_the_first_correction_takes_it_
     );
 }
 
-#[test]
-fn lock_1s_policy_opens_lock_1_in_its_other_pose_knowing_where_it_stands() {
-    // Taught on pose 1; pose 2 stands 4 cm aside, tilted 10° more and turned 10°.
-    let dir = tempfile::tempdir().expect("temp dir");
-    let policy = dir.path().join("lock1.json");
-    teach("door_locks", &policy);
+/// `studio run --json` of `policy` on Lock 1 pose 2 with `seed` and `extra` flags: its report.
+fn run_on_lock_1s_pose_2(policy: &std::path::Path, seed: u64, extra: &[&str]) -> serde_json::Value {
     let o = studio()
         .args([
             "run",
@@ -517,16 +513,26 @@ fn lock_1s_policy_opens_lock_1_in_its_other_pose_knowing_where_it_stands() {
             "door_locks",
             "--variant",
             "lock1_pose2",
-            "--seed",
-            "11",
             "--json",
-            "--policy",
         ])
-        .arg(&policy)
+        .arg("--seed")
+        .arg(seed.to_string())
+        .arg("--policy")
+        .arg(policy)
+        .args(extra)
         .output()
         .expect("studio runs");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    serde_json::from_slice(&o.stdout).expect("JSON")
+}
+
+#[test]
+fn lock_1s_policy_opens_lock_1_in_its_other_pose_knowing_where_it_stands() {
+    // Taught on pose 1; pose 2 stands 4 cm aside, tilted 10° more and turned 10°.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let policy = dir.path().join("lock1.json");
+    teach("door_locks", &policy);
+    let r = run_on_lock_1s_pose_2(&policy, 11, &[]);
     assert_eq!(r["success"], true, "{}", r["failure"]);
     // The alignment's error is judged against where the lock stood in the demonstration (pose
     // 1, unmoved), not against this trial's own fixture move: a fraction of a millimetre.
@@ -584,24 +590,7 @@ fn a_key_slid_past_the_keyhole_grows_a_plane_node_that_the_next_run_takes() {
             .map(|n| n.id.as_str()),
         Some("p2c1")
     );
-    let o = studio()
-        .args([
-            "run",
-            "--task",
-            "door_locks",
-            "--variant",
-            "lock1_pose2",
-            "--seed",
-            "12",
-            "--json",
-            "--policy",
-        ])
-        .arg(&out)
-        .args(replay_alone)
-        .output()
-        .expect("studio runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let r = run_on_lock_1s_pose_2(&out, 12, &replay_alone);
     assert_eq!(r["success"], true, "{}", r["failure"]);
     let nodes: Vec<(&str, &str)> = r["nodes"]
         .as_array()

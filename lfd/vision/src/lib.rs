@@ -146,11 +146,12 @@ pub struct AlignConfig {
     pub min_matches: usize,
     pub min_inliers: usize,
     /// The smallest share of the reference's features that the pose must explain (RANSAC
-    /// inliers over reference features). Fewer, and the pose rests on a part of the scene
-    /// that looks the same while the rest does not — a sticker that another fixture carries
-    /// elsewhere — and is refused rather than trusted. A third: where the scene is the
-    /// demonstration's, moved, 42–80 % are found (drawers, puzzles, Lock 1); on Lock 2, which
-    /// shares one moved sticker with Lock 1, at most 25 %.
+    /// inliers over reference features); 0: any. Fewer, and the pose rests on a part of the
+    /// scene that looks the same while the rest does not — a sticker that another fixture
+    /// carries elsewhere — and is refused rather than trusted. Off by default: from far off the
+    /// reference's viewpoint few of its features are found even in the same scene; the servo
+    /// asks it of the look that ends it, at the reference's viewpoint
+    /// ([`crate::servo::ServoConfig::min_inlier_share`]).
     pub min_inlier_share: f64,
     /// RANSAC's reprojection threshold, px, its iterations and confidence.
     pub ransac_px: f32,
@@ -166,7 +167,7 @@ impl Default for AlignConfig {
             min_features: 20,
             min_matches: 15,
             min_inliers: 12,
-            min_inlier_share: 1.0 / 3.0,
+            min_inlier_share: 0.0,
             ransac_px: 3.0,
             ransac_iterations: 300,
             ransac_confidence: 0.999,

@@ -35,6 +35,12 @@ pub struct ServoConfig {
     /// few centimetres and tens of degrees; beyond this an estimate is a mismatch).
     pub max_shift_m: f64,
     pub max_turn_rad: f64,
+    /// The smallest share of the reference's features the look that ends the servo (at the
+    /// reference's viewpoint) must explain, as [`AlignConfig::min_inlier_share`]. A third:
+    /// where the scene is the demonstration's, moved, 42–80 % are found there (drawers,
+    /// puzzles, Lock 1); on Lock 2, which shares one moved sticker with Lock 1, that sticker
+    /// alone gave a pose 96 mm off with at most 25 %.
+    pub min_inlier_share: f64,
 }
 
 impl Default for ServoConfig {
@@ -45,6 +51,7 @@ impl Default for ServoConfig {
             max_looks: 6,
             max_shift_m: 0.15,
             max_turn_rad: 45_f64.to_radians(),
+            min_inlier_share: 1.0 / 3.0,
         }
     }
 }
@@ -165,6 +172,22 @@ impl VisualAligner {
     }
 }
 
+impl VisualAligner {
+    /// Why a look at the reference's viewpoint with `inliers` is not the scene, if it is not.
+    fn unlike(&self, inliers: usize) -> Option<String> {
+        let n = self.reference.as_ref().map_or(0, |r| r.points.len());
+        let need = (self.servo.min_inlier_share * n as f64).ceil() as usize;
+        (inliers < need).then(|| {
+            AlignError::Unlike {
+                inliers,
+                reference: n,
+                need,
+            }
+            .to_string()
+        })
+    }
+}
+
 impl Aligner for VisualAligner {
     fn step(
         &mut self,
@@ -196,8 +219,12 @@ impl Aligner for VisualAligner {
         let goal = d * self.ref_ee;
         let off_m = (goal.translation.vector - obs.base_from_ee.translation.vector).norm();
         let off_rad = goal.rotation.angle_to(&obs.base_from_ee.rotation);
+        let unlike = self.unlike(inliers);
         if off_m <= self.servo.converged_m && off_rad <= self.servo.converged_rad {
-            return AlignStep::Aligned(d);
+            return match unlike {
+                Some(why) => AlignStep::Failed(why),
+                None => AlignStep::Aligned(d),
+            };
         }
         if self.looks >= self.servo.max_looks {
             // Out of looks: take the pooled estimate if it is known well enough.
@@ -205,7 +232,10 @@ impl Aligner for VisualAligner {
                 && se_m <= 2.0 * self.servo.converged_m
                 && se_rad <= 2.0 * self.servo.converged_rad
             {
-                return AlignStep::Aligned(d);
+                return match unlike {
+                    Some(why) => AlignStep::Failed(why),
+                    None => AlignStep::Aligned(d),
+                };
             }
             return AlignStep::Failed(format!(
                 "did not converge in {} looks (the hand still {:.1} mm and {:.2}° from where \

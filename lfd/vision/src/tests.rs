@@ -169,24 +169,25 @@ fn a_pose_that_only_a_small_part_of_the_reference_agrees_with_is_refused() {
     // Another scene with the same plate on another floor: the plate's features alone agree
     // on a pose, the floor's match nothing.
     let lookalike = Scene::of(8, 7 ^ 0x5eed).draw(&cam, &k);
-    match align(&r, &image(&k, &lookalike.rgb), &k, &AlignConfig::default()) {
+    let strict = AlignConfig {
+        min_inlier_share: 1.0 / 3.0,
+        ..AlignConfig::default()
+    };
+    match align(&r, &image(&k, &lookalike.rgb), &k, &strict) {
         Err(AlignError::Unlike {
             inliers,
             reference,
             need,
         }) => {
             eprintln!("{inliers} of {reference} reference features agree, {need} needed");
-            assert!(inliers >= AlignConfig::default().min_inliers && inliers < need);
+            assert!(inliers >= strict.min_inliers && inliers < need);
             assert_eq!(reference, r.points.len());
         }
         other => panic!("expected a refusal for an unlike scene, got {other:?}"),
     }
-    // The scene itself passes; the lookalike gives a pose only with the share waived.
-    align(&r, &image(&k, &f.rgb), &k, &AlignConfig::default()).expect("the scene aligns");
-    let waived = AlignConfig {
-        min_inlier_share: 0.0,
-        ..AlignConfig::default()
-    };
+    // The scene itself passes; the lookalike gives a pose without the share (the default).
+    align(&r, &image(&k, &f.rgb), &k, &strict).expect("the scene aligns");
+    let waived = AlignConfig::default();
     let a = align(&r, &image(&k, &lookalike.rgb), &k, &waived).expect("the plate gives a pose");
     assert!(a.inliers >= waived.min_inliers);
 }

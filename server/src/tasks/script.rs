@@ -125,12 +125,7 @@ impl Step {
                 offset_m,
                 secs,
             } => {
-                if body.is_empty() {
-                    return Err("body must name a fixture".into());
-                }
-                if !offset_m.iter().all(|x| x.is_finite()) {
-                    return Err("offset_m must be finite".into());
-                }
+                fixture_target_ok(body, offset_m)?;
                 pos("secs", *secs)
             }
             Step::SlideToFixture {
@@ -143,12 +138,7 @@ impl Step {
                 if !(past_m.is_finite() && *past_m >= 0.0) {
                     return Err("past_m must be 0 or more".into());
                 }
-                if body.is_empty() {
-                    return Err("body must name a fixture".into());
-                }
-                if !offset_m.iter().all(|x| x.is_finite()) {
-                    return Err("offset_m must be finite".into());
-                }
+                fixture_target_ok(body, offset_m)?;
                 pos("speed_m_s", *speed_m_s)?;
                 pos("free_m", *free_m)
             }
@@ -210,6 +200,28 @@ impl Step {
     }
 }
 
+/// A fixture step's target is named and finite.
+fn fixture_target_ok(body: &str, offset_m: &[f64; 3]) -> Result<(), String> {
+    if body.is_empty() {
+        return Err("body must name a fixture".into());
+    }
+    if !offset_m.iter().all(|x| x.is_finite()) {
+        return Err("offset_m must be finite".into());
+    }
+    Ok(())
+}
+
+/// Where step `i`'s target is in the base frame: `offset_m` in the frame of fixture `body`.
+fn fixture_point(
+    i: usize,
+    body: &str,
+    offset_m: &[f64; 3],
+    fixture_pose: &impl Fn(&str) -> Option<nalgebra::Isometry3<f64>>,
+) -> Result<Vector3<f64>, String> {
+    let pose = fixture_pose(body).ok_or_else(|| format!("steps[{i}]: no fixture body '{body}'"))?;
+    Ok((pose * nalgebra::Point3::from(Vector3::from(*offset_m))).coords)
+}
+
 /// `steps` with each `move_to_fixture` turned into the `move` that takes the TCP from where
 /// the program has it by then (starting at `tcp_m`, moved by the `move`s before) to its
 /// target, `fixture_pose(body)` giving a fixture's pose in the base frame. Refused, naming the
@@ -237,11 +249,9 @@ pub fn resolve_fixture_moves(
                          decides: put it first"
                     )
                 })?;
-                let pose = fixture_pose(body)
-                    .ok_or_else(|| format!("steps[{i}]: no fixture body '{body}'"))?;
-                let to = pose * nalgebra::Point3::from(Vector3::from(*offset_m));
-                let by = to.coords - from;
-                at = Some(to.coords);
+                let to = fixture_point(i, body, offset_m, &fixture_pose)?;
+                let by = to - from;
+                at = Some(to);
                 out.push(Step::Move {
                     by_m: by.into(),
                     secs: *secs,
@@ -261,10 +271,8 @@ pub fn resolve_fixture_moves(
                          decides (other than a push): put it first"
                     )
                 })?;
-                let pose = fixture_pose(body)
-                    .ok_or_else(|| format!("steps[{i}]: no fixture body '{body}'"))?;
-                let to = pose * nalgebra::Point3::from(Vector3::from(*offset_m));
-                let mut by = to.coords - from;
+                let to = fixture_point(i, body, offset_m, &fixture_pose)?;
+                let mut by = to - from;
                 if let Some(d) = along {
                     by -= d * by.dot(&d);
                 }
