@@ -367,15 +367,30 @@ fn teach_run_fail_and_ask_for_a_correction_then_find_it_all_after_a_restart() {
     );
     assert_eq!(code, 409, "{e}");
     {
-        let inbox = inbox.lock().expect("inbox");
-        let statuses: Vec<&str> = inbox
-            .iter()
-            .filter(|m| m["type"] == "evaluation" && m["evaluation"]["id"] == eval_id)
-            .filter_map(|m| m["evaluation"]["status"].as_str())
-            .collect();
+        // The stream's feeder polls the catalogue every 200 ms: its last message may come a
+        // little after the row says the evaluation ended.
+        let t0 = Instant::now();
+        let statuses = loop {
+            let statuses: Vec<String> = inbox
+                .lock()
+                .expect("inbox")
+                .iter()
+                .filter(|m| m["type"] == "evaluation" && m["evaluation"]["id"] == eval_id)
+                .filter_map(|m| m["evaluation"]["status"].as_str().map(str::to_string))
+                .collect();
+            if statuses.last().is_some_and(|s| s != "running")
+                || t0.elapsed() > Duration::from_secs(10)
+            {
+                break statuses;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        };
         assert_eq!(
-            (statuses.first(), statuses.last()),
-            (Some(&"running"), Some(&"succeeded")),
+            (
+                statuses.first().map(String::as_str),
+                statuses.last().map(String::as_str)
+            ),
+            (Some("running"), Some("succeeded")),
             "the evaluation on the stream: {statuses:?}"
         );
     }
