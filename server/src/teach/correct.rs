@@ -82,6 +82,11 @@ pub fn correct_in_scene(
         if free_space {
             score_reference(cell, &cam, &mut r, &SweepSettings::default())?;
         }
+        // Taken where the run's frame puts the waypoint, kept where the policy's does (as the
+        // trajectory is): the transform a later run's servo finds from it is then the scene's
+        // from the demonstration's, the one the node's trajectory is carried by.
+        r.base_from_ee
+            .set_pose(&(request.scene_from_demo.inverse() * r.base_from_ee.pose()));
         Ok(r)
     })();
     match reference {
