@@ -145,14 +145,6 @@ pub struct AlignConfig {
     /// The fewest ratio-test matches and RANSAC inliers that give a pose.
     pub min_matches: usize,
     pub min_inliers: usize,
-    /// The smallest share of the reference's features that the pose must explain (RANSAC
-    /// inliers over reference features); 0: any. Fewer, and the pose rests on a part of the
-    /// scene that looks the same while the rest does not — a sticker that another fixture
-    /// carries elsewhere — and is refused rather than trusted. Off by default: from far off the
-    /// reference's viewpoint few of its features are found even in the same scene; the servo
-    /// asks it of the look that ends it, at the reference's viewpoint
-    /// ([`crate::servo::ServoConfig::min_inlier_share`]).
-    pub min_inlier_share: f64,
     /// RANSAC's reprojection threshold, px, its iterations and confidence.
     pub ransac_px: f32,
     pub ransac_iterations: i32,
@@ -167,7 +159,6 @@ impl Default for AlignConfig {
             min_features: 20,
             min_matches: 15,
             min_inliers: 12,
-            min_inlier_share: 0.0,
             ransac_px: 3.0,
             ransac_iterations: 300,
             ransac_confidence: 0.999,
@@ -418,14 +409,6 @@ pub fn align(
     if !found || inliers.len() < config.min_inliers {
         return Err(no_pose);
     }
-    let need = (config.min_inlier_share * reference.points.len() as f64).ceil() as usize;
-    if inliers.len() < need {
-        return Err(AlignError::Unlike {
-            inliers: inliers.len(),
-            reference: reference.points.len(),
-            need,
-        });
-    }
     let r = Vector3::new(
         *rvec.at::<f64>(0)?,
         *rvec.at::<f64>(1)?,
@@ -456,6 +439,28 @@ pub fn align(
         inliers: inliers.len(),
         rms_px: (sq / inliers.len() as f64).sqrt(),
     })
+}
+
+/// Whether an alignment explains at least `share` of the `reference`'s features (its RANSAC
+/// inliers over them); `AlignError::Unlike` if not. Fewer, and the pose rests on a part of the
+/// scene that looks the same while the rest does not — a sticker that another fixture carries
+/// elsewhere. Asked only of a look from the reference's viewpoint (the servo's last): from far
+/// off it, few of its features are found even in the same scene.
+pub fn explains_enough(
+    inliers: usize,
+    reference: &Reference,
+    share: f64,
+) -> Result<(), AlignError> {
+    let n = reference.points.len();
+    let need = (share * n as f64).ceil() as usize;
+    if inliers < need {
+        return Err(AlignError::Unlike {
+            inliers,
+            reference: n,
+            need,
+        });
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -21,7 +21,9 @@ use lfd::policy::TrajectoryPoint;
 use lfd::primitives::{AlignStep, Aligner, Frame, Observation, VisualReference};
 use nalgebra::{Isometry3, Rotation3, UnitQuaternion, Vector3};
 
-use crate::{AlignConfig, AlignError, Features, Image, Intrinsics, Reference, align};
+use crate::{
+    AlignConfig, AlignError, Features, Image, Intrinsics, Reference, align, explains_enough,
+};
 
 /// The servo loop's limits.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,7 +38,7 @@ pub struct ServoConfig {
     pub max_shift_m: f64,
     pub max_turn_rad: f64,
     /// The smallest share of the reference's features the look that ends the servo (at the
-    /// reference's viewpoint) must explain, as [`AlignConfig::min_inlier_share`]. A third:
+    /// reference's viewpoint) must explain ([`explains_enough`]). A third:
     /// where the scene is the demonstration's, moved, 42–80 % are found there (drawers,
     /// puzzles, Lock 1); on Lock 2, which shares one moved sticker with Lock 1, that sticker
     /// alone gave a pose 96 mm off with at most 25 %.
@@ -175,16 +177,10 @@ impl VisualAligner {
 impl VisualAligner {
     /// Why a look at the reference's viewpoint with `inliers` is not the scene, if it is not.
     fn unlike(&self, inliers: usize) -> Option<String> {
-        let n = self.reference.as_ref().map_or(0, |r| r.points.len());
-        let need = (self.servo.min_inlier_share * n as f64).ceil() as usize;
-        (inliers < need).then(|| {
-            AlignError::Unlike {
-                inliers,
-                reference: n,
-                need,
-            }
-            .to_string()
-        })
+        let r = self.reference.as_ref().ok()?;
+        explains_enough(inliers, r, self.servo.min_inlier_share)
+            .err()
+            .map(|e| e.to_string())
     }
 }
 

@@ -169,25 +169,22 @@ fn a_pose_that_only_a_small_part_of_the_reference_agrees_with_is_refused() {
     // Another scene with the same plate on another floor: the plate's features alone agree
     // on a pose, the floor's match nothing.
     let lookalike = Scene::of(8, 7 ^ 0x5eed).draw(&cam, &k);
-    let strict = AlignConfig {
-        min_inlier_share: 1.0 / 3.0,
-        ..AlignConfig::default()
-    };
-    match align(&r, &image(&k, &lookalike.rgb), &k, &strict) {
+    let c = AlignConfig::default();
+    let a = align(&r, &image(&k, &lookalike.rgb), &k, &c).expect("the plate gives a pose");
+    assert!(a.inliers >= c.min_inliers);
+    match explains_enough(a.inliers, &r, 1.0 / 3.0) {
         Err(AlignError::Unlike {
             inliers,
             reference,
             need,
         }) => {
             eprintln!("{inliers} of {reference} reference features agree, {need} needed");
-            assert!(inliers >= strict.min_inliers && inliers < need);
+            assert!(inliers < need);
             assert_eq!(reference, r.points.len());
         }
         other => panic!("expected a refusal for an unlike scene, got {other:?}"),
     }
-    // The scene itself passes; the lookalike gives a pose without the share (the default).
-    align(&r, &image(&k, &f.rgb), &k, &strict).expect("the scene aligns");
-    let waived = AlignConfig::default();
-    let a = align(&r, &image(&k, &lookalike.rgb), &k, &waived).expect("the plate gives a pose");
-    assert!(a.inliers >= waived.min_inliers);
+    // The scene itself explains enough.
+    let same = align(&r, &image(&k, &f.rgb), &k, &c).expect("the scene aligns");
+    explains_enough(same.inliers, &r, 1.0 / 3.0).expect("the scene is like its reference");
 }
