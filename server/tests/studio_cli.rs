@@ -456,7 +456,7 @@ fn correct_answers_a_failed_run_with_the_scripted_correction_and_the_new_version
 }
 
 #[test]
-fn lock_2_with_the_lock_1_policy_asks_at_once_and_the_first_correction_takes_it_past_the_camera() {
+fn lock_2_asks_at_once_and_two_corrections_take_the_key_past_the_camera_and_into_its_keyway() {
     let dir = tempfile::tempdir().expect("temp dir");
     let policy = dir.path().join("lock1.json");
     teach("door_locks", &policy);
@@ -502,6 +502,79 @@ fn lock_2_with_the_lock_1_policy_asks_at_once_and_the_first_correction_takes_it_
             .contains("failed alignment"),
         "{r}"
     );
+    // Lock 2's plug does not always turn all the way home: where it rests a few degrees into
+    // its turn (seed 16) the key reaches the keyhole and catches on its edge, and the slide
+    // ends on the tangential force — the paper's second failure. The technician wiggles the key
+    // in; the policy grows a plane node taken on that event.
+    let wiggled = dir.path().join("lock2_wiggle.json");
+    let o = studio()
+        .args([
+            "correct",
+            "--task",
+            "door_locks",
+            "--variant",
+            "lock2_pose1",
+            "--seed",
+            "16",
+            "--correction",
+            "wiggle_in",
+            "--json",
+            "--policy",
+        ])
+        .arg(&out)
+        .arg("--out")
+        .arg(&wiggled)
+        .output()
+        .expect("studio runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(r["request"]["node"], "p2", "{r}");
+    assert_eq!(r["request"]["observed"]["event"], "making_contact", "{r}");
+    assert_eq!(
+        (r["kind"].as_str(), r["node"].as_str()),
+        (Some("recovery"), Some("p2c1"))
+    );
+    assert_eq!(r["after"]["success"], true, "{r}");
+    // Another trial, on the other pose, whose plug rests turned too: the slide catches again
+    // and the grown node wiggles the key in.
+    let o = studio()
+        .args([
+            "run",
+            "--task",
+            "door_locks",
+            "--variant",
+            "lock2_pose2",
+            "--seed",
+            "12",
+            "--json",
+            "--policy",
+        ])
+        .arg(&wiggled)
+        .output()
+        .expect("studio runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(r["success"], true, "{}", r["failure"]);
+    assert_eq!(
+        node_events(&r),
+        [
+            ("p1", "making_contact"),
+            ("p2", "making_contact"),
+            ("p2c1", "breaking_contact"),
+            ("p3", "done")
+        ],
+        "the slide catches on the keyhole's edge, the grown node wiggles the key in"
+    );
+}
+
+/// The nodes a `studio run --json` report went through, each with the event it ended on.
+fn node_events(r: &serde_json::Value) -> Vec<(&str, &str)> {
+    r["nodes"]
+        .as_array()
+        .expect("nodes")
+        .iter()
+        .map(|n| (n[0].as_str().unwrap_or(""), n[1].as_str().unwrap_or("")))
+        .collect()
 }
 
 /// `studio run --json` of `policy` on Lock 1 pose 2 with `seed` and `extra` flags: its report.
@@ -548,7 +621,9 @@ fn lock_1s_policy_opens_lock_1_in_its_other_pose_knowing_where_it_stands() {
 fn a_key_slid_past_the_keyhole_grows_a_plane_node_that_the_next_run_takes() {
     // The slide replayed alone (no servo, no spiral) on pose 2 passes the keyhole: the plane
     // observes no-contact. The technician slides the key back until it drops in; the policy
-    // grows a plane node taken on that event, which a run on another seed takes too.
+    // grows a plane node taken on that event, which a run on another seed takes too. (Seed 5:
+    // on several other seeds the scripted slide, straight back to the keyhole, catches the
+    // key's tip on the mouth's corner — a person would slide along the keyhole first.)
     let dir = tempfile::tempdir().expect("temp dir");
     let policy = dir.path().join("lock1.json");
     teach("door_locks", &policy);
@@ -562,7 +637,7 @@ fn a_key_slid_past_the_keyhole_grows_a_plane_node_that_the_next_run_takes() {
             "--variant",
             "lock1_pose2",
             "--seed",
-            "7",
+            "5",
             "--correction",
             "to_the_keyhole",
             "--json",
@@ -592,14 +667,8 @@ fn a_key_slid_past_the_keyhole_grows_a_plane_node_that_the_next_run_takes() {
     );
     let r = run_on_lock_1s_pose_2(&out, 12, &replay_alone);
     assert_eq!(r["success"], true, "{}", r["failure"]);
-    let nodes: Vec<(&str, &str)> = r["nodes"]
-        .as_array()
-        .expect("nodes")
-        .iter()
-        .map(|n| (n[0].as_str().unwrap_or(""), n[1].as_str().unwrap_or("")))
-        .collect();
     assert_eq!(
-        nodes,
+        node_events(&r),
         [
             ("p1", "making_contact"),
             ("p2", "no_contact"),

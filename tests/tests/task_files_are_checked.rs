@@ -178,6 +178,18 @@ fn scripted_corrections_are_checked_and_fixture_moves_stay_out_of_demonstrations
         e.contains("corrections[0].steps[0]") && e.contains("secs"),
         "{e}"
     );
+    let wiggle = r#"{ do = "wiggle_until_free", axis = "tool_z", deg = 8.0, hz = 0.0, free_m = 0.004, max_secs = 4.0 }"#;
+    let e = error_for(&format!("{GOOD}{}", correction("wiggle", wiggle)));
+    assert!(
+        e.contains("corrections[0].steps[0]") && e.contains("hz"),
+        "{e}"
+    );
+    let fine = format!(
+        "{GOOD}{}",
+        correction("wiggle", &wiggle.replace("hz = 0.0", "hz = 1.0"))
+    );
+    let dir = tempfile::tempdir().expect("temp dir");
+    load_task(&write_task(dir.path(), "fine", &fine)).expect("a good wiggle loads");
 }
 
 #[test]
@@ -321,4 +333,71 @@ fn fixtures_move_together_within_the_declared_range() {
         "[initial]\nfixture_offset = { bodies = [\"nothing\"], xy_m = 0.01 }",
     ));
     assert!(e.contains("nothing"), "{e}");
+}
+
+#[test]
+fn a_resting_joint_starts_within_its_declared_range_and_reproducibly() {
+    // Lock 2's plug rests up to a few degrees into its turn, drawn per trial from the seed.
+    let t = load_task(&studio_tests::repo_root().join("assets/tasks/door_locks")).expect("loads");
+    let v = t.variant("lock2_pose1").expect("variant");
+    let rest = v
+        .joint_rest
+        .first()
+        .expect("Lock 2 declares its plug's rest");
+    let [lo, hi] = rest.deg.map(f64::to_radians);
+    let at = |seed: u64| {
+        let (cell, _) = studio_server::tasks::perturbed_task_cell(
+            &t,
+            v,
+            seed,
+            studio_server::tasks::Sensor::Ideal,
+        )
+        .expect("cell");
+        cell.ground_truth_joint_position(&rest.joint)
+            .expect("the plug")
+    };
+    let qs: Vec<f64> = (0..6).map(at).collect();
+    for q in &qs {
+        assert!(
+            *q >= lo - 1e-9 && *q <= hi + 1e-9,
+            "{q} rad outside [{lo}, {hi}]"
+        );
+    }
+    assert!(
+        qs.iter().any(|q| (q - qs[0]).abs() > 0.01),
+        "drawn per seed: {qs:?}"
+    );
+    assert_eq!(at(3), qs[3], "the same seed, the same rest");
+    // Lock 1's plug is not declared to rest anywhere else: it starts home.
+    let v1 = t.variant("lock1_pose1").expect("variant");
+    let (cell, _) =
+        studio_server::tasks::perturbed_task_cell(&t, v1, 4, studio_server::tasks::Sensor::Ideal)
+            .expect("cell");
+    assert_eq!(cell.ground_truth_joint_position("lock_plug"), Some(0.0));
+    // A joint the scene does not have, or a range that is not one, is named.
+    let e = error_for(&GOOD.replace(
+        "success = [",
+        "joint_rest = [{ joint = \"hinge9\", deg = [0.0, 5.0] }]\nsuccess = [",
+    ));
+    assert!(
+        e.contains("variants[0].joint_rest[0]") && e.contains("hinge9"),
+        "{e}"
+    );
+    let e = error_for(&GOOD.replace(
+        "success = [",
+        "joint_rest = [{ joint = \"joint1\", deg = [5.0, 0.0] }]\nsuccess = [",
+    ));
+    assert!(
+        e.contains("variants[0].joint_rest[0].deg") && e.contains("not a range"),
+        "{e}"
+    );
+    let e = error_for(&GOOD.replace(
+        "success = [",
+        "joint_rest = [{ joint = \"joint1\", deg = [0.0, 200.0] }]\nsuccess = [",
+    ));
+    assert!(
+        e.contains("variants[0].joint_rest[0].deg")
+            && e.contains("outside the range of joint 'joint1'"),
+        "{e}"
+    );
 }

@@ -21,6 +21,11 @@ pub struct Profile {
     pub hard_wrench_limit: [f64; 6],
     /// When the primitives' events fire (`MCE^p`, `MCE^t/r`, `BCE`, the spiral's radius).
     pub thresholds: Thresholds,
+    /// The speed expected contacts are approached at (the funnel, the held force, the
+    /// translation), m/s — ours, not the paper's: Fig. 8's 2 cm/s meets a contact within
+    /// `F_m` where the part is heavy or the surface gives a little; a light key on a hard lock
+    /// face answers 2 cm/s with 1.5 `F_m`, 1 cm/s with under 1.3.
+    pub approach_speed_m_s: f64,
 }
 
 /// The supervisor's hard torque limit in every profile, N·m (not the paper's: a collision
@@ -28,13 +33,14 @@ pub struct Profile {
 const HARD_TORQUE_LIMIT_NM: f64 = 10.0;
 
 /// Table I with a column of Table V: the force part of the wrench limit `F_m`, `MCE^p` and
-/// `BCE`; and the supervisor's hard limit above that `F_m`.
+/// `BCE`; the supervisor's hard limit above that `F_m`; and the approach speed.
 const fn column(
     name: &'static str,
     f_m: f64,
     plane_mce_n: f64,
     bce_m: f64,
     hard_f: f64,
+    approach_speed_m_s: f64,
 ) -> Profile {
     let mut gains = Gains::TABLE_I;
     let t = Gains::TABLE_I.wrench_limit[3];
@@ -46,16 +52,17 @@ const fn column(
         translation_stiffness: Gains::TABLE_I_TRANSLATION.stiffness,
         hard_wrench_limit: [hard_f, hard_f, hard_f, hard_t, hard_t, hard_t],
         thresholds: Thresholds::table_v(plane_mce_n, bce_m),
+        approach_speed_m_s,
     }
 }
 
 /// The paper's profiles: Table I (`default`) and the Table V columns.
 pub const PROFILES: [Profile; 5] = [
-    column("default", 5.0, 5.0, 0.008, 40.0),
-    column("door_locks", 5.0, 5.0, 0.007, 40.0),
-    column("coffee_machine", 5.0, 8.0, 0.008, 40.0),
-    column("latches", 10.0, 5.0, 0.015, 50.0),
-    column("drawers", 25.0, 5.0, 0.02, 70.0),
+    column("default", 5.0, 5.0, 0.008, 40.0, 0.02),
+    column("door_locks", 5.0, 5.0, 0.007, 40.0, 0.01),
+    column("coffee_machine", 5.0, 8.0, 0.008, 40.0, 0.02),
+    column("latches", 10.0, 5.0, 0.015, 50.0, 0.02),
+    column("drawers", 25.0, 5.0, 0.02, 70.0, 0.02),
 ];
 
 /// Looks a profile up by name; the error lists the known names.
@@ -133,6 +140,9 @@ mod tests {
         );
         assert_eq!((t("latches").plane_mce_n, t("latches").bce_m), (5.0, 0.015));
         assert_eq!((t("drawers").plane_mce_n, t("drawers").bce_m), (5.0, 0.02));
+        // Ours: the door locks' light key on a hard face is approached at half Fig. 8's speed.
+        assert_eq!(profile("door_locks").unwrap().approach_speed_m_s, 0.01);
+        assert_eq!(profile("default").unwrap().approach_speed_m_s, 0.02);
         for p in &PROFILES {
             assert_eq!(p.thresholds.mce_attempts, 30, "{}", p.name);
             assert_eq!(p.thresholds.spiral_radius_m, 0.03, "{}", p.name);

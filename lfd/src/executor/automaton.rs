@@ -14,7 +14,7 @@ use super::held_force::HeldForce;
 use crate::policy::{Node, PolicyGraph, PrimitiveParams, TransitionEvent};
 use crate::primitives::{
     Aligner, FreeSpacePrimitive, IdentityAligner, Observation, PlanePrimitive, Primitive,
-    RotationPrimitive, Setpoint, Step, TranslationPrimitive,
+    RotationPrimitive, Setpoint, Step, TranslationPrimitive, short_of_contact,
 };
 
 enum Running {
@@ -273,10 +273,29 @@ impl Executor {
         let seed = self.config.seed ^ ((index as u64 + 1) * 0x9e37_79b9);
         let c = &self.config;
         match &node.params {
-            PrimitiveParams::FreeSpace { trajectory, .. } => {
+            PrimitiveParams::FreeSpace {
+                trajectory,
+                visual_reference,
+                ..
+            } => {
+                // Short of a contact to make, in the frame the trajectory is replayed in.
+                let frame = if visual_reference.is_some() {
+                    Isometry3::identity()
+                } else {
+                    self.scene_from_demo
+                };
+                let into = (node.expected_event == TransitionEvent::MakingContact
+                    && c.contact_standoff_m > 0.0)
+                    .then(|| self.graph.expected_next(&node.id))
+                    .flatten()
+                    .and_then(|n| constraint_direction(n, &frame));
+                let trajectory = match into {
+                    Some(d) => short_of_contact(trajectory, &d, c.contact_standoff_m),
+                    None => trajectory.clone(),
+                };
                 Running::FreeSpace(Box::new(FreeSpacePrimitive::new(
                     c.free_space,
-                    trajectory.clone(),
+                    trajectory,
                     (self.make_aligner)(node),
                 )))
             }

@@ -22,6 +22,12 @@ pub struct ExecutorConfig {
     pub funnel_max_m: f64,
     /// The fastest the funnel's and the held force's goal moves along their direction, m/s.
     pub approach_speed_m_s: f64,
+    /// A free-space node that expects making-contact replays its trajectory only up to this
+    /// far short of its end along the next EC's direction, m: the demonstration's segment ends
+    /// at the contact, and met at the replay's speed a stiff surface answers with a force spike
+    /// (twice the wrench limit on the door locks); the funnel makes it at the approach speed.
+    /// 0 replays it to the end.
+    pub contact_standoff_m: f64,
     /// Force kept along the next EC's direction while breaking-contact is expected: this
     /// fraction of the primitive's wrench limit, but at least `hold_min_n` (Table I: 3 N; the
     /// drawers profile's 25 N: 5 N).
@@ -49,6 +55,7 @@ impl Default for ExecutorConfig {
             contact_n: 3.0,
             funnel_max_m: 0.1,
             approach_speed_m_s: 0.02,
+            contact_standoff_m: 0.005,
             hold_fraction: 0.2,
             hold_min_n: 3.0,
             node_timeout_secs: 120.0,
@@ -63,7 +70,8 @@ impl ExecutorConfig {
     /// The executor under a parameter profile: every primitive with the profile's gains (the
     /// translation primitive with its `K_p,trans`) and its event thresholds (Table I, or the
     /// profile's Table V column: the plane's `MCE^p`, every primitive's `BCE`, the attempts
-    /// `MCE^t`/`MCE^r`, the spiral's radius), the trackers seeded with `seed`.
+    /// `MCE^t`/`MCE^r`, the spiral's radius) and its approach speed, the trackers seeded
+    /// with `seed`.
     pub fn for_profile(profile: &Profile, seed: u64) -> Self {
         let mut c = ExecutorConfig::default();
         c.free_space.compliance = profile.gains;
@@ -83,14 +91,14 @@ impl ExecutorConfig {
         let k = profile.translation_stiffness[0].max(1.0);
         c.translation.step_m = profile.gains.wrench_limit[0] / k;
         c.seed = seed;
-        c
+        c.with_approach_speed(profile.approach_speed_m_s)
     }
 
     /// The speed at which expected contacts are approached (funnel, held force, translation),
     /// with the translation's sampling period keeping [`SAMPLE_TRAVEL_M`] of travel per
-    /// sample. The default, Fig. 8's 2 cm/s, is slow enough for the controller to meet a
-    /// contact within the wrench limit; `studio eval --approach-speed 0.03` measures Table I's
-    /// twist limit instead.
+    /// sample. The default, Fig. 8's 2 cm/s, is slow enough for the controller to meet most
+    /// contacts within the wrench limit (a profile says its own: the door locks' 1 cm/s);
+    /// `studio eval --approach-speed 0.03` measures Table I's twist limit instead.
     pub fn with_approach_speed(mut self, speed_m_s: f64) -> Self {
         let speed = speed_m_s.max(1e-3);
         self.approach_speed_m_s = speed;

@@ -216,6 +216,108 @@ fn the_funnel_approaches_the_next_plane_at_the_approach_speed_and_makes_contact(
 }
 
 #[test]
+fn a_free_space_replay_that_ends_in_a_contact_stops_short_and_the_funnel_makes_it() {
+    // The demonstration's segment ends where it met the floor (z = 0.22), moving at 4 cm/s:
+    // replayed to its end, the hand would meet the floor at the twist limit's 3 cm/s. It stops
+    // `contact_standoff_m` short; the funnel covers the rest at the approach speed.
+    let start = Vector3::new(0.5, 0.0, 0.3);
+    let point = |t: f64, z: f64| vertical_point(&start, t, z, 1.0);
+    let trajectory: Vec<TrajectoryPoint> = (0..=20)
+        .map(|k| point(k as f64 * 0.1, 0.3 - 0.004 * k as f64))
+        .collect();
+    let g = graph(vec![
+        node(
+            "p1",
+            PrimitiveKind::FreeSpace,
+            PrimitiveParams::FreeSpace {
+                waypoints: [0, 21],
+                trajectory,
+                visual_reference: None,
+            },
+            TransitionEvent::MakingContact,
+        ),
+        node(
+            "p2",
+            PrimitiveKind::Plane,
+            PrimitiveParams::Plane {
+                normal: [0.0, 0.0, 1.0],
+                residual_m: 0.0,
+                trajectory: Vec::new(),
+                visual_reference: None,
+            },
+            TransitionEvent::BreakingContact,
+        ),
+    ]);
+    let c = ExecutorConfig::default();
+    let floor_z = 0.22;
+    let mut exec = Executor::new(g, c);
+    let mut hand = Hand {
+        p: start,
+        t: 0.0,
+        floor_z,
+        force_z: 0.0,
+        path: Vec::new(),
+        world: World::default(),
+    };
+    let events = run(&mut exec, &mut hand, 20.0);
+    let funnel = events
+        .iter()
+        .find_map(|e| match e {
+            ExecEvent::FunnelStarted { time_secs, .. } => Some(*time_secs),
+            _ => None,
+        })
+        .expect("the funnel started");
+    let contact = started(&events, "p2").expect("contact was made: the plane started");
+    let at_funnel = hand
+        .path
+        .iter()
+        .find(|(t, _)| *t >= funnel)
+        .map(|(_, p)| p.z)
+        .expect("on the path");
+    assert!(
+        at_funnel - floor_z > 0.8 * c.contact_standoff_m,
+        "the replay went on to {:.1} mm above the floor",
+        (at_funnel - floor_z) * 1e3
+    );
+    let last_mm = hand
+        .path
+        .iter()
+        .find(|(_, p)| p.z < floor_z + 0.004)
+        .map(|(t, _)| *t)
+        .expect("reached the floor");
+    let v = hand.max_descent(last_mm, contact);
+    assert!(
+        v <= c.approach_speed_m_s + 1e-9,
+        "met the floor at {v:.4} m/s, faster than the approach speed"
+    );
+    // With no stand-off the replay itself meets the floor, at its own speed.
+    let mut exec = Executor::new(
+        exec.graph().clone(),
+        ExecutorConfig {
+            contact_standoff_m: 0.0,
+            ..c
+        },
+    );
+    let mut hand = Hand {
+        p: start,
+        t: 0.0,
+        floor_z,
+        force_z: 0.0,
+        path: Vec::new(),
+        world: World::default(),
+    };
+    let events = run(&mut exec, &mut hand, 20.0);
+    let contact = started(&events, "p2").expect("contact was made");
+    let last_mm = hand
+        .path
+        .iter()
+        .find(|(_, p)| p.z < floor_z + 0.004)
+        .map(|(t, _)| *t)
+        .expect("reached the floor");
+    assert!(hand.max_descent(last_mm, contact) > c.approach_speed_m_s + 0.005);
+}
+
+#[test]
 fn the_held_force_follows_a_constraint_that_gives_way_at_the_approach_speed() {
     // A translation along x, breaking contact into a translation down: while the break is
     // pending, a force is held along -z; the floor gives way at once (the hand is free), so

@@ -104,6 +104,27 @@ pub fn gripper_actions(trajectory: &[TrajectoryPoint], action_g: f64) -> Vec<(us
     out
 }
 
+/// The trajectory up to its last waypoint still `standoff_m` short, along `dir`, of where it
+/// ends — never shorter than up to its highest waypoint, where the alignment looks from. A
+/// free-space node that ends in a contact stops short of it, and the funnel makes the contact
+/// at the approach speed instead of the replay at the demonstration's.
+pub fn short_of_contact(
+    trajectory: &[TrajectoryPoint],
+    dir: &nalgebra::Vector3<f64>,
+    standoff_m: f64,
+) -> Vec<TrajectoryPoint> {
+    let Some(last) = trajectory.last() else {
+        return Vec::new();
+    };
+    let end = nalgebra::Vector3::from(last.position_m);
+    let short = trajectory
+        .iter()
+        .rposition(|p| (end - nalgebra::Vector3::from(p.position_m)).dot(dir) >= standoff_m)
+        .unwrap_or(0)
+        .max(highest_waypoint(trajectory));
+    trajectory[..=short].to_vec()
+}
+
 /// The index of the highest waypoint (peak z relative to the first).
 pub fn highest_waypoint(trajectory: &[TrajectoryPoint]) -> usize {
     let mut best = (0usize, f64::NEG_INFINITY);
@@ -414,6 +435,34 @@ mod tests {
             wrench_base: [0.0; 6],
             gripper_g: g,
         }
+    }
+
+    #[test]
+    fn short_of_contact_ends_the_standoff_short_along_the_direction_but_keeps_the_highest_waypoint()
+    {
+        // Up 2 cm, then down 10 cm to the contact in 1 cm steps.
+        let traj: Vec<TrajectoryPoint> = (0..=12)
+            .map(|k| {
+                let z = if k <= 2 {
+                    0.01 * k as f64
+                } else {
+                    0.02 - 0.01 * (k - 2) as f64
+                };
+                point(k as f64, 0.5, z, 1.0)
+            })
+            .collect();
+        let down = nalgebra::Vector3::new(0.0, 0.0, -1.0);
+        let short = short_of_contact(&traj, &down, 0.025);
+        let end = short.last().expect("points");
+        assert!(
+            (end.position_m[2] - (-0.08 + 0.03)).abs() < 1e-9,
+            "ends at z {} (the last waypoint at least 2.5 cm above the contact at -0.08)",
+            end.position_m[2]
+        );
+        // Along another direction nothing is short of the end: it keeps up to the highest.
+        let across = nalgebra::Vector3::new(1.0, 0.0, 0.0);
+        assert_eq!(short_of_contact(&traj, &across, 0.025).len(), 3);
+        assert!(short_of_contact(&[], &down, 0.025).is_empty());
     }
 
     #[test]

@@ -19,12 +19,15 @@
 //! slide, is not taken for a drop, while a hand that sinks where it stands — a part settling
 //! slowly into a hole's mouth — is), the motion on the surface (replay, servo or spiral) stops
 //! and it only presses, held where the drop began and moved only as the hand sinks deeper (the
-//! hole leads it), turning with [`GIVING_WAY_TURN_STIFFNESS`] of its rotational stiffness (the
+//! hole leads it; the press follows a dropping hand at most at `giving_way_speed_m_s`, so the
+//! part meets the hole's bottom gently), turning with [`GIVING_WAY_TURN_STIFFNESS`] of its rotational stiffness (the
 //! hole straightens a part that tilted in the grasp): a part that has begun to drop into a hole
 //! drops straight instead of being dragged on across its mouth. It slides on if the hand comes
 //! back up within half of that, or once it has not sunk any further for [`GIVING_WAY_SECS`].
 //!
-//! Ends on a tangential force over `mce_tangential_n` (making-contact), a displacement along
+//! Ends on a tangential force over `mce_tangential_n` (making-contact; a force already over it
+//! when the node begins — a correction's node, taken on that event — counts once it has been
+//! under it), a displacement along
 //! the normal over `bce_m` (breaking-contact: the part dropped into a hole), or no event when
 //! the spiral is done (no-contact).
 
@@ -60,6 +63,10 @@ pub struct PlaneConfig {
     pub servo_max_m: f64,
     /// The most frames the servo looks at.
     pub servo_looks: usize,
+    /// The fastest the pressing goal follows a part that drops while the surface gives way,
+    /// m/s: pressed on at full force, a key falling into its keyhole meets the bottom at a few
+    /// centimetres a second, twice the wrench limit.
+    pub giving_way_speed_m_s: f64,
     pub compliance: Gains,
 }
 
@@ -76,6 +83,7 @@ impl Default for PlaneConfig {
             servo_stop_m: 0.001,
             servo_max_m: 0.04,
             servo_looks: 5,
+            giving_way_speed_m_s: 0.01,
             compliance: Gains::TABLE_I,
         }
     }
@@ -101,6 +109,13 @@ struct Instance {
     /// slid, m; and where the hand was at the last step.
     recent_m: f64,
     last_p: Vector3<f64>,
+    /// While the surface gives way: the pressing goal's height along the normal, m (it
+    /// follows a dropping hand at most at `giving_way_speed_m_s`).
+    press_h: Option<f64>,
+    /// Whether a tangential force over `mce_tangential_n` ends it: not until the force has
+    /// been under it once, since a node that begins with the force over it (a correction's,
+    /// taken from a node that ended on that force) begins in the event it was taken on.
+    armed: bool,
 }
 
 /// The fraction of `bce_m` the hand may drop below its recent height before the motion on the
@@ -237,6 +252,8 @@ impl Primitive for PlanePrimitive {
         let c = self.config;
         let p = obs.base_from_ee.translation.vector;
         let n = self.normal;
+        let f = Vector3::new(obs.wrench_base[0], obs.wrench_base[1], obs.wrench_base[2]);
+        let tangential_n = self.tangential(&f).norm();
         let inst = *self.instance.get_or_insert(Instance {
             base_from_start: obs.base_from_ee,
             height_m: p.dot(&n),
@@ -247,14 +264,15 @@ impl Primitive for PlanePrimitive {
             spiral_rotation: obs.base_from_ee.rotation,
             last_goal: obs.base_from_ee,
             giving_way: None,
+            press_h: None,
             recent_m: p.dot(&n),
             last_p: p,
+            armed: tangential_n <= c.mce_tangential_n,
         });
         if self.ended.is_none() {
-            let f = Vector3::new(obs.wrench_base[0], obs.wrench_base[1], obs.wrench_base[2]);
             if inst.height_m - p.dot(&n) > c.bce_m {
                 self.ended = Some(TransitionEvent::BreakingContact);
-            } else if self.tangential(&f).norm() > c.mce_tangential_n {
+            } else if inst.armed && tangential_n > c.mce_tangential_n {
                 self.ended = Some(TransitionEvent::MakingContact);
             }
         }
@@ -272,6 +290,7 @@ impl Primitive for PlanePrimitive {
         }
         let dt = (obs.time_secs - inst.last_secs).max(0.0);
         let mut next = inst;
+        next.armed |= tangential_n <= c.mce_tangential_n;
         next.last_secs = obs.time_secs;
         next.last_p = p;
         let h = p.dot(&n);
@@ -303,15 +322,24 @@ impl Primitive for PlanePrimitive {
             _ => {}
         }
         if let Some((hold, _, _)) = next.giving_way {
+            let want = h - self.press_offset();
+            let goal_h = inst
+                .press_h
+                .map_or(want, |prev| want.max(prev - c.giving_way_speed_m_s * dt));
+            next.press_h = Some(goal_h);
             self.instance = Some(next);
             // Turning compliantly, so that the hole can straighten a part that tilted in the
             // grasp on the way (a remote-centre compliance's job).
-            let mut step = self.pressing(obs, hold);
+            let g = hold.translation.vector;
+            let g = g - n * (g.dot(&n) - goal_h);
+            let at = Isometry3::from_parts(Translation3::from(g), hold.rotation);
+            let mut step = Step::toward(obs, Some(at), c.compliance, self.ended);
             for k in 3..6 {
                 step.setpoint.compliance.stiffness[k] *= GIVING_WAY_TURN_STIFFNESS;
             }
             return step;
         }
+        next.press_h = None;
         let goal = match inst.spiral_s {
             None if !self.trajectory.is_empty() => {
                 let (goal, _) = self.replayed(&inst, inst.clock);
@@ -383,10 +411,15 @@ impl Primitive for PlanePrimitive {
 impl PlanePrimitive {
     /// The step towards `goal` on the surface, pressing: the goal's height is the hand's own,
     /// less the press depth (the goal follows the hand down, so a hole is followed into).
+    /// How far below the hand the pressing goal lies, m (`press_n` over the stiffness).
+    fn press_offset(&self) -> f64 {
+        self.config.press_n / self.config.compliance.stiffness[2].max(1.0)
+    }
+
     fn pressing(&self, obs: &Observation, goal: Isometry3<f64>) -> Step {
         let c = self.config;
         let (n, p) = (self.normal, obs.base_from_ee.translation.vector);
-        let press = c.press_n / c.compliance.stiffness[2].max(1.0);
+        let press = self.press_offset();
         let g = goal.translation.vector;
         let g = g - n * (g.dot(&n) - p.dot(&n)) - n * press;
         let goal = Isometry3::from_parts(Translation3::from(g), goal.rotation);
@@ -526,15 +559,14 @@ mod tests {
             let g = step.setpoint.base_from_goal.translation.vector;
             let d = Vector3::new(g.x - p.x, g.y - p.y, 0.0);
             p += d * (0.0003 / d.norm().max(0.0003));
+            // Over the hole the hand moves towards the goal's height by up to 0.5 mm a step
+            // (no higher than the surface); elsewhere the surface holds it.
             let over = ((p.x - hole.x).powi(2) + (p.y - hole.y).powi(2)).sqrt() < hole_r;
-            p.z = if over && g.z < p.z {
-                p.z - 0.0005
+            p.z = if over {
+                (p.z + (g.z - p.z).clamp(-0.0005, 0.0005)).min(0.1)
             } else {
-                p.z.max(0.1)
+                0.1
             };
-            if !over {
-                p.z = 0.1;
-            }
         }
         (None, p)
     }
@@ -592,6 +624,60 @@ mod tests {
         assert_eq!(prim.step(&obs(0.0, p, [0.0, 0.0, 3.0])).event, None);
         let e = prim.step(&obs(0.01, p, [-6.0, 0.0, 3.0])).event;
         assert_eq!(e, Some(TransitionEvent::MakingContact));
+    }
+
+    #[test]
+    fn a_node_that_begins_in_a_tangential_force_ends_on_it_only_once_it_has_let_go() {
+        // A correction's node taken on making-contact begins where its parent ended: the part
+        // caught, the force still over the threshold. That is not a new event; the same force
+        // after it has let go is.
+        let mut prim = PlanePrimitive::new(
+            PlaneConfig::default(),
+            Vector3::z(),
+            slide(Vector3::new(0.05, 0.0, 0.0)),
+        );
+        let p = Vector3::new(0.5, 0.0, 0.1);
+        let caught = [-6.0, 0.0, 3.0];
+        for k in 0..50 {
+            let e = prim.step(&obs(k as f64 * 0.01, p, caught)).event;
+            assert_eq!(e, None, "ended at step {k} on the force it began in");
+        }
+        assert_eq!(prim.step(&obs(0.5, p, [-1.0, 0.0, 3.0])).event, None);
+        let e = prim.step(&obs(0.51, p, caught)).event;
+        assert_eq!(e, Some(TransitionEvent::MakingContact));
+    }
+
+    #[test]
+    fn a_part_dropping_into_a_hole_is_followed_no_faster_than_the_giving_way_speed() {
+        // On the surface, then the hand drops 1 mm every 10 ms (10 cm/s, a key falling into its
+        // keyhole under the press): the pressing goal follows at the giving-way speed, so the
+        // press eases off instead of driving the part into the bottom.
+        let c = PlaneConfig::default();
+        let mut prim = PlanePrimitive::new(c, Vector3::z(), slide(Vector3::new(0.05, 0.0, 0.0)));
+        let heights: Vec<f64> = (0..26)
+            .map(|k| {
+                if k < 20 {
+                    0.0
+                } else {
+                    -0.001 * (k - 19) as f64
+                }
+            })
+            .collect();
+        let goals = goals_with_heights(&mut prim, &heights);
+        let step = c.giving_way_speed_m_s * 0.01;
+        let dropping = &goals[21..];
+        for w in dropping.windows(2) {
+            assert!(
+                w[0].z - w[1].z <= step + 1e-9,
+                "the goal went down {:.2} mm in a step",
+                (w[0].z - w[1].z) * 1e3
+            );
+        }
+        let (hand, goal) = (0.1 + heights[25], goals[25].z);
+        assert!(
+            goal > hand,
+            "the goal ({goal}) lags above the dropping hand ({hand}): the press eases off"
+        );
     }
 
     /// The goal's position after feeding the plane primitive the hand at `heights[k]` above its

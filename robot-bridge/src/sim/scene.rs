@@ -88,15 +88,23 @@ fn route_mujoco_messages() {
 }
 
 /// The names in a compiled scene that task files may refer to.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct SceneNames {
     pub joints: Vec<String>,
+    /// Each joint's range (rad or m) where it is limited, in the order of `joints`.
+    pub joint_limits: Vec<Option<[f64; 2]>>,
     pub bodies: Vec<String>,
 }
 
 impl SceneNames {
     pub fn has_joint(&self, name: &str) -> bool {
         self.joints.iter().any(|j| j == name)
+    }
+    /// The range of joint `name`: `None` when the scene has no such joint, `Some(None)` when
+    /// it is not limited.
+    pub fn joint_range(&self, name: &str) -> Option<Option<[f64; 2]>> {
+        let k = self.joints.iter().position(|j| j == name)?;
+        Some(self.joint_limits.get(k).copied().flatten())
     }
     pub fn has_body(&self, name: &str) -> bool {
         self.bodies.iter().any(|b| b == name)
@@ -111,8 +119,12 @@ pub fn inspect_scene(path: &Path) -> Result<SceneNames> {
             .filter_map(|i| model.id_to_name(kind, i).map(str::to_string))
             .collect()
     };
+    let njnt = model.ffi().njnt as usize;
     Ok(SceneNames {
-        joints: names(MjtObjBase::mjOBJ_JOINT, model.ffi().njnt as usize),
+        joints: names(MjtObjBase::mjOBJ_JOINT, njnt),
+        joint_limits: (0..njnt)
+            .map(|j| model.jnt_limited()[j].then(|| model.jnt_range()[j]))
+            .collect(),
         bodies: names(MjtObjBase::mjOBJ_BODY, model.ffi().nbody as usize),
     })
 }

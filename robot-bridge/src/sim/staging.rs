@@ -170,6 +170,42 @@ impl SimCell {
         ))
     }
 
+    /// Puts a scene joint (a hinge or a slide of a fixture: a lock's plug, a drawer) at `q` (rad
+    /// or m), at rest, for setting up an episode. Errors when the joint is not in the scene, is
+    /// not a hinge or a slide, or `q` is outside its range.
+    pub fn set_joint_position(&mut self, joint: &str, q: f64) -> Result<()> {
+        let bad = |reason: String| Error::InvalidCommand {
+            field: "joint",
+            reason,
+        };
+        if !q.is_finite() {
+            return Err(bad(format!("joint '{joint}': the position must be finite")));
+        }
+        let m = self.data.model();
+        let id = m
+            .name_to_id(mujoco_rs::prelude::MjtObjBase::mjOBJ_JOINT, joint)
+            .ok_or_else(|| bad(format!("no joint '{joint}' in the scene")))?;
+        use mujoco_rs::prelude::MjtJoint;
+        let kind = m.jnt_type()[id];
+        if kind != MjtJoint::mjJNT_HINGE && kind != MjtJoint::mjJNT_SLIDE {
+            return Err(bad(format!("joint '{joint}' is not a hinge or a slide")));
+        }
+        if m.jnt_limited()[id] {
+            let [lo, hi] = m.jnt_range()[id];
+            if q < lo || q > hi {
+                return Err(bad(format!(
+                    "joint '{joint}': {q} is outside its range [{lo}, {hi}]"
+                )));
+            }
+        }
+        let (qa, da) = (m.jnt_qposadr()[id] as usize, m.jnt_dofadr()[id] as usize);
+        self.data.qpos_mut()[qa] = q;
+        self.data.qvel_mut()[da] = 0.0;
+        self.data.forward();
+        self.sense();
+        Ok(())
+    }
+
     /// Moves a mocap body (a fixture such as a board or a cabinet) to `base_from_body`, for
     /// setting up an episode. Errors when the body is not a mocap body.
     pub fn set_fixture_pose(&mut self, body: &str, base_from_body: &Isometry3<f64>) -> Result<()> {

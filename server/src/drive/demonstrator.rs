@@ -214,6 +214,7 @@ impl Demonstrator {
                 }
                 Step::PushUntilContact { .. }
                 | Step::TurnUntilFree { .. }
+                | Step::WiggleUntilFree { .. }
                 | Step::MoveUntilFree { .. } => (self.style.hesitation(1.0), 0.0),
                 _ => (None, 0.0),
             };
@@ -351,6 +352,29 @@ impl Demonstrator {
                     true
                 } else if angle >= max_deg.to_radians() && tau > max_deg / speed_deg_s + 1.0 {
                     self.problem = Some(format!("still blocked after turning {max_deg}°"));
+                    true
+                } else {
+                    false
+                }
+            }
+            Step::WiggleUntilFree {
+                axis,
+                deg,
+                hz,
+                free_m,
+                max_secs,
+            } => {
+                // Rising to its amplitude over the first period, so that it starts from rest.
+                let amplitude = deg.to_radians() * smooth(tau * hz);
+                let angle = amplitude * (std::f64::consts::TAU * hz * tau).sin();
+                *nominal = turn(axis, &run.from, angle);
+                // A person wiggles for a while, then goes on either way (what follows finds out
+                // whether the part went in).
+                if self.gave_way(state, &run, free_m, nominal) {
+                    // In: the hand stays where the part let it go, turned as it was then.
+                    true
+                } else if tau > max_secs {
+                    *nominal = Isometry3::from_parts(run.from.translation, nominal.rotation);
                     true
                 } else {
                     false

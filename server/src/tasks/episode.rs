@@ -125,6 +125,29 @@ pub fn shift_fixtures(
     Ok(shift)
 }
 
+/// Puts the variant's resting joints (`joint_rest`) where `seed` draws them. Returns each
+/// joint's position, rad or m.
+pub fn rest_joints(
+    variant: &Variant,
+    cell: &mut SimCell,
+    seed: u64,
+) -> anyhow::Result<Vec<(String, f64)>> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x0a11_e57e);
+    let mut out = Vec::new();
+    for r in &variant.joint_rest {
+        let [lo, hi] = r.deg.map(f64::to_radians);
+        let q = if hi > lo {
+            rng.random_range(lo..=hi)
+        } else {
+            lo
+        };
+        cell.set_joint_position(&r.joint, q)?;
+        out.push((r.joint.clone(), q));
+    }
+    Ok(out)
+}
+
 /// How many times an episode's start perturbation is drawn before giving up: a draw the arm
 /// cannot reach is drawn again (for every method alike, so the start distribution is the
 /// task's restricted to what the arm reaches).
@@ -142,7 +165,10 @@ pub fn perturbed_task_cell(
     for draw in 0..START_DRAWS {
         let s = seed.wrapping_add(draw.wrapping_mul(0x9e37_79b9_7f4a_7c15));
         match task_cell_at(task, variant, perturbed_start(task, s), sensor.model(seed)) {
-            Ok(cell) => return Ok((cell, draw)),
+            Ok(mut cell) => {
+                rest_joints(variant, &mut cell, seed)?;
+                return Ok((cell, draw));
+            }
             Err(e) => last = Some(e),
         }
     }

@@ -121,6 +121,19 @@ pub struct Variant {
     pub description: String,
     /// Success stages in order (e.g. insertion, completion), evaluated on ground truth.
     pub success: Vec<SuccessStage>,
+    /// Scene joints that do not start where the scene puts them: each rests anywhere in its
+    /// range, drawn per trial (a lock's plug its spring does not turn all the way home).
+    #[serde(default)]
+    pub joint_rest: Vec<JointRest>,
+}
+
+/// Where a scene joint (a hinge) rests at the start: at U(`deg[0]`, `deg[1]`) degrees, drawn
+/// from the trial's seed; within the joint's range.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointRest {
+    pub joint: String,
+    pub deg: [f64; 2],
 }
 
 /// The scripted demonstration of a task.
@@ -303,6 +316,34 @@ pub fn load_task(dir: &Path) -> Result<Task, TaskError> {
                         format!("has no fixture body '{b}'"),
                     ));
                 }
+            }
+        }
+        for (k, r) in v.joint_rest.iter().enumerate() {
+            let at = format!("variants[{i}].joint_rest[{k}]");
+            let Some(limits) = model.joint_range(&r.joint) else {
+                return Err(field(at, format!("the scene has no joint '{}'", r.joint)));
+            };
+            let [lo, hi] = r.deg;
+            if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                return Err(field(
+                    format!("{at}.deg"),
+                    format!(
+                        "[{lo}, {hi}] is not a range: two finite numbers, the first the smaller"
+                    ),
+                ));
+            }
+            if let Some([a, b]) = limits
+                && (lo.to_radians() < a - 1e-9 || hi.to_radians() > b + 1e-9)
+            {
+                return Err(field(
+                    format!("{at}.deg"),
+                    format!(
+                        "[{lo}, {hi}]° is outside the range of joint '{}', [{:.1}, {:.1}]°",
+                        r.joint,
+                        a.to_degrees(),
+                        b.to_degrees()
+                    ),
+                ));
             }
         }
         for (k, stage) in v.success.iter().enumerate() {

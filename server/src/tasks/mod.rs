@@ -21,11 +21,11 @@ mod success;
 
 pub use episode::{
     START_DRAWS, Sensor, TARE_WINDOW_SECS, perturb_fixtures, perturbed_start, perturbed_task_cell,
-    shift_fixtures, task_cell, task_cell_at,
+    rest_joints, shift_fixtures, task_cell, task_cell_at,
 };
 pub use file::{
-    Demo, FixtureOffset, Grasped, Initial, ScriptedCorrection, StartPose, Task, TaskError,
-    TaskFile, Variant, find_task, load_task, load_tasks,
+    Demo, FixtureOffset, Grasped, Initial, JointRest, ScriptedCorrection, StartPose, Task,
+    TaskError, TaskFile, Variant, find_task, load_task, load_tasks,
 };
 pub use script::{Step, TurnAxis, resolve_fixture_moves};
 pub use style::{Hesitation, STYLE_PRESETS, Span, Style, StyleRanges, parse_span};

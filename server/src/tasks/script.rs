@@ -73,6 +73,17 @@ pub enum Step {
         max_deg: f64,
         free_m: f64,
     },
+    /// While pressing, wiggle: turn to and fro about `axis` by up to ±`deg` at `hz` until the
+    /// hand gives way along the press direction by `free_m`, or for `max_secs` (then it goes
+    /// on: what follows finds out whether the part went in) — a person working a key that
+    /// caught in the keyhole's mouth into it.
+    WiggleUntilFree {
+        axis: TurnAxis,
+        deg: f64,
+        hz: f64,
+        free_m: f64,
+        max_secs: f64,
+    },
     /// Stop pressing (the spring relaxes) over `secs`.
     Release { secs: f64 },
     /// While pressing, move by up to `by_m` at `speed_m_s` until the hand gives way along the
@@ -175,6 +186,18 @@ impl Step {
                 pos("speed_deg_s", *speed_deg_s)?;
                 pos("max_deg", *max_deg)?;
                 pos("free_m", *free_m)
+            }
+            Step::WiggleUntilFree {
+                deg,
+                hz,
+                free_m,
+                max_secs,
+                ..
+            } => {
+                pos("deg", *deg)?;
+                pos("hz", *hz)?;
+                pos("free_m", *free_m)?;
+                pos("max_secs", *max_secs)
             }
             Step::MoveUntilFree {
                 by_m,
@@ -296,7 +319,9 @@ pub fn resolve_fixture_moves(
                     Some(_) => at = None,
                 }
             }
-            Step::MoveUntilFree { .. } | Step::TurnUntilFree { .. } => at = None,
+            Step::MoveUntilFree { .. }
+            | Step::TurnUntilFree { .. }
+            | Step::WiggleUntilFree { .. } => at = None,
             _ => {}
         }
         out.push(s.clone());

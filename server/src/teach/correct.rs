@@ -121,6 +121,7 @@ pub fn failed_scene(
 ) -> anyhow::Result<SimCell> {
     let v = task.variant(variant)?;
     let mut cell = crate::tasks::task_cell(task, v, crate::tasks::Sensor::Wrist.model(seed))?;
+    crate::tasks::rest_joints(v, &mut cell, seed)?;
     if let Some([dx, dy, dyaw]) = fixture_shift {
         crate::tasks::shift_fixtures(task, &mut cell, dx, dy, dyaw.to_radians())?;
     }
