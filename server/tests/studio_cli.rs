@@ -678,3 +678,66 @@ fn a_key_slid_past_the_keyhole_grows_a_plane_node_that_the_next_run_takes() {
         "the original slide misses again, the grown node takes the key in"
     );
 }
+
+#[test]
+fn fingers_closed_on_nothing_are_regrasped_and_the_corrected_grasp_finds_the_longer_handle() {
+    // The long handle's bar stands 7 cm further out than the silver drawer's, which the camera
+    // (it sees the mat in front of the cabinet) does not tell: the hand closes where the bar
+    // was and the grasp is lost. The technician regrasps; the correction replaces the
+    // free-space node, and a run on another seed grasps the bar and opens the drawer.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let policy = dir.path().join("drawer.json");
+    teach("drawer", &policy);
+    let out = dir.path().join("regrasped.json");
+    let o = studio()
+        .args([
+            "correct",
+            "--task",
+            "drawer",
+            "--variant",
+            "long",
+            "--seed",
+            "7",
+            "--correction",
+            "regrasp",
+            "--json",
+            "--policy",
+        ])
+        .arg(&policy)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("studio runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(r["request"]["node"], "p1", "{r}");
+    assert_eq!(r["request"]["observed"]["kind"], "grasp_lost", "{r}");
+    assert_eq!(
+        (r["kind"].as_str(), r["node"].as_str()),
+        (Some("replace"), Some("p1"))
+    );
+    assert_eq!(r["after"]["success"], true, "{r}");
+    let o = studio()
+        .args([
+            "run",
+            "--task",
+            "drawer",
+            "--variant",
+            "long",
+            "--seed",
+            "12",
+            "--json",
+            "--policy",
+        ])
+        .arg(&out)
+        .output()
+        .expect("studio runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(r["success"], true, "{}", r["failure"]);
+    assert_eq!(
+        node_events(&r)[0],
+        ("p1", "gripper_close"),
+        "the corrected grasp closes on the bar"
+    );
+}

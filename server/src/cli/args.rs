@@ -35,8 +35,8 @@ pub struct TrialArgs {
     /// Keep the fixtures where the scene puts them.
     #[arg(long)]
     fixed_fixtures: bool,
-    /// Approach expected contacts at this speed, m/s (default 0.02; Table I's twist limit is
-    /// 0.03).
+    /// Approach expected contacts at this speed, m/s (default: the task profile's, 0.02 or the
+    /// door locks' 0.01; Table I's twist limit is 0.03).
     #[arg(long)]
     approach_speed: Option<f64>,
     /// The F/T sensor the trials read with: `wrist` (noise, offset and drift drawn from each

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use crate::paths;
 use crate::tasks::generate::{
-    DRAWER_VARIANTS, Includes, PUZZLE_VARIANTS, PuzzleFamily, drawer_scene, puzzle_scene,
-    write_drawer, write_files, write_puzzle_family,
+    Includes, PUZZLE_VARIANTS, PuzzleFamily, drawer_repo_files, puzzle_scene, write_drawer,
+    write_files, write_puzzle_family,
 };
 use crate::tasks::lock::lock_scenes;
 use crate::tasks::{Span, parse_span};
@@ -136,16 +136,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         } => {
             let task_dir = paths::tasks_dir().join("drawer");
             if repo {
-                let files = DRAWER_VARIANTS
-                    .iter()
-                    .map(|(n, a)| {
-                        (
-                            format!("scene_{n}.xml"),
-                            drawer_scene(n, *a, &Includes::repo()),
-                        )
-                    })
-                    .collect::<Vec<_>>();
-                return report(&write_files(&task_dir, &files)?);
+                return report(&write_files(&task_dir, &drawer_repo_files())?);
             }
             let out = out.ok_or_else(|| {
                 anyhow::anyhow!("--out: give the task folder to write (or --repo)")
