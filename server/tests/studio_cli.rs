@@ -260,6 +260,8 @@ fn outcomes_of(jobs: &str, dir: &std::path::Path) -> Vec<serde_json::Value> {
             "eval",
             "--task",
             "drawer",
+            "--variants",
+            "silver,black",
             "--trials",
             "3",
             "--fixed-fixtures",
@@ -455,33 +457,77 @@ fn correct_answers_a_failed_run_with_the_scripted_correction_and_the_new_version
     assert!(!o.status.success() && stderr.contains("exists"), "{stderr}");
 }
 
+/// `studio correct --json` of `correction` on `variant` of `task` with `seed`, from `policy`
+/// into `out`, with `extra` flags: its report.
+fn correct_json(
+    task: &str,
+    variant: &str,
+    seed: u64,
+    correction: &str,
+    policy: &std::path::Path,
+    out: &std::path::Path,
+    extra: &[&str],
+) -> serde_json::Value {
+    let o = studio()
+        .args(["correct", "--task", task, "--variant", variant, "--json"])
+        .args(["--seed", &seed.to_string(), "--correction", correction])
+        .arg("--policy")
+        .arg(policy)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .expect("studio runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).expect("JSON")
+}
+
+/// `studio run --json` of `policy` on `variant` of `task` with `seed` and `extra` flags: its
+/// report.
+fn run_json(
+    task: &str,
+    variant: &str,
+    seed: u64,
+    policy: &std::path::Path,
+    extra: &[&str],
+) -> serde_json::Value {
+    let o = studio()
+        .args(["run", "--task", task, "--variant", variant, "--json"])
+        .args(["--seed", &seed.to_string()])
+        .arg("--policy")
+        .arg(policy)
+        .args(extra)
+        .output()
+        .expect("studio runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).expect("JSON")
+}
+
+/// The nodes a `studio run --json` report went through, each with the event it ended on.
+fn node_events(r: &serde_json::Value) -> Vec<(&str, &str)> {
+    r["nodes"]
+        .as_array()
+        .expect("nodes")
+        .iter()
+        .map(|n| (n[0].as_str().unwrap_or(""), n[1].as_str().unwrap_or("")))
+        .collect()
+}
+
 #[test]
 fn lock_2_asks_at_once_and_two_corrections_take_the_key_past_the_camera_and_into_its_keyway() {
     let dir = tempfile::tempdir().expect("temp dir");
     let policy = dir.path().join("lock1.json");
     teach("door_locks", &policy);
     let out = dir.path().join("lock2.json");
-    let o = studio()
-        .args([
-            "correct",
-            "--task",
-            "door_locks",
-            "--variant",
-            "lock2_pose1",
-            "--seed",
-            "7",
-            "--correction",
-            "to_the_lock",
-            "--json",
-            "--policy",
-        ])
-        .arg(&policy)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .expect("studio runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let r = correct_json(
+        "door_locks",
+        "lock2_pose1",
+        7,
+        "to_the_lock",
+        &policy,
+        &out,
+        &[],
+    );
     // Lock 2 looks different: the camera does not find the lock it was taught on.
     assert_eq!(r["request"]["node"], "p1", "{r}");
     assert_eq!(r["request"]["observed"]["kind"], "alignment_failed", "{r}");
@@ -507,27 +553,15 @@ fn lock_2_asks_at_once_and_two_corrections_take_the_key_past_the_camera_and_into
     // ends on the tangential force — the paper's second failure. The technician wiggles the key
     // in; the policy grows a plane node taken on that event.
     let wiggled = dir.path().join("lock2_wiggle.json");
-    let o = studio()
-        .args([
-            "correct",
-            "--task",
-            "door_locks",
-            "--variant",
-            "lock2_pose1",
-            "--seed",
-            "16",
-            "--correction",
-            "wiggle_in",
-            "--json",
-            "--policy",
-        ])
-        .arg(&out)
-        .arg("--out")
-        .arg(&wiggled)
-        .output()
-        .expect("studio runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let r = correct_json(
+        "door_locks",
+        "lock2_pose1",
+        16,
+        "wiggle_in",
+        &out,
+        &wiggled,
+        &[],
+    );
     assert_eq!(r["request"]["node"], "p2", "{r}");
     assert_eq!(r["request"]["observed"]["event"], "making_contact", "{r}");
     assert_eq!(
@@ -537,23 +571,7 @@ fn lock_2_asks_at_once_and_two_corrections_take_the_key_past_the_camera_and_into
     assert_eq!(r["after"]["success"], true, "{r}");
     // Another trial, on the other pose, whose plug rests turned too: the slide catches again
     // and the grown node wiggles the key in.
-    let o = studio()
-        .args([
-            "run",
-            "--task",
-            "door_locks",
-            "--variant",
-            "lock2_pose2",
-            "--seed",
-            "12",
-            "--json",
-            "--policy",
-        ])
-        .arg(&wiggled)
-        .output()
-        .expect("studio runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let r = run_json("door_locks", "lock2_pose2", 12, &wiggled, &[]);
     assert_eq!(r["success"], true, "{}", r["failure"]);
     assert_eq!(
         node_events(&r),
@@ -567,45 +585,13 @@ fn lock_2_asks_at_once_and_two_corrections_take_the_key_past_the_camera_and_into
     );
 }
 
-/// The nodes a `studio run --json` report went through, each with the event it ended on.
-fn node_events(r: &serde_json::Value) -> Vec<(&str, &str)> {
-    r["nodes"]
-        .as_array()
-        .expect("nodes")
-        .iter()
-        .map(|n| (n[0].as_str().unwrap_or(""), n[1].as_str().unwrap_or("")))
-        .collect()
-}
-
-/// `studio run --json` of `policy` on Lock 1 pose 2 with `seed` and `extra` flags: its report.
-fn run_on_lock_1s_pose_2(policy: &std::path::Path, seed: u64, extra: &[&str]) -> serde_json::Value {
-    let o = studio()
-        .args([
-            "run",
-            "--task",
-            "door_locks",
-            "--variant",
-            "lock1_pose2",
-            "--json",
-        ])
-        .arg("--seed")
-        .arg(seed.to_string())
-        .arg("--policy")
-        .arg(policy)
-        .args(extra)
-        .output()
-        .expect("studio runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    serde_json::from_slice(&o.stdout).expect("JSON")
-}
-
 #[test]
 fn lock_1s_policy_opens_lock_1_in_its_other_pose_knowing_where_it_stands() {
     // Taught on pose 1; pose 2 stands 4 cm aside, tilted 10° more and turned 10°.
     let dir = tempfile::tempdir().expect("temp dir");
     let policy = dir.path().join("lock1.json");
     teach("door_locks", &policy);
-    let r = run_on_lock_1s_pose_2(&policy, 11, &[]);
+    let r = run_json("door_locks", "lock1_pose2", 11, &policy, &[]);
     assert_eq!(r["success"], true, "{}", r["failure"]);
     // The alignment's error is judged against where the lock stood in the demonstration (pose
     // 1, unmoved), not against this trial's own fixture move: a fraction of a millimetre.
@@ -629,28 +615,15 @@ fn a_key_slid_past_the_keyhole_grows_a_plane_node_that_the_next_run_takes() {
     teach("door_locks", &policy);
     let replay_alone = ["--no-plane-servo", "--no-spiral"];
     let out = dir.path().join("keyhole.json");
-    let o = studio()
-        .args([
-            "correct",
-            "--task",
-            "door_locks",
-            "--variant",
-            "lock1_pose2",
-            "--seed",
-            "5",
-            "--correction",
-            "to_the_keyhole",
-            "--json",
-            "--policy",
-        ])
-        .arg(&policy)
-        .arg("--out")
-        .arg(&out)
-        .args(replay_alone)
-        .output()
-        .expect("studio runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let r = correct_json(
+        "door_locks",
+        "lock1_pose2",
+        5,
+        "to_the_keyhole",
+        &policy,
+        &out,
+        &replay_alone,
+    );
     assert_eq!(r["request"]["node"], "p2", "{r}");
     assert_eq!(r["request"]["observed"]["event"], "no_contact", "{r}");
     assert_eq!(
@@ -665,7 +638,7 @@ fn a_key_slid_past_the_keyhole_grows_a_plane_node_that_the_next_run_takes() {
             .map(|n| n.id.as_str()),
         Some("p2c1")
     );
-    let r = run_on_lock_1s_pose_2(&out, 12, &replay_alone);
+    let r = run_json("door_locks", "lock1_pose2", 12, &out, &replay_alone);
     assert_eq!(r["success"], true, "{}", r["failure"]);
     assert_eq!(
         node_events(&r),
@@ -689,27 +662,7 @@ fn fingers_closed_on_nothing_are_regrasped_and_the_corrected_grasp_finds_the_lon
     let policy = dir.path().join("drawer.json");
     teach("drawer", &policy);
     let out = dir.path().join("regrasped.json");
-    let o = studio()
-        .args([
-            "correct",
-            "--task",
-            "drawer",
-            "--variant",
-            "long",
-            "--seed",
-            "7",
-            "--correction",
-            "regrasp",
-            "--json",
-            "--policy",
-        ])
-        .arg(&policy)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .expect("studio runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let r = correct_json("drawer", "long", 7, "regrasp", &policy, &out, &[]);
     assert_eq!(r["request"]["node"], "p1", "{r}");
     assert_eq!(r["request"]["observed"]["kind"], "grasp_lost", "{r}");
     assert_eq!(
@@ -717,23 +670,7 @@ fn fingers_closed_on_nothing_are_regrasped_and_the_corrected_grasp_finds_the_lon
         (Some("replace"), Some("p1"))
     );
     assert_eq!(r["after"]["success"], true, "{r}");
-    let o = studio()
-        .args([
-            "run",
-            "--task",
-            "drawer",
-            "--variant",
-            "long",
-            "--seed",
-            "12",
-            "--json",
-            "--policy",
-        ])
-        .arg(&out)
-        .output()
-        .expect("studio runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let r = run_json("drawer", "long", 12, &out, &[]);
     assert_eq!(r["success"], true, "{}", r["failure"]);
     assert_eq!(
         node_events(&r)[0],

@@ -20,16 +20,16 @@
 //! slowly into a hole's mouth — is), the motion on the surface (replay, servo or spiral) stops
 //! and it only presses, held where the drop began and moved only as the hand sinks deeper (the
 //! hole leads it; the press follows a dropping hand at most at `giving_way_speed_m_s`, so the
-//! part meets the hole's bottom gently), turning with [`GIVING_WAY_TURN_STIFFNESS`] of its rotational stiffness (the
-//! hole straightens a part that tilted in the grasp): a part that has begun to drop into a hole
-//! drops straight instead of being dragged on across its mouth. It slides on if the hand comes
-//! back up within half of that, or once it has not sunk any further for [`GIVING_WAY_SECS`].
+//! part meets the hole's bottom gently), turning with [`GIVING_WAY_TURN_STIFFNESS`] of its
+//! rotational stiffness (the hole straightens a part that tilted in the grasp): a part that
+//! has begun to drop into a hole drops straight instead of being dragged on across its mouth.
+//! It slides on if the hand comes back up within half of that, or once it has not sunk any
+//! further for [`GIVING_WAY_SECS`].
 //!
 //! Ends on a tangential force over `mce_tangential_n` (making-contact; a force already over it
 //! when the node begins — a correction's node, taken on that event — counts once it has been
-//! under it), a displacement along
-//! the normal over `bce_m` (breaking-contact: the part dropped into a hole), or no event when
-//! the spiral is done (no-contact).
+//! under it), a displacement along the normal over `bce_m` (breaking-contact: the part dropped
+//! into a hole), or no event when the spiral is done (no-contact).
 
 use ec_params::{Gains, Thresholds};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -409,13 +409,13 @@ impl Primitive for PlanePrimitive {
 }
 
 impl PlanePrimitive {
-    /// The step towards `goal` on the surface, pressing: the goal's height is the hand's own,
-    /// less the press depth (the goal follows the hand down, so a hole is followed into).
     /// How far below the hand the pressing goal lies, m (`press_n` over the stiffness).
     fn press_offset(&self) -> f64 {
         self.config.press_n / self.config.compliance.stiffness[2].max(1.0)
     }
 
+    /// The step towards `goal` on the surface, pressing: the goal's height is the hand's own,
+    /// less the press depth (the goal follows the hand down, so a hole is followed into).
     fn pressing(&self, obs: &Observation, goal: Isometry3<f64>) -> Step {
         let c = self.config;
         let (n, p) = (self.normal, obs.base_from_ee.translation.vector);
