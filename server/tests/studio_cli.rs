@@ -605,7 +605,7 @@ fn lock_1s_policy_opens_lock_1_in_its_other_pose_knowing_where_it_stands() {
 
 #[test]
 fn a_key_slid_past_the_keyhole_grows_a_plane_node_that_the_next_run_takes() {
-    // The slide replayed alone (no servo, no spiral) on pose 2 passes the keyhole: the plane
+    // The slide replayed alone (no servo, no spiral, no hold) on pose 2 passes the keyhole: the plane
     // observes no-contact. The technician slides the key back until it drops in; the policy
     // grows a plane node taken on that event, which a run on another seed takes too. (Seed 5:
     // on several other seeds the scripted slide, straight back to the keyhole, catches the
@@ -613,7 +613,7 @@ fn a_key_slid_past_the_keyhole_grows_a_plane_node_that_the_next_run_takes() {
     let dir = tempfile::tempdir().expect("temp dir");
     let policy = dir.path().join("lock1.json");
     teach("door_locks", &policy);
-    let replay_alone = ["--no-plane-servo", "--no-spiral"];
+    let replay_alone = ["--no-plane-servo", "--no-spiral", "--no-plane-hold"];
     let out = dir.path().join("keyhole.json");
     let r = correct_json(
         "door_locks",

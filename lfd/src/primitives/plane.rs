@@ -67,6 +67,10 @@ pub struct PlaneConfig {
     /// m/s: pressed on at full force, a key falling into its keyhole meets the bottom at a few
     /// centimetres a second, twice the wrench limit.
     pub giving_way_speed_m_s: f64,
+    /// Whether the motion on the surface stops where the surface gives way (see the module's
+    /// doc); false: the replay, servo and spiral go on regardless, and only breaking-contact
+    /// stops them (the trajectory replay alone of the paper's Table III remark).
+    pub hold_on_giving_way: bool,
     pub compliance: Gains,
 }
 
@@ -84,6 +88,7 @@ impl Default for PlaneConfig {
             servo_max_m: 0.04,
             servo_looks: 5,
             giving_way_speed_m_s: 0.01,
+            hold_on_giving_way: true,
             compliance: Gains::TABLE_I,
         }
     }
@@ -300,7 +305,7 @@ impl Primitive for PlanePrimitive {
         }
         let sunk = next.recent_m - h;
         match inst.giving_way {
-            None if sunk > GIVING_WAY_OF_BCE * c.bce_m => {
+            None if c.hold_on_giving_way && sunk > GIVING_WAY_OF_BCE * c.bce_m => {
                 let rotation = inst.last_goal.rotation;
                 let hold = Isometry3::from_parts(Translation3::from(p), rotation);
                 next.giving_way = Some((hold, h, obs.time_secs));
@@ -723,6 +728,17 @@ mod tests {
         assert!(goals[150].z < 0.1 - drop - 0.002);
         // …and sliding on once nothing more gives way.
         assert!(x(399) - x(101) > 0.005, "never slid on");
+        // The trajectory replay alone (no hold) slides on over the dent at once.
+        let replay_alone = PlaneConfig {
+            hold_on_giving_way: false,
+            ..PlaneConfig::default()
+        };
+        let mut prim = PlanePrimitive::new(replay_alone, Vector3::z(), demo.clone());
+        let goals = goals_with_heights(&mut prim, &heights);
+        assert!(
+            goals[100 + held].x - goals[101].x > 0.002,
+            "the replay alone stopped where the surface gave way"
+        );
         // A slope (the surface 3° off the fitted plane) is no drop: the slide never stops.
         let slope: Vec<f64> = (0..400).map(|k| -(k as f64) * 0.01 * 0.01 * 0.05).collect();
         let mut prim = PlanePrimitive::new(PlaneConfig::default(), Vector3::z(), demo);

@@ -63,10 +63,14 @@ pub struct TrialArgs {
     /// Plane nodes go straight from their replay to the spiral search, without servoing.
     #[arg(long)]
     no_plane_servo: bool,
-    /// Plane nodes end with their replay (and servo), without the spiral search. With
-    /// `--no-plane-servo`: the free-space and plane replay alone (paper Table III's remark).
+    /// Plane nodes end with their replay (and servo), without the spiral search.
     #[arg(long)]
     no_spiral: bool,
+    /// Plane nodes slide on where the surface gives way, stopped only by breaking-contact
+    /// (no hold while a part drops into a hole). With `--no-plane-servo --no-spiral`: the
+    /// free-space and plane trajectories replayed alone (paper Table III's remark).
+    #[arg(long)]
+    no_plane_hold: bool,
 }
 
 impl TrialArgs {
@@ -115,6 +119,7 @@ impl TrialArgs {
             free_space_alignment: !self.no_free_space_alignment,
             plane_servo: !self.no_plane_servo,
             plane_spiral: !self.no_spiral,
+            plane_hold: !self.no_plane_hold,
             perturb_fixtures: !self.fixed_fixtures,
             approach_speed_m_s: self.approach_speed,
             sensor: self.sensor,

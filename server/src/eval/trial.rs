@@ -134,6 +134,9 @@ pub struct TrialOptions {
     /// Plane nodes search by a spiral once their replay (and servo) is done (false: they end
     /// there, with no-contact when no event came).
     pub plane_spiral: bool,
+    /// Plane nodes stop sliding where the surface gives way (false: they slide on, and only
+    /// breaking-contact stops them).
+    pub plane_hold: bool,
 }
 
 impl Default for TrialOptions {
@@ -151,6 +154,7 @@ impl Default for TrialOptions {
             free_space_alignment: true,
             plane_servo: true,
             plane_spiral: true,
+            plane_hold: true,
         }
     }
 }
@@ -215,6 +219,7 @@ pub fn run_trial_keeping_cell(
     if !opts.plane_spiral {
         config.plane.spiral_radius_m = 0.0;
     }
+    config.plane.hold_on_giving_way = opts.plane_hold;
     // Free-space nodes that carry reference features align by the wrist camera.
     let executor = if !aligns || !config.free_space.align {
         Executor::new(policy.clone(), config)
