@@ -152,7 +152,15 @@ impl Studio {
     /// Stops evaluation `id` before its next trial (409 when it is not running).
     pub fn cancel_evaluation(&self, id: i64) -> Result<EvaluationInfo, StudioError> {
         let row = self.data.catalogue().evaluation(id)?;
-        match self.evaluations.lock().as_ref().filter(|r| r.id == id) {
+        // Its thread lists how it ended before it gives up its slot: a row that says it ended
+        // is the answer even while the slot is still held.
+        let running = self
+            .evaluations
+            .lock()
+            .as_ref()
+            .filter(|r| r.id == id && row.status == "running")
+            .map(Arc::clone);
+        match running {
             Some(r) => r.cancel.store(true, Ordering::Relaxed),
             None => {
                 return Err(StudioError::Conflict(format!(
