@@ -34,6 +34,34 @@ fn vertical_point(start: &Vector3<f64>, t: f64, z: f64, gripper_g: f64) -> Traje
     }
 }
 
+/// A free-space node replaying `trajectory` into making-contact with a floor (normal +z), then
+/// a plane on it expecting breaking-contact.
+fn free_space_then_plane(trajectory: Vec<TrajectoryPoint>) -> PolicyGraph {
+    graph(vec![
+        node(
+            "p1",
+            PrimitiveKind::FreeSpace,
+            PrimitiveParams::FreeSpace {
+                waypoints: [0, trajectory.len()],
+                trajectory,
+                visual_reference: None,
+            },
+            TransitionEvent::MakingContact,
+        ),
+        node(
+            "p2",
+            PrimitiveKind::Plane,
+            PrimitiveParams::Plane {
+                normal: [0.0, 0.0, 1.0],
+                residual_m: 0.0,
+                trajectory: Vec::new(),
+                visual_reference: None,
+            },
+            TransitionEvent::BreakingContact,
+        ),
+    ])
+}
+
 fn graph(nodes: Vec<Node>) -> PolicyGraph {
     let edges = nodes
         .windows(2)
@@ -130,6 +158,18 @@ impl Hand {
         self.path.push((self.t, self.p));
     }
 
+    /// A hand at rest at `p` over a floor at `floor_z`, nothing else in the way.
+    fn over_floor(p: Vector3<f64>, floor_z: f64) -> Self {
+        Hand {
+            p,
+            t: 0.0,
+            floor_z,
+            force_z: 0.0,
+            path: Vec::new(),
+            world: World::default(),
+        }
+    }
+
     /// Fastest motion along `-z` over any 0.1 s of the path between `from` and `to`, m/s.
     fn max_descent(&self, from: f64, to: f64) -> f64 {
         let pts: Vec<_> = self
@@ -166,38 +206,9 @@ fn started(events: &[ExecEvent], id: &str) -> Option<f64> {
 fn the_funnel_approaches_the_next_plane_at_the_approach_speed_and_makes_contact() {
     let start = Vector3::new(0.5, 0.0, 0.3);
     let point = |t: f64, z: f64| vertical_point(&start, t, z, 1.0);
-    let g = graph(vec![
-        node(
-            "p1",
-            PrimitiveKind::FreeSpace,
-            PrimitiveParams::FreeSpace {
-                waypoints: [0, 2],
-                trajectory: vec![point(0.0, 0.3), point(1.0, 0.29)],
-                visual_reference: None,
-            },
-            TransitionEvent::MakingContact,
-        ),
-        node(
-            "p2",
-            PrimitiveKind::Plane,
-            PrimitiveParams::Plane {
-                normal: [0.0, 0.0, 1.0],
-                residual_m: 0.0,
-                trajectory: Vec::new(),
-                visual_reference: None,
-            },
-            TransitionEvent::BreakingContact,
-        ),
-    ]);
+    let g = free_space_then_plane(vec![point(0.0, 0.3), point(1.0, 0.29)]);
     let mut exec = Executor::new(g, ExecutorConfig::default());
-    let mut hand = Hand {
-        p: start,
-        t: 0.0,
-        floor_z: 0.22,
-        force_z: 0.0,
-        path: Vec::new(),
-        world: World::default(),
-    };
+    let mut hand = Hand::over_floor(start, 0.22);
     let events = run(&mut exec, &mut hand, 20.0);
     let funnel = events
         .iter()
@@ -225,40 +236,11 @@ fn a_free_space_replay_that_ends_in_a_contact_stops_short_and_the_funnel_makes_i
     let trajectory: Vec<TrajectoryPoint> = (0..=20)
         .map(|k| point(k as f64 * 0.1, 0.3 - 0.004 * k as f64))
         .collect();
-    let g = graph(vec![
-        node(
-            "p1",
-            PrimitiveKind::FreeSpace,
-            PrimitiveParams::FreeSpace {
-                waypoints: [0, 21],
-                trajectory,
-                visual_reference: None,
-            },
-            TransitionEvent::MakingContact,
-        ),
-        node(
-            "p2",
-            PrimitiveKind::Plane,
-            PrimitiveParams::Plane {
-                normal: [0.0, 0.0, 1.0],
-                residual_m: 0.0,
-                trajectory: Vec::new(),
-                visual_reference: None,
-            },
-            TransitionEvent::BreakingContact,
-        ),
-    ]);
+    let g = free_space_then_plane(trajectory);
     let c = ExecutorConfig::default();
     let floor_z = 0.22;
     let mut exec = Executor::new(g, c);
-    let mut hand = Hand {
-        p: start,
-        t: 0.0,
-        floor_z,
-        force_z: 0.0,
-        path: Vec::new(),
-        world: World::default(),
-    };
+    let mut hand = Hand::over_floor(start, floor_z);
     let events = run(&mut exec, &mut hand, 20.0);
     let funnel = events
         .iter()
@@ -298,14 +280,7 @@ fn a_free_space_replay_that_ends_in_a_contact_stops_short_and_the_funnel_makes_i
             ..c
         },
     );
-    let mut hand = Hand {
-        p: start,
-        t: 0.0,
-        floor_z,
-        force_z: 0.0,
-        path: Vec::new(),
-        world: World::default(),
-    };
+    let mut hand = Hand::over_floor(start, floor_z);
     let events = run(&mut exec, &mut hand, 20.0);
     let contact = started(&events, "p2").expect("contact was made");
     let last_mm = hand
@@ -345,14 +320,7 @@ fn the_held_force_follows_a_constraint_that_gives_way_at_the_approach_speed() {
     ]);
     let config = ExecutorConfig::default();
     let mut exec = Executor::new(g, config);
-    let mut hand = Hand {
-        p: Vector3::new(0.5, 0.0, 0.3),
-        t: 0.0,
-        floor_z: f64::NEG_INFINITY,
-        force_z: 0.0,
-        path: Vec::new(),
-        world: World::default(),
-    };
+    let mut hand = Hand::over_floor(Vector3::new(0.5, 0.0, 0.3), f64::NEG_INFINITY);
     let events = run(&mut exec, &mut hand, 6.0);
     let broke = started(&events, "p2").unwrap_or(hand.t);
     let v = hand.max_descent(0.0, broke);
@@ -384,14 +352,7 @@ fn a_policy_that_lets_go_at_the_end_opens_the_gripper_then_backs_off_along_the_t
     )]);
     let run_it = |g: PolicyGraph| {
         let mut exec = Executor::new(g, ExecutorConfig::default());
-        let mut hand = Hand {
-            p: start,
-            t: 0.0,
-            floor_z: f64::NEG_INFINITY,
-            force_z: 0.0,
-            path: Vec::new(),
-            world: World::default(),
-        };
+        let mut hand = Hand::over_floor(start, f64::NEG_INFINITY);
         let mut gripper = Vec::new();
         let mut events = Vec::new();
         while hand.t < 20.0 && *exec.status() == Status::Running {

@@ -154,13 +154,12 @@ impl Studio {
         let row = self.data.catalogue().evaluation(id)?;
         // Its thread lists how it ended before it gives up its slot: a row that says it ended
         // is the answer even while the slot is still held.
-        let running = self
+        match self
             .evaluations
             .lock()
             .as_ref()
             .filter(|r| r.id == id && row.status == "running")
-            .map(Arc::clone);
-        match running {
+        {
             Some(r) => r.cancel.store(true, Ordering::Relaxed),
             None => {
                 return Err(StudioError::Conflict(format!(

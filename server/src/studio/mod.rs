@@ -131,7 +131,8 @@ impl Loaded {
 pub struct PerturbRequest {
     /// `[dx m, dy m, dyaw °]`, base frame, about the first fixture body.
     pub fixture_shift: Option<[f64; 3]>,
-    /// Draw the shift from `initial.fixture_offset` with this seed.
+    /// Draw the shift from `initial.fixture_offset`, and the variant's resting joints
+    /// (`joint_rest`), with this seed.
     pub seed: Option<u64>,
 }
 
@@ -338,9 +339,16 @@ impl Studio {
                 })?
                 .map_err(|e| StudioError::Invalid(format!("perturb: {e:#}")))?
             }
-            (None, Some(seed)) => self
-                .with_cell_and_viewer(|cell| crate::tasks::perturb_fixtures(&task, cell, seed))?
-                .map_err(|e| StudioError::Invalid(format!("perturb: {e:#}")))?,
+            (None, Some(seed)) => {
+                // As a trial with this seed stages it: the fixtures moved and the variant's
+                // resting joints (Lock 2's plug) drawn.
+                let variant = task.variant(&l.variant)?.clone();
+                self.with_cell_and_viewer(|cell| {
+                    crate::tasks::rest_joints(&variant, cell, seed)?;
+                    crate::tasks::perturb_fixtures(&task, cell, seed)
+                })?
+                .map_err(|e| StudioError::Invalid(format!("perturb: {e:#}")))?
+            }
             _ => {
                 return Err(StudioError::Invalid(
                     "perturb: give exactly one of fixture_shift and seed".into(),

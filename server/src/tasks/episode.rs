@@ -125,16 +125,10 @@ pub fn shift_fixtures(
     Ok(shift)
 }
 
-/// Puts the variant's resting joints (`joint_rest`) where `seed` draws them. Returns each
-/// joint's position, rad or m.
-pub fn rest_joints(
-    variant: &Variant,
-    cell: &mut SimCell,
-    seed: u64,
-) -> anyhow::Result<Vec<(String, f64)>> {
+/// Puts the variant's resting joints (`joint_rest`) where `seed` draws them.
+pub fn rest_joints(variant: &Variant, cell: &mut SimCell, seed: u64) -> anyhow::Result<()> {
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x0a11_e57e);
-    let mut out = Vec::new();
     for r in &variant.joint_rest {
         let [lo, hi] = r.deg.map(f64::to_radians);
         let q = if hi > lo {
@@ -143,9 +137,8 @@ pub fn rest_joints(
             lo
         };
         cell.set_joint_position(&r.joint, q)?;
-        out.push((r.joint.clone(), q));
     }
-    Ok(out)
+    Ok(())
 }
 
 /// How many times an episode's start perturbation is drawn before giving up: a draw the arm
