@@ -9,7 +9,7 @@
 //! rate) aliases: a 1 ms spike would count for half a filter step when a sample falls on it and
 //! not at all when none does.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::robot::RobotState;
 
@@ -26,7 +26,7 @@ pub const FORCE_FILTER_SECS: f64 = 0.02;
 pub const CONTROLLER_TOLERANCE: f64 = 0.3;
 
 /// The largest forces of a run.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct ForceRecord {
     /// Largest unfiltered force component, N (impacts included).
     pub raw_peak_n: f64,

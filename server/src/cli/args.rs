@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use lfd::policy::PolicyGraph;
 
-use crate::eval::{Method, TrialOptions, check_policy_for_task, policy_for};
+use crate::eval::{Method, check_policy_for_task, policy_for};
 use crate::paths;
 use crate::tasks::{Sensor, StyleRanges, Task, find_task};
 use crate::teach::DemoOptions;
@@ -29,104 +29,8 @@ impl TasksDir {
     }
 }
 
-/// How trials run (`studio run`, `studio eval`).
-#[derive(clap::Args, Debug)]
-pub struct TrialArgs {
-    /// Keep the fixtures where the scene puts them.
-    #[arg(long)]
-    fixed_fixtures: bool,
-    /// Approach expected contacts at this speed, m/s (default: the task profile's, 0.02 or the
-    /// door locks' 0.01; Table I's twist limit is 0.03).
-    #[arg(long)]
-    approach_speed: Option<f64>,
-    /// The F/T sensor the trials read with: `wrist` (noise, offset and drift drawn from each
-    /// trial's seed, tared at rest) or `ideal`.
-    #[arg(long, value_enum, default_value_t = Sensor::Wrist)]
-    sensor: Sensor,
-    /// Draw the fixtures' pose from these ranges instead of the task file's: `XY_M,YAW_DEG`
-    /// (each trial moves the task's fixture bodies by up to ±XY_M in x and y and ±YAW_DEG
-    /// about the vertical; e.g. `0.03,15` for the puzzle board).
-    #[arg(long, value_delimiter = ',', value_name = "XY_M,YAW_DEG")]
-    fixture_range: Vec<f64>,
-    /// The wrist camera's light: `default`, or `extra` for the appendix's extra light from the
-    /// side (the policy's reference features were taken in the default light).
-    #[arg(long, default_value = "default")]
-    light: String,
-    /// Align on every reference feature, not only those vision-based augmentation kept (the
-    /// ablation of Table VI).
-    #[arg(long)]
-    no_vision_augmentation: bool,
-    /// Replay free-space nodes unaligned (the ablation that leaves finding the hole to the
-    /// plane's servo and spiral).
-    #[arg(long)]
-    no_free_space_alignment: bool,
-    /// Plane nodes go straight from their replay to the spiral search, without servoing.
-    #[arg(long)]
-    no_plane_servo: bool,
-    /// Plane nodes end with their replay (and servo), without the spiral search.
-    #[arg(long)]
-    no_spiral: bool,
-    /// Plane nodes slide on where the surface gives way, stopped only by breaking-contact
-    /// (no hold while a part drops into a hole). With `--no-plane-servo --no-spiral`: the
-    /// free-space and plane trajectories replayed alone (paper Table III's remark).
-    #[arg(long)]
-    no_plane_hold: bool,
-}
-
-impl TrialArgs {
-    /// `task` with the fixture ranges `--fixture-range` asks for (unchanged without it).
-    pub fn apply_to(&self, task: &mut Task) -> anyhow::Result<()> {
-        let [xy, yaw] = match self.fixture_range.as_slice() {
-            [] => return Ok(()),
-            [xy, yaw] => [*xy, *yaw],
-            other => anyhow::bail!("--fixture-range: give XY_M,YAW_DEG, not {other:?}"),
-        };
-        if self.fixed_fixtures {
-            anyhow::bail!("--fixture-range: not with --fixed-fixtures");
-        }
-        if !(xy.is_finite() && (0.0..=0.1).contains(&xy)) {
-            anyhow::bail!("--fixture-range: XY_M {xy} is outside [0, 0.1] m");
-        }
-        if !(yaw.is_finite() && (0.0..=45.0).contains(&yaw)) {
-            anyhow::bail!("--fixture-range: YAW_DEG {yaw} is outside [0, 45]°");
-        }
-        let Some(f) = task.file.initial.fixture_offset.as_mut() else {
-            anyhow::bail!(
-                "--fixture-range: task '{}' declares no fixture bodies (initial.fixture_offset)",
-                task.file.name
-            );
-        };
-        f.xy_m = xy;
-        f.yaw_deg = yaw;
-        Ok(())
-    }
-
-    /// The trial options these ask for, checked.
-    pub fn options(&self) -> anyhow::Result<TrialOptions> {
-        if let Some(v) = self.approach_speed
-            && !(v > 0.0 && v <= 0.1)
-        {
-            anyhow::bail!("--approach-speed: {v} m/s is outside (0, 0.1]");
-        }
-        let extra_light = match self.light.as_str() {
-            "default" => false,
-            "extra" => true,
-            other => anyhow::bail!("--light: '{other}' is neither 'default' nor 'extra'"),
-        };
-        Ok(TrialOptions {
-            extra_light,
-            vision_augmentation: !self.no_vision_augmentation,
-            free_space_alignment: !self.no_free_space_alignment,
-            plane_servo: !self.no_plane_servo,
-            plane_spiral: !self.no_spiral,
-            plane_hold: !self.no_plane_hold,
-            perturb_fixtures: !self.fixed_fixtures,
-            approach_speed_m_s: self.approach_speed,
-            sensor: self.sensor,
-            ..Default::default()
-        })
-    }
-}
+/// How trials run: the same flags on the command line and in a suite file's cells.
+pub use crate::eval::TrialFlags as TrialArgs;
 
 /// What trials run (`studio run`, `studio eval`): the method, and the policy or
 /// demonstration it runs.
@@ -146,6 +50,11 @@ impl PolicyArgs {
     /// The method.
     pub fn method(&self) -> Method {
         self.method
+    }
+
+    /// Whether any of them was given (not the defaults).
+    pub fn given(&self) -> bool {
+        self.method != Method::Ec || self.policy.is_some() || self.demo.is_some()
     }
 
     /// What the policy is, in words: its file, or how it is made.

@@ -7,18 +7,10 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
-use robot_bridge::Robot;
-
 use super::args::{TasksDir, TrialArgs};
-use crate::drive::Demonstrator;
 use crate::eval::{
-    Method, TrialOptions, read_policy, run_trial, run_trial_keeping_cell, stage_trial,
+    Method, ScriptedCorrection, TrialOptions, read_policy, run_trial, scripted_correction,
 };
-use crate::recording::{RecorderOptions, read_recording};
-use crate::session::Session;
-use crate::studio::MAX_CORRECTION_SECS;
-use crate::teach::{CorrectError, correct_in_scene};
 
 /// Run a policy until it asks for a correction, answer it with the task's scripted
 /// correction, and write the corrected policy.
@@ -68,7 +60,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut task = args.tasks.task(&args.task)?;
     args.trial.apply_to(&mut task)?;
     task.variant(&args.variant)?;
-    let script = task.correction(&args.correction)?.steps.clone();
+    task.correction(&args.correction)?;
     let graph = read_policy(&args.policy)?;
     crate::eval::check_policy_for_task(&graph, &task)?;
     let recording = args
@@ -78,78 +70,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.out.exists() {
         anyhow::bail!("--out: {} exists; nothing was run", args.out.display());
     }
-
-    // 1. The run, to its failure.
-    let (before, cell) = run_trial_keeping_cell(
+    let ScriptedCorrection {
+        before,
+        request,
+        corrected,
+    } = scripted_correction(
         &task,
         &args.variant,
         &graph,
-        Method::Ec,
         args.seed,
-        opts.clone(),
+        &args.correction,
+        &opts,
+        &recording,
     )?;
-    let Some(request) = before.correction.clone() else {
-        anyhow::bail!(
-            "{} seed {}: the run {} without asking for a correction; nothing to correct{}",
-            args.variant,
-            args.seed,
-            if before.success {
-                "succeeded"
-            } else {
-                "failed"
-            },
-            before
-                .failure
-                .as_ref()
-                .map(|f| format!(" ({f})"))
-                .unwrap_or_default()
-        );
-    };
     eprintln!("the run asked for a correction: {}", request.message);
-
-    // 2. The scripted technician, from where the robot holds, seeing the scene.
-    let tcp = cell.state().base_from_ee.translation.vector;
-    let steps =
-        crate::tasks::resolve_fixture_moves(&script, tcp, |b| cell.ground_truth_body_pose(b))
-            .map_err(|e| anyhow::anyhow!("corrections '{}': {e}", args.correction))?;
-    let mut person = Demonstrator::new(steps, cell.config().hand.stiffness_n_per_m, 0.0, args.seed);
-    let mut session = Session::headless(cell);
-    session
-        .start_recording(
-            &recording,
-            RecorderOptions::with_metadata([
-                ("kind", "correction".to_string()),
-                ("task", task.file.name.clone()),
-                ("variant", args.variant.clone()),
-                ("seed", args.seed.to_string()),
-                ("node", request.node.clone()),
-                ("correction", args.correction.clone()),
-            ]),
-        )
-        .with_context(|| format!("--recording {}", recording.display()))?;
-    session.run(Some(&mut person), (MAX_CORRECTION_SECS * 1000.0) as u64)?;
-    session.stop_recording()?;
-    if let Some(p) = &person.problem {
-        anyhow::bail!(
-            "the scripted correction '{}' did not finish: {p}",
-            args.correction
-        );
-    }
-    let shown = read_recording(&recording)?.demonstration;
-
-    // 3. Folded in, the reference image taken in the trial's scene as it was staged.
-    let origin = (
-        recording
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned()),
-        None,
-    );
-    let scene = || Ok(stage_trial(&task, &args.variant, args.seed, &opts)?.0);
-    let corrected = correct_in_scene(scene, &graph, &request.node, &request, &shown, origin)
-        .map_err(|e| match e {
-            CorrectError::Refused(r) => anyhow::anyhow!("the correction was refused: {r}"),
-            CorrectError::Cell(e) => e.context("folding the correction in"),
-        })?;
     let f = &corrected.folded;
     crate::store::write_atomically(&args.out, f.graph.to_json().as_bytes())?;
 

@@ -9,13 +9,15 @@ use lfd::policy::{
     Node, PolicyGraph, PrimitiveKind, PrimitiveParams, SCHEMA_VERSION, TransitionEvent,
     sample_trajectory,
 };
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::tasks::Task;
 use crate::teach::{DemoOptions, read_demonstration, record_demo, teach};
 
 /// How a trial acts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, clap::ValueEnum)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// The EC policy.

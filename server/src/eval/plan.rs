@@ -7,7 +7,7 @@ use std::time::Instant;
 use lfd::policy::PolicyGraph;
 
 use super::method::Method;
-use super::report::{EvalReport, Provenance, summarise};
+use super::report::{EvalReport, Provenance};
 use super::trial::{TrialOptions, TrialOutcome, check_policy_for_task, run_trial};
 use crate::tasks::Task;
 
@@ -103,85 +103,89 @@ pub fn evaluate_until(
         .iter()
         .flat_map(|v| (0..plan.trials as u64).map(move |k| (v.as_str(), plan.first_seed + k)))
         .collect();
-    let trial = |(v, seed): (&str, u64)| {
-        run_trial(task, v, policy, plan.method, seed, plan.options.clone())
+    let trial = |(v, seed): &(&str, u64)| {
+        run_trial(task, v, policy, plan.method, *seed, plan.options.clone())
     };
-    let mut outcomes: Vec<TrialOutcome> = Vec::with_capacity(work.len());
-    if plan.jobs <= 1 || work.len() <= 1 {
-        for w in &work {
+    let outcomes = run_work(&work, plan.jobs, cancel, trial, |_, o| progress(o))?;
+    let wall_secs = wall.elapsed().as_secs_f64();
+    Ok(EvalReport::of(
+        task.file.name.clone(),
+        Provenance::of(policy, plan.first_seed, plan.options.sensor),
+        plan.trials,
+        &outcomes,
+        wall_secs,
+        plan.jobs.min(work.len()).max(1),
+    ))
+}
+
+/// Runs `trial` on every item of `work`, `jobs` at once on scoped threads (workers take the
+/// next item in order), calling `progress` with the item's index as each ends; the outcomes
+/// come back in `work`'s order. The first error stops the workers taking more and is returned;
+/// `cancel` stops them too, with [`Cancelled`].
+pub fn run_work<W: Sync>(
+    work: &[W],
+    jobs: usize,
+    cancel: &AtomicBool,
+    trial: impl Fn(&W) -> anyhow::Result<TrialOutcome> + Sync,
+    mut progress: impl FnMut(usize, &TrialOutcome),
+) -> anyhow::Result<Vec<TrialOutcome>> {
+    let cancelled = |done| Cancelled {
+        done,
+        total: work.len(),
+    };
+    if jobs <= 1 || work.len() <= 1 {
+        let mut outcomes = Vec::with_capacity(work.len());
+        for (i, w) in work.iter().enumerate() {
             if cancel.load(Ordering::Relaxed) {
-                return Err(Cancelled {
-                    done: outcomes.len(),
-                    total: work.len(),
-                }
-                .into());
+                return Err(cancelled(outcomes.len()).into());
             }
-            let o = trial(*w)?;
-            progress(&o);
+            let o = trial(w)?;
+            progress(i, &o);
             outcomes.push(o);
         }
-    } else {
-        // Workers take the next trial in order; outcomes come back as they finish and are put
-        // back in plan order. The first error (or a cancel) stops the workers taking more.
-        let next = AtomicUsize::new(0);
-        let failed = AtomicBool::new(false);
-        let mut slots: Vec<Option<TrialOutcome>> = (0..work.len()).map(|_| None).collect();
-        let mut first_error = None;
-        std::thread::scope(|s| {
-            let (tx, rx) = std::sync::mpsc::channel();
-            for _ in 0..plan.jobs.min(work.len()) {
-                let tx = tx.clone();
-                let (next, failed, work, trial) = (&next, &failed, &work, &trial);
-                s.spawn(move || {
-                    while !failed.load(Ordering::Relaxed) && !cancel.load(Ordering::Relaxed) {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        let Some(w) = work.get(i) else { break };
-                        let r = trial(*w);
-                        if r.is_err() {
-                            failed.store(true, Ordering::Relaxed);
-                        }
-                        if tx.send((i, r)).is_err() {
-                            break;
-                        }
+        return Ok(outcomes);
+    }
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let mut slots: Vec<Option<TrialOutcome>> = (0..work.len()).map(|_| None).collect();
+    let mut first_error = None;
+    std::thread::scope(|s| {
+        let (tx, rx) = std::sync::mpsc::channel();
+        for _ in 0..jobs.min(work.len()) {
+            let tx = tx.clone();
+            let (next, failed, trial) = (&next, &failed, &trial);
+            s.spawn(move || {
+                while !failed.load(Ordering::Relaxed) && !cancel.load(Ordering::Relaxed) {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(w) = work.get(i) else { break };
+                    let r = trial(w);
+                    if r.is_err() {
+                        failed.store(true, Ordering::Relaxed);
                     }
-                });
-            }
-            drop(tx);
-            for (i, r) in rx {
-                match r {
-                    Ok(o) => {
-                        progress(&o);
-                        slots[i] = Some(o);
-                    }
-                    Err(e) => {
-                        first_error.get_or_insert(e);
+                    if tx.send((i, r)).is_err() {
+                        break;
                     }
                 }
-            }
-        });
-        if let Some(e) = first_error {
-            return Err(e);
+            });
         }
-        if slots.iter().any(Option::is_none) {
-            return Err(Cancelled {
-                done: slots.iter().flatten().count(),
-                total: work.len(),
+        drop(tx);
+        for (i, r) in rx {
+            match r {
+                Ok(o) => {
+                    progress(i, &o);
+                    slots[i] = Some(o);
+                }
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
             }
-            .into());
         }
-        outcomes.extend(slots.into_iter().flatten());
+    });
+    if let Some(e) = first_error {
+        return Err(e);
     }
-    let wall_secs = wall.elapsed().as_secs_f64();
-    let sim_secs: f64 = outcomes.iter().map(|o| o.sim_secs).sum();
-    Ok(EvalReport {
-        task: task.file.name.clone(),
-        provenance: Provenance::of(policy, plan.first_seed, plan.options.sensor),
-        trials_per_variant: plan.trials,
-        results: summarise(&outcomes),
-        wall_secs,
-        sim_secs,
-        trials_per_minute: outcomes.len() as f64 / (wall_secs / 60.0).max(1e-9),
-        real_time_factor: sim_secs / wall_secs.max(1e-9),
-        jobs: plan.jobs.min(work.len()).max(1),
-    })
+    if slots.iter().any(Option::is_none) {
+        return Err(cancelled(slots.iter().flatten().count()).into());
+    }
+    Ok(slots.into_iter().flatten().collect())
 }

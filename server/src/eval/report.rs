@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use lfd::policy::{PolicyGraph, TaughtFrom};
 use robot_bridge::CONTROLLER_TOLERANCE;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use super::method::Method;
@@ -49,11 +49,15 @@ pub struct ForceAt {
     pub at_secs: f64,
 }
 
+/// The code this binary was built from (`git describe --always --dirty`): a trial is a pure
+/// function of it and of its policy, task, variant, method and seed.
+pub const CODE_VERSION: &str = env!("STUDIO_CODE_VERSION");
+
 /// What an evaluation's figures come from, so that a table can be traced and rerun.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Provenance {
     /// The code the binary was built from (`git describe --always --dirty`).
-    pub code_version: &'static str,
+    pub code_version: String,
     /// SHA-256 of the policy graph's JSON, hex.
     pub policy_sha256: String,
     /// The demonstration the policy was taught from, as its recording says.
@@ -70,7 +74,7 @@ impl Provenance {
     pub fn of(policy: &PolicyGraph, first_seed: u64, sensor: Sensor) -> Self {
         let digest = Sha256::digest(policy.to_json().as_bytes());
         Provenance {
-            code_version: env!("STUDIO_CODE_VERSION"),
+            code_version: CODE_VERSION.to_string(),
             policy_sha256: digest.iter().map(|b| format!("{b:02x}")).collect(),
             taught_from: policy.taught_from.clone(),
             first_seed,
@@ -93,6 +97,33 @@ pub struct EvalReport {
     pub real_time_factor: f64,
     /// Trials run at once.
     pub jobs: usize,
+}
+
+impl EvalReport {
+    /// The report of `outcomes` (in plan order) from an evaluation of `task` that took
+    /// `wall_secs` with `jobs` trials at once — the same whether the trials ran in one process
+    /// or in shards merged (`studio eval merge`), but for the timing.
+    pub fn of(
+        task: String,
+        provenance: Provenance,
+        trials_per_variant: usize,
+        outcomes: &[TrialOutcome],
+        wall_secs: f64,
+        jobs: usize,
+    ) -> Self {
+        let sim_secs: f64 = outcomes.iter().map(|o| o.sim_secs).sum();
+        EvalReport {
+            task,
+            provenance,
+            trials_per_variant,
+            results: summarise(outcomes),
+            wall_secs,
+            sim_secs,
+            trials_per_minute: outcomes.len() as f64 / (wall_secs / 60.0).max(1e-9),
+            real_time_factor: sim_secs / wall_secs.max(1e-9),
+            jobs,
+        }
+    }
 }
 
 /// Summarises trial outcomes per variant and method.

@@ -8,7 +8,7 @@ use std::time::Instant;
 use lfd::executor::{CorrectionRequest, ExecEvent, Executor, ExecutorConfig, Status};
 use lfd::policy::{PolicyGraph, PrimitiveParams, TransitionEvent};
 use robot_bridge::{ForceRecord, Robot, StopReason};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::method::Method;
 use crate::drive::{ForceSample, StepperSource};
@@ -44,7 +44,7 @@ pub fn check_policy_for_task(policy: &PolicyGraph, task: &Task) -> anyhow::Resul
 }
 
 /// One stage of the success predicate.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StageResult {
     pub stage: String,
     pub reached: bool,
@@ -68,8 +68,8 @@ impl StageResult {
     }
 }
 
-/// What one trial did.
-#[derive(Debug, Clone, Serialize)]
+/// What one trial did (read back from a shard's JSON Lines by `studio eval merge`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TrialOutcome {
     pub variant: String,
     pub seed: u64,
