@@ -11,19 +11,10 @@ use std::path::{Path, PathBuf};
 
 use common::studio;
 
-/// Teaches `task` from its scripted demonstration into `dir/policy.json`.
+/// Teaches `task` from its scripted demonstration into `dir/<task>.json`.
 fn taught(task: &str, dir: &Path) -> PathBuf {
     let out = dir.join(format!("{task}.json"));
-    let taught = studio()
-        .args(["teach", "--task", task, "--out"])
-        .arg(&out)
-        .output()
-        .expect("studio runs");
-    assert!(
-        taught.status.success(),
-        "{}",
-        String::from_utf8_lossy(&taught.stderr)
-    );
+    common::teach(task, &out);
     out
 }
 

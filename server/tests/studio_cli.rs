@@ -3,28 +3,9 @@
 //! flags and broken task folders refused, named, before anything runs or is written; `studio
 //! segment` saying when a recording is cut short.
 
-use std::process::Command;
+mod common;
 
-/// Teaches `task` from its scripted demonstration into `out`.
-fn teach(task: &str, out: &std::path::Path) {
-    let taught = studio()
-        .args(["teach", "--task", task, "--out"])
-        .arg(out)
-        .output()
-        .expect("studio runs");
-    assert!(
-        taught.status.success(),
-        "{}",
-        String::from_utf8_lossy(&taught.stderr)
-    );
-}
-
-fn studio() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_studio"));
-    c.current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-        .env("RUST_BACKTRACE", "0");
-    c
-}
+use common::{studio, teach};
 
 #[test]
 fn eval_reports_each_trial_and_writes_every_outcome() {

@@ -14,6 +14,20 @@ pub fn studio() -> Command {
     c
 }
 
+/// Teaches `task` from its scripted demonstration into `out` (a policy JSON file).
+pub fn teach(task: &str, out: &std::path::Path) {
+    let taught = studio()
+        .args(["teach", "--task", task, "--out"])
+        .arg(out)
+        .output()
+        .expect("studio runs");
+    assert!(
+        taught.status.success(),
+        "{}",
+        String::from_utf8_lossy(&taught.stderr)
+    );
+}
+
 /// One HTTP/1.1 request over a fresh connection; (status, body).
 pub fn http(
     addr: &str,
