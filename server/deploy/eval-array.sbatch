@@ -21,8 +21,14 @@ EVAL_ARGS=${EVAL_ARGS:---suite paper --trials 20}
 RESULTS=${RESULTS:-results}
 : "${SLURM_ARRAY_TASK_ID:?run it as an array job: sbatch --array=0-N-1 $0}"
 SHARDS=${SLURM_ARRAY_TASK_COUNT:?run it as an array job: sbatch --array=0-N-1 $0}
-# Shards are numbered from 0 whatever the array's first index.
-K=$((SLURM_ARRAY_TASK_ID - ${SLURM_ARRAY_TASK_MIN:-0}))
+# Shards are numbered from 0 whatever the array's first index; the array must be contiguous
+# (--array=A-B, no step), or indices and shards would not match.
+MIN=${SLURM_ARRAY_TASK_MIN:-0}
+if [ -n "${SLURM_ARRAY_TASK_MAX:-}" ] && [ $((SLURM_ARRAY_TASK_MAX - MIN + 1)) -ne "$SHARDS" ]; then
+    echo "the array must be contiguous (--array=A-B): $SHARDS tasks from $MIN to $SLURM_ARRAY_TASK_MAX" >&2
+    exit 2
+fi
+K=$((SLURM_ARRAY_TASK_ID - MIN))
 
 mkdir -p "$RESULTS"
 # shellcheck disable=SC2086 # EVAL_ARGS is words on purpose

@@ -7,8 +7,11 @@
 #
 # Keep SHARDS equal to `completions`. EVAL_ARGS is any `studio eval` plan: a suite, or
 # `--task T --variants … --trials … --policy …`. A pod that fails is retried (up to
-# backoffLimitPerIndex); its partial file (`….partial`) is started afresh, and a shard whose
-# file is complete is never run twice (`--out` refuses an existing file).
+# backoffLimitPerIndex: Kubernetes 1.29 or later; older clusters ignore it and use the Job's
+# backoffLimit); its partial file (`….partial.<pid>`) is left and the shard starts afresh, and a
+# shard whose file is already whole is not run again (the pod ends at once, successfully).
+# Push the image where the cluster pulls from (REGISTRY/ec-studio:TAG) and name it below;
+# `studio eval merge` runs wherever the results volume is mounted.
 apiVersion: batch/v1
 kind: Job
 metadata:
@@ -18,6 +21,7 @@ spec:
   completions: 4
   parallelism: 4
   backoffLimitPerIndex: 2
+  backoffLimit: 8
   template:
     spec:
       restartPolicy: Never
@@ -26,6 +30,7 @@ spec:
           # An image with the studio built as the README's set-up builds it, run from the
           # repository's root (the tasks and suites are read from ./assets).
           image: ec-studio:latest
+          imagePullPolicy: IfNotPresent
           workingDir: /ec-studio
           env:
             - name: SHARDS

@@ -118,11 +118,13 @@ fn shards_of_an_evaluation_cover_its_plan_once_and_merge_into_its_report() {
         assert!(success, "{stderr}");
         assert!(stdout.is_empty(), "a shard prints no report: {stdout}");
         assert!(stderr.contains(&format!("shard {k}/3: ")), "{stderr}");
-        assert!(
-            !dir.path()
-                .join(format!("shard-{k}-of-3.jsonl.partial"))
-                .exists()
-        );
+        let partial = format!("shard-{k}-of-3.jsonl.partial");
+        let left: Vec<_> = std::fs::read_dir(dir.path())
+            .expect("lists")
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with(&partial))
+            .collect();
+        assert!(left.is_empty(), "a partial file is left: {left:?}");
     }
 
     // Disjoint, the plan's four trials between them, each where `i mod 3` puts it.
@@ -218,13 +220,48 @@ fn shards_of_an_evaluation_cover_its_plan_once_and_merge_into_its_report() {
     std::fs::write(&report, serde_json::to_string(&whole).expect("JSON")).expect("writes");
     refused(&["eval", "merge", p(&report), f[1], f[2]], "not a shard");
 
-    // Bad shards and an existing --out: refused before anything runs; nothing written.
+    // A shard's file that is already whole is not run again (a retried pod); another plan's
+    // file there is refused; neither is touched.
     let before = std::fs::read_to_string(f[0]).expect("reads");
+    let (success, stdout, stderr) = run(&[&plan[..], &["--shard", "0/3", "--out", f[0]]].concat());
+    assert!(success && stdout.is_empty(), "{stderr}");
+    assert!(
+        stderr.contains("is already whole (2 trials); nothing run again"),
+        "{stderr}"
+    );
     refused(
-        &[&plan[..], &["--shard", "0/3", "--out", f[0]]].concat(),
-        "exists; nothing was run",
+        &[
+            &plan[..6],
+            &["1", "--fixed-fixtures", "--policy", p(&policy)],
+            &["--shard", "0/3", "--out", f[0]],
+        ]
+        .concat(),
+        "exists: shard 0/3 of another plan or code",
     );
     assert_eq!(std::fs::read_to_string(f[0]).expect("reads"), before);
+    refused(
+        &[&plan[..], &["--shard", "0/3", "--json"]].concat(),
+        "--json: a shard writes JSON Lines",
+    );
+    // A header that is not a shard, a trial line that is not the plan's: refused by name.
+    let zero = edit("zero.jsonl", f[1], &|t| {
+        t.replacen(
+            "\"shard\":{\"index\":1,\"count\":3}",
+            "\"shard\":{\"index\":1,\"count\":0}",
+            1,
+        )
+    });
+    refused(
+        &["eval", "merge", f[0], p(&zero), f[2]],
+        "shard 1/0 is not one",
+    );
+    let relabelled = edit("relabelled.jsonl", f[1], &|t| {
+        t.replacen("\"seed\":1001", "\"seed\":1007", 1)
+    });
+    refused(
+        &["eval", "merge", f[0], p(&relabelled), f[2]],
+        "trial 1 is silver seed 1001 (ec) in the plan, not silver seed 1007 (ec)",
+    );
     let unwritten = dir.path().join("never.jsonl");
     for (bad, says) in [
         ("0/0", "N must be at least 1"),
@@ -398,7 +435,7 @@ fn suite_files_are_checked_before_anything_is_taught() {
         (
             "fixed_fixtures = true }\npaper.silver",
             "fixed_fixture = true }\npaper.silver",
-            "fixed_fixture",
+            "unknown field `fixed_fixture`",
         ),
     ];
     for (from, to, says) in cases {
@@ -535,6 +572,7 @@ fn the_kubernetes_job_and_the_slurm_array_run_the_shard_of_their_index() {
         .env("STUDIO", env!("CARGO_BIN_EXE_studio"))
         .env("SLURM_ARRAY_TASK_ID", (lo + 2).to_string())
         .env("SLURM_ARRAY_TASK_MIN", lo.to_string())
+        .env("SLURM_ARRAY_TASK_MAX", hi.to_string())
         .env("SLURM_ARRAY_TASK_COUNT", count.to_string())
         .env("SLURM_CPUS_PER_TASK", "1")
         .env("EVAL_ARGS", &eval_args)

@@ -10,8 +10,9 @@ use anyhow::Context;
 
 use super::args::{PolicyArgs, TasksDir, TrialArgs};
 use crate::eval::{
-    Campaign, CellRun, CellSpec, EvalPlan, EvalReport, PlanKind, PlanSpec, Provenance, Shard,
-    ShardEnd, ShardWriter, SuiteFile, SuiteReport, TrialOutcome, prepare_suite, task_sha256,
+    CODE_VERSION, Campaign, CellRun, CellSpec, EvalPlan, EvalReport, PlanKind, PlanSpec,
+    Provenance, Shard, ShardEnd, ShardWriter, SuiteFile, SuiteReport, TrialOutcome, prepare_suite,
+    task_sha256,
 };
 
 /// Evaluate a method over trials on task variants (paper Table II), or a suite of them (the
@@ -93,10 +94,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if jobs == 0 {
         anyhow::bail!("--jobs: must be at least 1");
     }
-    if let Some(out) = &args.out
-        && out.exists()
-    {
-        anyhow::bail!("--out: {} exists; nothing was run", out.display());
+    if args.shard.is_some() && args.json {
+        anyhow::bail!("--json: a shard writes JSON Lines for `studio eval merge`, not a report");
     }
     // Where files go is checked before a policy is taught (they are created once it is).
     for (flag, path) in [("--outcomes", &args.outcomes), ("--out", &args.out)] {
@@ -105,13 +104,62 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             if folder.is_some_and(|d| !d.is_dir()) {
                 anyhow::bail!("{flag} {}: its folder does not exist", p.display());
             }
+            if p.is_dir() {
+                anyhow::bail!("{flag} {}: is a folder, not a file", p.display());
+            }
         }
+    }
+    if let Some(dir) = &args.record
+        && dir.exists()
+        && !dir.is_dir()
+    {
+        anyhow::bail!("--record {}: is a file, not a folder", dir.display());
     }
     let work = tempfile::tempdir().context("creating a work folder")?;
     let campaign = match &args.suite {
         Some(name) => suite_campaign(&args, name, work.path())?,
         None => eval_campaign(&args, work.path())?,
     };
+    // A shard whose file is already there and whole — this plan's, this shard, this code — has
+    // run (a Job's retried pod, a requeued array task): done, nothing run again. Any other
+    // file there is refused.
+    if let (Some(out), Some(s)) = (&args.out, args.shard)
+        && out.exists()
+    {
+        let done = crate::eval::read_shard(out).map_err(|e| {
+            anyhow::anyhow!(
+                "--out: {} exists and is not this shard's file ({e:#}); nothing was run",
+                out.display()
+            )
+        })?;
+        let h = &done.header;
+        if h.plan_sha256 != campaign.spec.sha256() || h.shard != s || h.code_version != CODE_VERSION
+        {
+            anyhow::bail!(
+                "--out: {} exists: shard {} of another plan or code ({}); nothing was run",
+                out.display(),
+                h.shard,
+                h.code_version
+            );
+        }
+        eprintln!(
+            "shard {s}: {} is already whole ({} trials); nothing run again",
+            out.display(),
+            done.outcomes.len()
+        );
+        return Ok(());
+    }
+    let mut shard_file = match args.shard {
+        Some(s) => Some(ShardWriter::create(args.out.as_deref(), s, &campaign.spec)?),
+        None => None,
+    };
+    if let Some(dir) = &args.record {
+        for c in &campaign.spec.cells {
+            let d = dir.join(&c.name);
+            std::fs::create_dir_all(&d)
+                .map_err(|e| anyhow::anyhow!("--record: creating {}: {e}", d.display()))?;
+        }
+    }
     let mut outcomes = match &args.outcomes {
         Some(p) => Some(OutcomesFile {
             path: p.clone(),
@@ -120,10 +168,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ),
             error: None,
         }),
-        None => None,
-    };
-    let mut shard_file = match args.shard {
-        Some(s) => Some(ShardWriter::create(args.out.as_deref(), s, &campaign.spec)?),
         None => None,
     };
     let planned = campaign.spec.trials();

@@ -48,8 +48,8 @@ pub struct ShardEnd {
 }
 
 /// Writes a shard's file as its trials end, each line flushed (what ran is never lost): to
-/// `F.partial`, renamed to `F` with the end line — so `F` is there only once the shard is
-/// whole, and a shard rerun after a crash (a Job's retry) starts its `F.partial` afresh. The
+/// `F.partial.<pid>`, synced and renamed to `F` with the end line — so `F` is there only once
+/// the shard is whole, and a shard rerun after a crash (a Job's retry) starts afresh. The
 /// first write error is kept for [`ShardWriter::finish`]; the trials go on.
 pub struct ShardWriter {
     what: String,
@@ -77,7 +77,10 @@ impl ShardWriter {
                         p.display()
                     );
                 }
-                let partial = PathBuf::from(format!("{}.partial", p.display()));
+                // Its own partial file: two processes of one index (a Job may briefly run two
+                // pods for one) never write into one file.
+                let partial =
+                    PathBuf::from(format!("{}.partial.{}", p.display(), std::process::id()));
                 let file = std::fs::File::create(&partial)
                     .map_err(|e| anyhow::anyhow!("--out {}: {e}", partial.display()))?;
                 (
@@ -122,6 +125,10 @@ impl ShardWriter {
             return Err(e.context(format!("writing {}", self.what)));
         }
         if let Some((partial, done)) = &self.rename {
+            // On disk before it is published (a shared volume, a node that crashes).
+            std::fs::File::open(partial)
+                .and_then(|f| f.sync_all())
+                .map_err(|e| anyhow::anyhow!("--out: syncing {}: {e}", partial.display()))?;
             std::fs::rename(partial, done).map_err(|e| {
                 anyhow::anyhow!(
                     "--out: renaming {} to {}: {e}",
@@ -180,7 +187,14 @@ pub fn read_shard(path: &Path) -> anyhow::Result<ShardFile> {
         Some((_, Err(e))) => anyhow::bail!("{name}: {e}"),
         None => anyhow::bail!("{name}: empty, not a shard file"),
     };
-    let total = header.plan.trials().len();
+    if header.shard.count == 0 || header.shard.index >= header.shard.count {
+        anyhow::bail!(
+            "{name}: line 1, the header: shard {} is not one (K must be below N, N at least 1)",
+            header.shard
+        );
+    }
+    let planned = header.plan.trials();
+    let total = planned.len();
     let mut outcomes = Vec::new();
     let mut end = None;
     for (n, line) in lines {
@@ -200,6 +214,23 @@ pub fn read_shard(path: &Path) -> anyhow::Result<ShardFile> {
                 n + 1,
                 t.plan_index,
                 header.shard
+            );
+        }
+        let want = &planned[t.plan_index];
+        let cell = &header.plan.cells[want.cell];
+        if (t.outcome.variant.as_str(), t.outcome.seed, t.outcome.method)
+            != (want.variant, want.seed, cell.method)
+        {
+            anyhow::bail!(
+                "{name}: line {}: trial {} is {} seed {} ({}) in the plan, not {} seed {} ({})",
+                n + 1,
+                t.plan_index,
+                want.variant,
+                want.seed,
+                cell.method.name(),
+                t.outcome.variant,
+                t.outcome.seed,
+                t.outcome.method.name()
             );
         }
         outcomes.push((t.plan_index, t.outcome));
@@ -251,8 +282,23 @@ pub fn merge(paths: &[PathBuf]) -> anyhow::Result<Merged> {
         .iter()
         .map(|p| read_shard(p))
         .collect::<anyhow::Result<Vec<_>>>()?;
+    for f in &files {
+        if f.header.plan_sha256 != f.header.plan.sha256() {
+            anyhow::bail!(
+                "{}: its plan does not hash to the plan_sha256 its header gives (edited?)",
+                f.path.display()
+            );
+        }
+    }
     let first = &files[0];
     let n = first.header.shard.count;
+    if first.header.code_version != CODE_VERSION {
+        tracing::warn!(
+            "the shards ran code {}, this merge is code {}: the report is summed by this code",
+            first.header.code_version,
+            CODE_VERSION
+        );
+    }
     for f in &files[1..] {
         let (a, b) = (&first.header, &f.header);
         if b.code_version != a.code_version {
@@ -280,14 +326,6 @@ pub fn merge(paths: &[PathBuf]) -> anyhow::Result<Merged> {
                 b.shard,
                 b.shard.count,
                 first.path.display()
-            );
-        }
-    }
-    for f in &files {
-        if f.header.plan_sha256 != f.header.plan.sha256() {
-            anyhow::bail!(
-                "{}: its plan does not hash to the plan_sha256 its header gives (edited?)",
-                f.path.display()
             );
         }
     }

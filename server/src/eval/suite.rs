@@ -185,6 +185,9 @@ pub fn prepare_suite(
         if suite.policies[..i].iter().any(|p| p.name == r.name) || r.name == "taught" {
             anyhow::bail!(here("the name is taken".into()));
         }
+        if r.name.contains('/') || r.name.is_empty() {
+            anyhow::bail!(here("name: give one without '/'".into()));
+        }
         let t = task(&r.task).map_err(|e| anyhow::anyhow!(here(e.to_string())))?;
         if r.from != "taught" {
             let Some(p) = suite.policies[..i].iter().find(|p| p.name == r.from) else {
@@ -205,7 +208,8 @@ pub fn prepare_suite(
         t.correction(&r.correct.correction)
             .map_err(|e| anyhow::anyhow!(here(e.to_string())))?;
         r.options
-            .options()
+            .apply_to(&mut t.clone())
+            .and_then(|_| r.options.options().map(|_| ()))
             .map_err(|e| anyhow::anyhow!(here(e.to_string())))?;
     }
     let mut names: Vec<String> = Vec::new();
