@@ -154,11 +154,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None => None,
     };
     if let Some(dir) = &args.record {
-        for c in &campaign.spec.cells {
-            let d = dir.join(&c.name);
-            std::fs::create_dir_all(&d)
-                .map_err(|e| anyhow::anyhow!("--record: creating {}: {e}", d.display()))?;
-        }
+        campaign.make_record_dirs(dir)?;
     }
     let mut outcomes = match &args.outcomes {
         Some(p) => Some(OutcomesFile {

@@ -253,6 +253,18 @@ pub struct CampaignRun {
 }
 
 impl Campaign {
+    /// Makes `dir/<cell>` for every cell (where `--record` puts each trial's recording): a
+    /// caller that writes other files first makes them before, so that a `--record` that cannot
+    /// be made refuses the run before anything is written.
+    pub fn make_record_dirs(&self, dir: &Path) -> anyhow::Result<()> {
+        for c in &self.spec.cells {
+            let d = dir.join(&c.name);
+            std::fs::create_dir_all(&d)
+                .map_err(|e| anyhow::anyhow!("--record: creating {}: {e}", d.display()))?;
+        }
+        Ok(())
+    }
+
     /// Runs the campaign's trials — `shard`'s only, when given — `jobs` at once, each recorded
     /// to `record/<cell>/<variant>-seed<seed>.mcap` when `record` is given; `progress` is
     /// called with each outcome's plan index as it ends.
@@ -274,11 +286,7 @@ impl Campaign {
             .filter(|(i, _)| shard.is_none_or(|s| s.takes(*i)))
             .collect();
         if let Some(dir) = record {
-            for c in &self.spec.cells {
-                let d = dir.join(&c.name);
-                std::fs::create_dir_all(&d)
-                    .map_err(|e| anyhow::anyhow!("--record: creating {}: {e}", d.display()))?;
-            }
+            self.make_record_dirs(dir)?;
         }
         let recording = |t: &PlannedTrial<'_>| -> Option<PathBuf> {
             record.map(|dir| {
