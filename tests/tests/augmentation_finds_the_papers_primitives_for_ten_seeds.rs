@@ -134,3 +134,32 @@ fn the_drawer_is_taught_from_ten_natural_demonstrations() {
         );
     }
 }
+
+/// Latch 1's slide, lift, slide and lower are four translations, each found to end when the
+/// slot's next channel opens (the next motion, tried at the phase's midpoint, is blocked): for
+/// ten scripted demonstrations and five given at a person's pace.
+#[test]
+fn the_latch_becomes_free_space_and_four_translations_for_ten_seeds() {
+    let want = (
+        vec![
+            K::FreeSpace,
+            K::Translation,
+            K::Translation,
+            K::Translation,
+            K::Translation,
+        ],
+        vec![
+            E::GripperClose,
+            E::BreakingContact,
+            E::BreakingContact,
+            E::BreakingContact,
+            E::Done,
+        ],
+    );
+    ten_seeds_give("latches", &want);
+    for seed in 1..=5 {
+        let (kinds, events, _) = taught("latches", seed, Some(StyleRanges::NATURAL))
+            .unwrap_or_else(|e| panic!("natural seed {seed}: {e}"));
+        assert_eq!((kinds, events), want, "natural seed {seed}");
+    }
+}

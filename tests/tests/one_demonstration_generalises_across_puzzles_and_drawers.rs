@@ -4,14 +4,18 @@
 //! primitives with the right transitions, and the policy completes orange, green and blue from
 //! perturbed start poses and two puzzles the family's generator draws, where trajectory
 //! transfer completes orange only; the drawer policy
-//! taught on the silver handle opens both drawers. Every EC trial keeps the wrench limit: its
+//! taught on the silver handle opens both drawers; the latch policy taught on Latch 1 (paper
+//! Table IV) opens it, and each other latch after one grasp demonstration. Every EC trial keeps the wrench limit: its
 //! contact force (20 ms low-pass, read every control tick) stays within F_m plus the
 //! controller's tolerance. Success is judged on ground truth after each run; the policy never
 //! reads it.
 
+use lfd::executor::Observed;
 use lfd::policy::{PolicyGraph, PrimitiveKind, TransitionEvent};
 use robot_bridge::CONTROLLER_TOLERANCE;
-use studio_server::eval::{Method, TrialOptions, TrialOutcome, baseline_policy, run_trial};
+use studio_server::eval::{
+    Method, TrialOptions, TrialOutcome, baseline_policy, run_trial, scripted_correction,
+};
 use studio_server::tasks::generate::{PuzzleFamily, write_puzzle_family};
 use studio_server::tasks::{Task, load_task};
 
@@ -247,6 +251,73 @@ fn the_drawer_policy_is_free_space_translation_translation_and_opens_both_drawer
         let o = run_trial(&t, variant, &report.policy, Method::Ec, 1, opts.clone())
             .expect("the trial runs");
         assert!(o.success, "{variant}: {:?}", o.failure);
+        within_the_wrench_limit(&o).unwrap();
+    }
+}
+
+/// Latch 1's demonstration becomes the paper's five primitives — free-space to the grasp, then
+/// four translations, each ended by the slot's next channel opening (breaking-contact), the
+/// last by its stop — and opens Latch 1 from perturbed starts and mountings. On the other
+/// latches, which look different, the camera does not find the latch and the policy asks for a
+/// correction before it moves; one grasp demonstration each (the paper's) and the same
+/// translations open them, though their steps are of other lengths and heights.
+#[test]
+fn the_latch_policy_opens_every_latch_after_one_grasp_demonstration_each() {
+    let t = task("latches");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let report = teach(&t, 0, dir.path());
+    assert_eq!(
+        report.kinds,
+        [
+            PrimitiveKind::FreeSpace,
+            PrimitiveKind::Translation,
+            PrimitiveKind::Translation,
+            PrimitiveKind::Translation,
+            PrimitiveKind::Translation
+        ]
+    );
+    assert_eq!(
+        report.events,
+        [
+            TransitionEvent::GripperClose,
+            TransitionEvent::BreakingContact,
+            TransitionEvent::BreakingContact,
+            TransitionEvent::BreakingContact,
+            TransitionEvent::Done
+        ]
+    );
+    check_evidence(&report.policy);
+    let opts = TrialOptions::default();
+    for seed in [1, 2] {
+        let o = run_trial(&t, "latch1", &report.policy, Method::Ec, seed, opts.clone())
+            .expect("the trial runs");
+        assert!(o.success, "latch1 seed {seed}: {:?}", o.failure);
+        within_the_wrench_limit(&o).unwrap();
+    }
+    for (k, variant) in ["latch2", "latch3", "latch4"].into_iter().enumerate() {
+        let c = scripted_correction(
+            &t,
+            variant,
+            &report.policy,
+            3 + k as u64,
+            &format!("grasp_{variant}"),
+            &opts,
+            &dir.path().join(format!("{variant}.mcap")),
+        )
+        .unwrap_or_else(|e| panic!("{variant}: {e:#}"));
+        assert!(!c.before.success, "{variant}: Latch 1's policy opened it");
+        assert_eq!(c.request.node, "p1", "{variant}");
+        assert_eq!(c.request.observed, Observed::AlignmentFailed, "{variant}");
+        let o = run_trial(
+            &t,
+            variant,
+            &c.corrected.folded.graph,
+            Method::Ec,
+            10 + k as u64,
+            opts.clone(),
+        )
+        .expect("the trial runs");
+        assert!(o.success, "{variant} after its grasp: {:?}", o.failure);
         within_the_wrench_limit(&o).unwrap();
     }
 }

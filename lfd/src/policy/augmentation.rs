@@ -74,9 +74,11 @@ pub struct AugmentConfig {
     pub return_secs: f64,
     /// Breaking through a contact the demonstration broke (a latch): the press along the
     /// phase's direction grows from the demonstrated one at this rate, N/s, up to the wrench
-    /// limit, while the hand holds `hold_fraction` of the wrench limit along the next motion…
+    /// limit, while the hand holds `hold_fraction` of the wrench limit along the next motion,
+    /// but at least `hold_min_n` (what the executor holds there: Table I's 3 N)…
     pub break_rate_n_s: f64,
     pub hold_fraction: f64,
+    pub hold_min_n: f64,
     /// …and the extra press is kept while the next phase's replay moves this far (the
     /// profile's breaking-contact threshold, Table V), m.
     pub carry_m: f64,
@@ -114,6 +116,7 @@ impl Default for AugmentConfig {
             return_secs: 2.0,
             break_rate_n_s: 5.0,
             hold_fraction: 0.2,
+            hold_min_n: 3.0,
             carry_m: 0.02,
             break_secs: 1.0,
             replay: FreeSpaceConfig {
@@ -734,7 +737,7 @@ impl Augmenter {
                             continue;
                         }
                     }
-                    let hold_n = c.hold_fraction * limit;
+                    let hold_n = (c.hold_fraction * limit).max(c.hold_min_n).min(limit);
                     let g = base.translation.vector + along * (extra / kp);
                     let g = g + next * (hand.dot(&next) + hold_n / kp - g.dot(&next));
                     Step {

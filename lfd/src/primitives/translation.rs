@@ -40,8 +40,9 @@ pub struct TranslationConfig {
     /// Motion across the tracked direction (over recent samples) that ends it with
     /// breaking-contact, m (`BCE`).
     pub bce_m: f64,
-    /// Motion across is not counted for this long after the start: the hand settles from the
-    /// previous primitive's forces (a sprung handle let go of springs back), s.
+    /// For this long after the start motion across sideways to a contact force does not count
+    /// (nor, ever, motion with it): the hand settles from the previous primitive's forces (a
+    /// sprung handle let go of springs back), s.
     pub settle_secs: f64,
     pub tracker: PrismaticConfig,
     pub compliance: Gains,
@@ -187,23 +188,26 @@ impl Primitive for TranslationPrimitive {
         {
             let m = p - r.sample_from;
             let u = r.reference;
-            if obs.time_secs - r.started_secs > self.config.settle_secs {
-                // A constraint giving way lets the hand move where it was pushing (against the
-                // contact force); being pushed along by the environment (a sprung handle
-                // returning) is not a contact breaking.
-                let across = m - u * m.dot(&u);
-                let f = Vector3::new(obs.wrench_base[0], obs.wrench_base[1], obs.wrench_base[2]);
-                let f_across = f - u * f.dot(&u);
-                let counted = match f_across.try_normalize(1.0) {
-                    Some(fa) if f_across.norm() > 1.0 => {
-                        let along_push = -across.dot(&fa);
-                        let sideways = (across + fa * along_push).norm();
-                        along_push.max(0.0) + sideways
-                    }
-                    _ => across.norm(),
-                };
-                r.across_m = across_decay(bce) * r.across_m + counted;
-            }
+            // A constraint giving way lets the hand move where it was pushing (against the
+            // contact force); being pushed along by the environment (a sprung handle
+            // returning) is not a contact breaking. While the hand settles from the previous
+            // primitive's forces, motion sideways to a contact force does not count: a release
+            // moves the hand with the force or sideways to it, and a latch whose next
+            // channel opens at once (its pin lifted to the top of the step, the held force
+            // already sliding it along the top) must not have that slide go uncounted.
+            let settled = obs.time_secs - r.started_secs > self.config.settle_secs;
+            let across = m - u * m.dot(&u);
+            let f = Vector3::new(obs.wrench_base[0], obs.wrench_base[1], obs.wrench_base[2]);
+            let f_across = f - u * f.dot(&u);
+            let counted = match f_across.try_normalize(1.0) {
+                Some(fa) if f_across.norm() > 1.0 => {
+                    let along_push = -across.dot(&fa);
+                    let sideways = (across + fa * along_push).norm();
+                    along_push.max(0.0) + if settled { sideways } else { 0.0 }
+                }
+                _ => across.norm(),
+            };
+            r.across_m = across_decay(bce) * r.across_m + counted;
             r.tracker.update(&m);
             if r.across_m < 0.25 * bce {
                 r.reference = r.tracker.estimate();
@@ -357,5 +361,53 @@ mod tests {
         // Slow drift across (2 mm/s, what a converging tracker shows) ends neither.
         assert_eq!(gives_way(0.02, 0.002), None);
         assert_eq!(gives_way(0.008, 0.002), None);
+    }
+
+    /// A primitive started with its settling time, the hand moving along the line and, from
+    /// 0.2 s, also across it along `across` at 2 cm/s, the environment's force on the hand `f`:
+    /// when it ends with breaking-contact, s.
+    fn gives_way_at_once(f: Vector3<f64>, across: Vector3<f64>) -> Option<f64> {
+        let config = TranslationConfig {
+            bce_m: 0.015,
+            ..TranslationConfig::default()
+        };
+        let mut prim = TranslationPrimitive::new(config, Vector3::x(), 1);
+        for k in 0..600 {
+            let t = k as f64 * 0.01;
+            let p = Vector3::new(0.01 * t, 0.0, 0.0) + across * 0.02 * (t - 0.2).max(0.0);
+            let obs = Observation {
+                time_secs: t,
+                base_from_ee: Isometry3::from_parts(
+                    Translation3::from(p),
+                    UnitQuaternion::identity(),
+                ),
+                wrench_ee: [0.0; 6],
+                wrench_base: [0.0, f.y, f.z, 0.0, 0.0, 0.0],
+                gripper_g: 0.0,
+            };
+            if let Some(e) = prim.step(&obs).event {
+                return (e == TransitionEvent::BreakingContact).then_some(t);
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn a_constraint_giving_way_at_the_start_counts_while_the_hand_settles_but_a_release_does_not() {
+        let settle = TranslationConfig::default().settle_secs;
+        let (up, down, side) = (Vector3::z() * 2.0, -Vector3::z(), -Vector3::y());
+        // Sideways to a force across (a pressed hand let go): counted only once it has settled,
+        // then after some 1.5 BCE of motion.
+        let late = gives_way_at_once(up, side).expect("breaking-contact");
+        assert!(late > settle + 0.9, "sideways: at {late:.2} s");
+        // A latch's next channel open at once: the hand moves down against the friction that
+        // pushes it up, or with no force across — counted from the start, so it ends as soon
+        // as it would have after settling.
+        for f in [up, Vector3::zeros()] {
+            let t = gives_way_at_once(f, down).expect("breaking-contact");
+            assert!(t < late - 1.0, "{f:?}: only at {t:.2} s");
+        }
+        // Pushed down by the environment (a sprung handle returning): never.
+        assert_eq!(gives_way_at_once(-up, down), None);
     }
 }

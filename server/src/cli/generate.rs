@@ -9,6 +9,7 @@ use crate::tasks::generate::{
     Includes, PUZZLE_VARIANTS, PuzzleFamily, drawer_repo_files, puzzle_scene, write_drawer,
     write_files, write_puzzle_family,
 };
+use crate::tasks::latch::latch_scenes;
 use crate::tasks::lock::lock_scenes;
 use crate::tasks::{Span, parse_span};
 
@@ -61,6 +62,14 @@ pub enum Args {
         #[arg(long)]
         repo: bool,
     },
+    /// The latches (four slots, knobs and looks): the repository's scenes rewritten (`--repo`)
+    /// or written into `--out`.
+    Latches {
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        repo: bool,
+    },
     /// The stickers (SIFT textures) the scenes put on the board and the cabinet, rewritten
     /// into `assets/textures` (or `--out`).
     Stickers {
@@ -81,6 +90,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             };
             let files = lock_scenes(&inc);
             report(&write_files(&dir, &files)?)
+        }
+        Args::Latches { out, repo } => {
+            let (dir, inc) = match (out, repo) {
+                (None, true) => (paths::tasks_dir().join("latches"), Includes::repo()),
+                (Some(out), false) => (out, Includes::absolute()?),
+                _ => anyhow::bail!("give exactly one of --out and --repo"),
+            };
+            report(&write_files(&dir, &latch_scenes(&inc))?)
         }
         Args::Puzzle {
             out,

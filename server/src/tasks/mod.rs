@@ -13,6 +13,7 @@
 mod episode;
 mod file;
 pub mod generate;
+pub mod latch;
 pub mod lock;
 mod script;
 pub mod stickers;
