@@ -347,3 +347,50 @@ fn letting_go_and_withdrawing_ends_the_demonstration_not_a_phase() {
             .is_none()
     );
 }
+
+/// A part grasped, lifted, carried over (both free), then slid on a surface pressing 5 N: the
+/// grasped stretch's mean force is over 2 N, so zero-velocity crossings refine it — at the
+/// lift's rest and at the slide's start — but the lift and the carry, free both, are one
+/// free-space phase: no contact changed between them.
+#[test]
+fn free_motions_that_only_a_rest_separates_are_one_phase() {
+    let d = demo(
+        &[
+            phase(1.0, [0.0, 0.0, -0.05], 0.0, 0.2, 1.0),
+            phase(0.5, [0.0; 3], 0.0, 0.2, 0.0),
+            phase(1.0, [0.0, 0.0, 0.06], 0.0, 0.3, 0.0),
+            phase(0.3, [0.0; 3], 0.0, 0.3, 0.0),
+            phase(1.5, [0.10, 0.12, 0.0], 0.0, 0.3, 0.0),
+            phase(0.4, [0.0; 3], 0.0, 5.0, 0.0),
+            phase(4.0, [0.0, 0.06, 0.0], 0.0, 5.0, 0.0),
+            phase(0.4, [0.0; 3], 0.0, 5.0, 0.0),
+        ],
+        0.2,
+        3,
+    );
+    let s = segment(&d, &SegmentationParams::default());
+    let labels: Vec<_> = s.segments.iter().map(|x| x.label).collect();
+    assert_eq!(
+        labels,
+        [
+            SegmentLabel::FreeSpace,
+            SegmentLabel::FreeSpace,
+            SegmentLabel::InContact
+        ],
+        "{:?}",
+        s.boundaries
+    );
+    // The lift's rest was a crossing, merged away; the carry's end into the slide is kept.
+    let merged: Vec<_> = s
+        .boundaries
+        .iter()
+        .filter(|b| b.source == BoundarySource::Zvc && !b.survived)
+        .map(|b| b.time_secs)
+        .collect();
+    assert!(
+        merged.iter().any(|t| (t - 2.5).abs() < 0.1),
+        "{:?}",
+        s.boundaries
+    );
+    assert!(s.segments[1].path_length_m > 0.2, "lift and carry in one");
+}

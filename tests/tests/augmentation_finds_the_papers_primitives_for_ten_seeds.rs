@@ -163,3 +163,33 @@ fn the_latch_becomes_free_space_and_four_translations_for_ten_seeds() {
         assert_eq!((kinds, events), want, "natural seed {seed}");
     }
 }
+
+/// The one-leg's grasp, carry, slide into the socket, regrasp and screw: the paper's five
+/// primitives for ten scripted demonstrations and three given at a person's pace — the lift out
+/// of the stand and the carry one free-space phase, the slide one plane that ends with the leg
+/// let go, the regrasp in place a free-space phase of its own.
+#[test]
+fn the_one_leg_becomes_its_five_primitives_for_ten_seeds() {
+    let want = (
+        vec![
+            K::FreeSpace,
+            K::FreeSpace,
+            K::Plane,
+            K::FreeSpace,
+            K::Rotation,
+        ],
+        vec![
+            E::GripperClose,
+            E::MakingContact,
+            E::GripperOpen,
+            E::GripperClose,
+            E::Done,
+        ],
+    );
+    ten_seeds_give("one_leg", &want);
+    for seed in 1..=3 {
+        let (kinds, events, _) = taught("one_leg", seed, Some(StyleRanges::NATURAL))
+            .unwrap_or_else(|e| panic!("natural seed {seed}: {e}"));
+        assert_eq!((kinds, events), want, "natural seed {seed}");
+    }
+}

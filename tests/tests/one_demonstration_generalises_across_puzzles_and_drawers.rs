@@ -5,7 +5,8 @@
 //! perturbed start poses and two puzzles the family's generator draws, where trajectory
 //! transfer completes orange only; the drawer policy
 //! taught on the silver handle opens both drawers; the latch policy taught on Latch 1 (paper
-//! Table IV) opens it, and each other latch after one grasp demonstration. Every EC trial keeps the wrench limit: its
+//! Table IV) opens it, and each other latch after one grasp demonstration; the one-leg policy
+//! grasps the leg, puts it into the board's socket, regrasps it and screws it in. Every EC trial keeps the wrench limit: its
 //! contact force (20 ms low-pass, read every control tick) stays within F_m plus the
 //! controller's tolerance. Success is judged on ground truth after each run; the policy never
 //! reads it.
@@ -318,6 +319,52 @@ fn the_latch_policy_opens_every_latch_after_one_grasp_demonstration_each() {
         )
         .expect("the trial runs");
         assert!(o.success, "{variant} after its grasp: {:?}", o.failure);
+        within_the_wrench_limit(&o).unwrap();
+    }
+}
+
+/// FurnitureBench's one-leg: the paper's five primitives — free-space to the grasp, free-space
+/// lifting the leg out of its stand and over to the board until it touches, the plane sliding
+/// its tip into the socket (then letting go), free-space regrasping with the hand turned back,
+/// the rotation screwing it in against the thread — and the leg screwed home from perturbed
+/// starts, the stand and board moved, within the wrench limit.
+#[test]
+fn the_one_leg_policy_is_five_primitives_and_screws_the_leg_in() {
+    let t = task("one_leg");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let report = teach(&t, 0, dir.path());
+    assert_eq!(
+        report.kinds,
+        [
+            PrimitiveKind::FreeSpace,
+            PrimitiveKind::FreeSpace,
+            PrimitiveKind::Plane,
+            PrimitiveKind::FreeSpace,
+            PrimitiveKind::Rotation
+        ]
+    );
+    assert_eq!(
+        report.events,
+        [
+            TransitionEvent::GripperClose,
+            TransitionEvent::MakingContact,
+            TransitionEvent::GripperOpen,
+            TransitionEvent::GripperClose,
+            TransitionEvent::Done
+        ]
+    );
+    check_evidence(&report.policy);
+    for seed in [1, 2] {
+        let o = run_trial(
+            &t,
+            "square_leg",
+            &report.policy,
+            Method::Ec,
+            seed,
+            TrialOptions::default(),
+        )
+        .expect("the trial runs");
+        assert!(o.success, "seed {seed}: {:?}", o.failure);
         within_the_wrench_limit(&o).unwrap();
     }
 }

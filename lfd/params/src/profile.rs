@@ -56,13 +56,16 @@ const fn column(
     }
 }
 
-/// The paper's profiles: Table I (`default`) and the Table V columns.
-pub const PROFILES: [Profile; 5] = [
+/// The paper's profiles: Table I (`default`) and the Table V columns; and `one_leg`, ours:
+/// Table I's parameters (the paper lists none changed for FurnitureBench) with the door locks'
+/// approach speed — a 13 cm leg held at its top meets the board at 2 cm/s with 1.4 `F_m`.
+pub const PROFILES: [Profile; 6] = [
     column("default", 5.0, 5.0, 0.008, 40.0, 0.02),
     column("door_locks", 5.0, 5.0, 0.007, 40.0, 0.01),
     column("coffee_machine", 5.0, 8.0, 0.008, 40.0, 0.02),
     column("latches", 10.0, 5.0, 0.015, 50.0, 0.02),
     column("drawers", 25.0, 5.0, 0.02, 70.0, 0.02),
+    column("one_leg", 5.0, 5.0, 0.008, 40.0, 0.01),
 ];
 
 /// Looks a profile up by name; the error lists the known names.
@@ -143,6 +146,13 @@ mod tests {
         // Ours: the door locks' light key on a hard face is approached at half Fig. 8's speed.
         assert_eq!(profile("door_locks").unwrap().approach_speed_m_s, 0.01);
         assert_eq!(profile("default").unwrap().approach_speed_m_s, 0.02);
+        // Ours too: the one-leg is Table I but for that approach speed.
+        let (one_leg, default) = (profile("one_leg").unwrap(), profile("default").unwrap());
+        assert_eq!(one_leg.approach_speed_m_s, 0.01);
+        assert_eq!(
+            (one_leg.gains, one_leg.thresholds),
+            (default.gains, default.thresholds)
+        );
         for p in &PROFILES {
             assert_eq!(p.thresholds.mce_attempts, 30, "{}", p.name);
             assert_eq!(p.thresholds.spiral_radius_m, 0.03, "{}", p.name);

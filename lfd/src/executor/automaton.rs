@@ -675,6 +675,24 @@ impl Executor {
                         s.event = None;
                     }
                 }
+                // A contact phase the demonstration ended by letting go or grasping (a part put
+                // into its place, then let go): it ends when the contact gives way as the part
+                // goes in, or at its end — then the gripper acts, as after a free-space node.
+                // Blocked instead, it asks for a correction as any unexpected event does.
+                if !matches!(a.primitive, Running::FreeSpace(_))
+                    && matches!(
+                        s.event,
+                        Some(TransitionEvent::BreakingContact | TransitionEvent::Done)
+                    )
+                    && let Some(g) = match expected {
+                        TransitionEvent::GripperClose => Some(0.0),
+                        TransitionEvent::GripperOpen => Some(1.0),
+                        _ => None,
+                    }
+                {
+                    a.after = Some(After::Gripper(GripperPhase::new(g, obs)));
+                    s.event = None;
+                }
                 s
             }
             Some(After::Gripper(mut phase)) => {

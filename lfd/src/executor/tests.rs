@@ -638,3 +638,92 @@ fn a_blocked_translation_asks_and_its_correction_replays_a_recovery_then_tracks_
         "past the wall and down beyond the floor's end: {end:?}"
     );
 }
+
+/// A plane whose phase the demonstration ended by letting go (a part slid into its hole, then
+/// released): on the floor, pressing, it slides to the hole on the demonstrated path; when the
+/// part drops in (breaking-contact) the gripper opens, and the node ends with the gripper
+/// opening its edge expects; blocked on the way instead, it asks for a correction.
+#[test]
+fn a_contact_phase_that_ended_in_a_release_opens_the_gripper_once_its_contact_breaks() {
+    let start = Vector3::new(0.5, 0.0, 0.2);
+    let path: Vec<_> = (0..=40)
+        .map(|k| TrajectoryPoint {
+            time_secs: k as f64 * 0.1,
+            position_m: [0.5 + 0.001 * k as f64, 0.0, 0.2],
+            quaternion_xyzw: [0.0, 0.0, 0.0, 1.0],
+            gripper_g: 0.0,
+            force_n: [0.0, 0.0, 5.0],
+        })
+        .collect();
+    let g = graph(vec![
+        node(
+            "p1",
+            PrimitiveKind::Plane,
+            PrimitiveParams::Plane {
+                normal: [0.0, 0.0, 1.0],
+                residual_m: 0.0,
+                trajectory: path,
+                visual_reference: None,
+            },
+            TransitionEvent::GripperOpen,
+        ),
+        node(
+            "p2",
+            PrimitiveKind::FreeSpace,
+            PrimitiveParams::FreeSpace {
+                waypoints: [0, 1],
+                trajectory: vec![vertical_point(
+                    &Vector3::new(0.535, 0.0, 0.0),
+                    0.0,
+                    0.17,
+                    1.0,
+                )],
+                visual_reference: None,
+            },
+            TransitionEvent::Done,
+        ),
+    ]);
+    let hole = World {
+        hole_xy: Some([0.535, 0.0]),
+        hole_r_m: 0.004,
+        ..World::default()
+    };
+    let mut exec = Executor::new(g.clone(), ExecutorConfig::default());
+    let mut hand = Hand {
+        world: hole,
+        ..Hand::over_floor(start, start.z)
+    };
+    let mut opened_at = None;
+    let mut events = Vec::new();
+    while hand.t < 120.0 && *exec.status() == Status::Running {
+        let step = exec.step(&hand.obs());
+        events.extend(exec.drain_events());
+        if opened_at.is_none() && step.setpoint.gripper_g == Some(1.0) {
+            opened_at = Some((hand.t, hand.p));
+        }
+        hand.follow(&step.setpoint);
+    }
+    assert_eq!(*exec.status(), Status::Finished, "{events:?}");
+    let ended = events.iter().find_map(|e| match e {
+        ExecEvent::NodeEnded { node, event, .. } if node == "p1" => Some(*event),
+        _ => None,
+    });
+    assert_eq!(ended, Some(TransitionEvent::GripperOpen), "{events:?}");
+    // The gripper opened only once the part was down the hole.
+    let (_, at) = opened_at.expect("the gripper was opened");
+    assert!(
+        at.z < start.z - 0.007,
+        "opened at {at:?}, not down the hole"
+    );
+    // No hole on the way: blocked at a wall, it asks instead of letting go.
+    let wall = World {
+        wall: Some((0.52, 0.1)),
+        ..World::default()
+    };
+    let (events, status, _) = run_in(&g, start, wall);
+    let Status::NeedsCorrection(r) = &status else {
+        panic!("{status:?} {events:?}")
+    };
+    assert_eq!(r.node, "p1");
+    assert_ne!(r.observed, Observed::Event(TransitionEvent::GripperOpen));
+}

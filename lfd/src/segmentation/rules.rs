@@ -296,6 +296,24 @@ pub fn segment(demo: &Demonstration, params: &SegmentationParams) -> Segmentatio
         );
         motion.splice(k..=k + 1, [m]);
     }
+    // 5b. Two free-space segments that only a zero-velocity crossing separates are one
+    // free-space phase: a crossing refines contact, and no contact changed between them (a
+    // part lifted out of its stand, then carried over, in one grasp).
+    loop {
+        let segs = bounds(n, &kept);
+        let free = |&(s, e): &(usize, usize)| {
+            mean(&out.denoised_force_n[s..e]) < params.free_space_mean_force_n
+        };
+        let joined = (1..segs.len()).find(|&k| {
+            let at = segs[k].0;
+            free(&segs[k - 1])
+                && free(&segs[k])
+                && cuts.iter().any(|c| c.0 == at && c.1 == BoundarySource::Zvc)
+                && !cuts.iter().any(|c| c.0 == at && c.1 != BoundarySource::Zvc)
+        });
+        let Some(k) = joined else { break };
+        kept.retain(|&i| i != segs[k].0);
+    }
     out.boundaries = cuts
         .iter()
         .filter(|c| c.0 > 0 && c.0 < n)

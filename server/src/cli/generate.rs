@@ -11,6 +11,7 @@ use crate::tasks::generate::{
 };
 use crate::tasks::latch::latch_scenes;
 use crate::tasks::lock::lock_scenes;
+use crate::tasks::one_leg::one_leg_scenes;
 use crate::tasks::{Span, parse_span};
 
 /// Generate task variants.
@@ -70,6 +71,15 @@ pub enum Args {
         #[arg(long)]
         repo: bool,
     },
+    /// FurnitureBench's one-leg (the leg in its stand, the board's threaded socket): the
+    /// repository's scene rewritten (`--repo`) or written into `--out`.
+    #[command(name = "one-leg")]
+    OneLeg {
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        repo: bool,
+    },
     /// The stickers (SIFT textures) the scenes put on the board and the cabinet, rewritten
     /// into `assets/textures` (or `--out`).
     Stickers {
@@ -98,6 +108,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 _ => anyhow::bail!("give exactly one of --out and --repo"),
             };
             report(&write_files(&dir, &latch_scenes(&inc))?)
+        }
+        Args::OneLeg { out, repo } => {
+            let (dir, inc) = match (out, repo) {
+                (None, true) => (paths::tasks_dir().join("one_leg"), Includes::repo()),
+                (Some(out), false) => (out, Includes::absolute()?),
+                _ => anyhow::bail!("give exactly one of --out and --repo"),
+            };
+            report(&write_files(&dir, &one_leg_scenes(&inc))?)
         }
         Args::Puzzle {
             out,

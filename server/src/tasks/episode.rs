@@ -120,7 +120,13 @@ pub fn shift_fixtures(
         let pose = cell
             .ground_truth_body_pose(b)
             .ok_or_else(|| anyhow::anyhow!("no fixture body '{b}'"))?;
-        cell.set_fixture_pose(b, &(shift * pose))?;
+        // A mocap body is moved; a free body (a part standing in a fixture) is put where the
+        // shift takes it, at rest.
+        if let Err(e) = cell.set_fixture_pose(b, &(shift * pose)) {
+            cell.place_free_body(b, &(shift * pose)).map_err(|_| {
+                anyhow::anyhow!("fixture body '{b}' is neither a mocap body nor a free body: {e}")
+            })?;
+        }
     }
     Ok(shift)
 }

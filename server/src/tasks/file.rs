@@ -51,7 +51,8 @@ pub struct Initial {
     /// A part held in the hand at the start (the paper assumes a firm grasp).
     #[serde(default)]
     pub grasped: Option<Grasped>,
-    /// Where the fixtures may stand: a rigid shift of the listed mocap bodies together.
+    /// Where the fixtures may stand: a rigid shift of the listed mocap bodies (and free parts
+    /// standing in them) together.
     #[serde(default)]
     pub fixture_offset: Option<FixtureOffset>,
     /// Gripper opening g ∈ [0, 1].

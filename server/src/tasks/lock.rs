@@ -95,11 +95,109 @@ fn round6(x: f64) -> f64 {
     (x * 1e6).round() / 1e6
 }
 
-fn bx(class: &str, pos: [f64; 3], half: [f64; 3], rgba: &str) -> String {
+pub(super) fn bx(class: &str, pos: [f64; 3], half: [f64; 3], rgba: &str) -> String {
     format!(
         "<geom class=\"{class}\" type=\"box\" size=\"{:.5} {:.5} {:.5}\" pos=\"{:.5} {:.5} {:.5}\" rgba=\"{rgba}\"/>",
         half[0], half[1], half[2], pos[0], pos[1], pos[2]
     )
+}
+
+/// A rectangular socket cut into a square block's face (the face at z = −`recess_m`, the
+/// socket along −z): its half sizes, depth, the 45° chamfer of its mouth, and the block's half
+/// size.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Socket {
+    pub half_m: [f64; 2],
+    pub depth_m: f64,
+    pub chamfer_m: f64,
+    pub recess_m: f64,
+    pub outer_half_m: f64,
+}
+
+/// The geoms of `socket` (class `class`): four walls around it below its mouth, the face
+/// around the mouth, the mouth chamfered 45° (a part within the chamfer of the socket slides
+/// in), and the bottom — the lock's keyhole in its plug, the one-leg board's threaded socket.
+pub fn chamfered_socket(socket: &Socket, class: &str, rgba: &str) -> Vec<String> {
+    let [sx, sy] = socket.half_m;
+    let (depth, c, recess, outer) = (
+        socket.depth_m,
+        socket.chamfer_m,
+        socket.recess_m,
+        socket.outer_half_m,
+    );
+    let w = |pos: [f64; 3], half: [f64; 3]| bx(class, pos, half, rgba);
+    let wall_h = (depth - c) / 2.0;
+    let wall_z = -recess - c - wall_h;
+    let face_z = -recess - c / 2.0;
+    let (mx, my) = (sx + c, sy + c);
+    let e = 0.001;
+    let r = std::f64::consts::FRAC_1_SQRT_2;
+    let slope = |pos: [f64; 3], half: [f64; 3], euler: [f64; 3]| {
+        format!(
+            "<geom class=\"{class}\" type=\"box\" size=\"{:.5} {:.5} {:.5}\" pos=\"{:.5} {:.5} {:.5}\" euler=\"{:.5} {:.5} {:.5}\" rgba=\"{rgba}\"/>",
+            half[0], half[1], half[2], pos[0], pos[1], pos[2], euler[0], euler[1], euler[2],
+        )
+    };
+    let q = std::f64::consts::FRAC_PI_4;
+    vec![
+        // Walls of the socket.
+        w(
+            [(outer + sx) / 2.0, 0.0, wall_z],
+            [(outer - sx) / 2.0, outer, wall_h],
+        ),
+        w(
+            [-(outer + sx) / 2.0, 0.0, wall_z],
+            [(outer - sx) / 2.0, outer, wall_h],
+        ),
+        w(
+            [0.0, (outer + sy) / 2.0, wall_z],
+            [sx, (outer - sy) / 2.0, wall_h],
+        ),
+        w(
+            [0.0, -(outer + sy) / 2.0, wall_z],
+            [sx, (outer - sy) / 2.0, wall_h],
+        ),
+        // The face around the mouth.
+        w(
+            [(outer + mx) / 2.0, 0.0, face_z],
+            [(outer - mx) / 2.0, outer, c / 2.0],
+        ),
+        w(
+            [-(outer + mx) / 2.0, 0.0, face_z],
+            [(outer - mx) / 2.0, outer, c / 2.0],
+        ),
+        w(
+            [0.0, (outer + my) / 2.0, face_z],
+            [mx, (outer - my) / 2.0, c / 2.0],
+        ),
+        w(
+            [0.0, -(outer + my) / 2.0, face_z],
+            [mx, (outer - my) / 2.0, c / 2.0],
+        ),
+        // The chamfer: a box per edge whose face is the 45° slope from the socket's edge at
+        // depth c to the mouth's edge on the face.
+        slope(
+            [0.0, sy + c / 2.0 + r * e, -recess - c / 2.0 - r * e],
+            [mx, c * r, e],
+            [q, 0.0, 0.0],
+        ),
+        slope(
+            [0.0, -(sy + c / 2.0 + r * e), -recess - c / 2.0 - r * e],
+            [mx, c * r, e],
+            [-q, 0.0, 0.0],
+        ),
+        slope(
+            [sx + c / 2.0 + r * e, 0.0, -recess - c / 2.0 - r * e],
+            [c * r, my, e],
+            [0.0, -q, 0.0],
+        ),
+        slope(
+            [-(sx + c / 2.0 + r * e), 0.0, -recess - c / 2.0 - r * e],
+            [c * r, my, e],
+            [0.0, q, 0.0],
+        ),
+        w([0.0, 0.0, -recess - depth - 0.0025], [outer, outer, 0.0025]),
+    ]
 }
 
 /// The MJCF scene of lock `p` mounted at `pose`.
@@ -140,70 +238,20 @@ pub fn lock_scene(name: &str, p: &LockParams, pose: &MountPose, inc: &Includes) 
             p.stickers[k]
         ));
     }
-    // The plug, turning about z: four walls around the keyhole below its mouth, the face
-    // around the mouth, the mouth chamfered 45° by CHAMFER (a key within that of the keyhole
-    // slides in), and the bottom.
-    let c = CHAMFER_M;
-    let w = |pos: [f64; 3], half: [f64; 3]| bx("plug", pos, half, p.housing_rgba);
-    let wall_h = (depth - c) / 2.0;
-    let wall_z = -PLUG_RECESS_M - c - wall_h;
-    let face_z = -PLUG_RECESS_M - c / 2.0;
-    let (mx, my) = (sx + c, sy + c);
-    let e = 0.001;
-    let r = std::f64::consts::FRAC_1_SQRT_2;
-    let slope = |pos: [f64; 3], half: [f64; 3], euler: [f64; 3]| {
-        format!(
-            "<geom class=\"plug\" type=\"box\" size=\"{:.5} {:.5} {:.5}\" pos=\"{:.5} {:.5} {:.5}\" euler=\"{:.5} {:.5} {:.5}\" rgba=\"{}\"/>",
-            half[0],
-            half[1],
-            half[2],
-            pos[0],
-            pos[1],
-            pos[2],
-            euler[0],
-            euler[1],
-            euler[2],
-            p.housing_rgba
-        )
-    };
-    let q = std::f64::consts::FRAC_PI_4;
-    let plug = [
-        // Walls of the keyhole.
-        w([(PLUG + sx) / 2.0, 0.0, wall_z], [(PLUG - sx) / 2.0, PLUG, wall_h]),
-        w([-(PLUG + sx) / 2.0, 0.0, wall_z], [(PLUG - sx) / 2.0, PLUG, wall_h]),
-        w([0.0, (PLUG + sy) / 2.0, wall_z], [sx, (PLUG - sy) / 2.0, wall_h]),
-        w([0.0, -(PLUG + sy) / 2.0, wall_z], [sx, (PLUG - sy) / 2.0, wall_h]),
-        // The face around the mouth.
-        w([(PLUG + mx) / 2.0, 0.0, face_z], [(PLUG - mx) / 2.0, PLUG, c / 2.0]),
-        w([-(PLUG + mx) / 2.0, 0.0, face_z], [(PLUG - mx) / 2.0, PLUG, c / 2.0]),
-        w([0.0, (PLUG + my) / 2.0, face_z], [mx, (PLUG - my) / 2.0, c / 2.0]),
-        w([0.0, -(PLUG + my) / 2.0, face_z], [mx, (PLUG - my) / 2.0, c / 2.0]),
-        // The chamfer: a box per edge whose face is the 45° slope from the keyhole's edge
-        // at depth c to the mouth's edge on the face.
-        slope(
-            [0.0, sy + c / 2.0 + r * e, -PLUG_RECESS_M - c / 2.0 - r * e],
-            [mx, c * r, e],
-            [q, 0.0, 0.0],
-        ),
-        slope(
-            [0.0, -(sy + c / 2.0 + r * e), -PLUG_RECESS_M - c / 2.0 - r * e],
-            [mx, c * r, e],
-            [-q, 0.0, 0.0],
-        ),
-        slope(
-            [sx + c / 2.0 + r * e, 0.0, -PLUG_RECESS_M - c / 2.0 - r * e],
-            [c * r, my, e],
-            [0.0, -q, 0.0],
-        ),
-        slope(
-            [-(sx + c / 2.0 + r * e), 0.0, -PLUG_RECESS_M - c / 2.0 - r * e],
-            [c * r, my, e],
-            [0.0, q, 0.0],
-        ),
-        w([0.0, 0.0, -PLUG_RECESS_M - depth - 0.0025], [PLUG, PLUG, 0.0025]),
-        // A mark on the face, so that a picture shows the plug's turn.
-        "<geom class=\"sticker\" type=\"box\" size=\"0.0015 0.004 0.0003\" pos=\"0 0.0105 0.0003\" rgba=\"0.8 0.1 0.1 1\"/>".to_string(),
-    ];
+    // The plug, turning about z: the keyhole chamfered into its face, and a mark on the face,
+    // so that a picture shows the plug's turn.
+    let mut plug = chamfered_socket(
+        &Socket {
+            half_m: [sx, sy],
+            depth_m: depth,
+            chamfer_m: CHAMFER_M,
+            recess_m: PLUG_RECESS_M,
+            outer_half_m: PLUG,
+        },
+        "plug",
+        p.housing_rgba,
+    );
+    plug.push("<geom class=\"sticker\" type=\"box\" size=\"0.0015 0.004 0.0003\" pos=\"0 0.0105 0.0003\" rgba=\"0.8 0.1 0.1 1\"/>".to_string());
     let [ex, ey, ez] = pose.euler_deg.map(f64::to_radians);
     // The plate stays where the pose puts Lock 1's; a taller lock's face (and keyhole) stands
     // out from it by the difference, along the face's normal.

@@ -15,6 +15,7 @@ mod file;
 pub mod generate;
 pub mod latch;
 pub mod lock;
+pub mod one_leg;
 mod script;
 pub mod stickers;
 mod style;
