@@ -48,7 +48,16 @@ fn the_shipped_tasks_load_and_a_new_folder_adds_a_task_without_code() {
         .flatten()
         .map(|t| t.file.name.clone())
         .collect();
-    assert_eq!(names, ["door_locks", "drawer", "insertion_puzzle"]);
+    assert_eq!(
+        names,
+        [
+            "door_locks",
+            "drawer",
+            "insertion_puzzle",
+            "latches",
+            "one_leg"
+        ]
+    );
     let puzzle = shipped
         .iter()
         .flatten()
