@@ -45,6 +45,16 @@ pub struct ExecutorConfig {
     pub seed: u64,
 }
 
+impl ExecutorConfig {
+    /// The force held along the next EC's direction while breaking-contact is expected, under
+    /// a wrench limit of `limit_n`, N: `hold_fraction` of it, at least `hold_min_n`, at most it.
+    pub fn hold_n(&self, limit_n: f64) -> f64 {
+        (self.hold_fraction * limit_n)
+            .max(self.hold_min_n)
+            .min(limit_n)
+    }
+}
+
 impl Default for ExecutorConfig {
     fn default() -> Self {
         ExecutorConfig {

@@ -31,7 +31,7 @@ impl HeldForce {
         let p = obs.base_from_ee.translation.vector;
         let k = step.setpoint.compliance.stiffness[0].max(1.0);
         let limit = step.setpoint.compliance.wrench_limit[0];
-        let hold_n = (c.hold_fraction * limit).max(c.hold_min_n).min(limit);
+        let hold_n = c.hold_n(limit);
         let want = p.dot(&d) + hold_n / k;
         let along = match self.goal {
             Some((prev, at)) => {

@@ -18,7 +18,7 @@
 //! the handle down until the latch lets go, then pull) is then pressed through before the
 //! replay goes on: the replay arrives at the phase's last sample, and the press along the
 //! phase grows from the demonstrated one (`break_rate_n_s`, up to the wrench limit) while the
-//! hand holds `hold_fraction` of the limit along the next phase, until the hand moves along
+//! hand holds what the executor will hold along the next phase, until the hand moves along
 //! it — the contact gave way. The replay of the next phase keeps the extra press for the
 //! profile's breaking-contact distance. Why: a person pushes a latch only just far enough,
 //! and the replay, slower, with the probes between, does not put the part back exactly where
@@ -74,11 +74,9 @@ pub struct AugmentConfig {
     pub return_secs: f64,
     /// Breaking through a contact the demonstration broke (a latch): the press along the
     /// phase's direction grows from the demonstrated one at this rate, N/s, up to the wrench
-    /// limit, while the hand holds `hold_fraction` of the wrench limit along the next motion,
-    /// but at least `hold_min_n` (what the executor holds there: Table I's 3 N)…
+    /// limit, while the hand holds along the next motion what the executor will hold there
+    /// ([`crate::executor::ExecutorConfig::hold_n`])…
     pub break_rate_n_s: f64,
-    pub hold_fraction: f64,
-    pub hold_min_n: f64,
     /// …and the extra press is kept while the next phase's replay moves this far (the
     /// profile's breaking-contact threshold, Table V), m.
     pub carry_m: f64,
@@ -115,8 +113,6 @@ impl Default for AugmentConfig {
             normal_min_n: 1.0,
             return_secs: 2.0,
             break_rate_n_s: 5.0,
-            hold_fraction: 0.2,
-            hold_min_n: 3.0,
             carry_m: 0.02,
             break_secs: 1.0,
             replay: FreeSpaceConfig {
@@ -737,7 +733,7 @@ impl Augmenter {
                             continue;
                         }
                     }
-                    let hold_n = (c.hold_fraction * limit).max(c.hold_min_n).min(limit);
+                    let hold_n = crate::executor::ExecutorConfig::default().hold_n(limit);
                     let g = base.translation.vector + along * (extra / kp);
                     let g = g + next * (hand.dot(&next) + hold_n / kp - g.dot(&next));
                     Step {

@@ -648,6 +648,23 @@ pub fn write_files(dir: &Path, files: &[(String, String)]) -> anyhow::Result<Vec
 /// A generated puzzle variant: its name and numbers.
 pub type NamedPuzzle = (String, PuzzleParams);
 
+/// Checks that the repository's task folder `task` holds `files` as written, naming the file
+/// that differs and the command that rewrites it (the generators' committed-scene tests).
+#[cfg(test)]
+pub(crate) fn assert_committed(task: &str, files: &[(String, String)], command: &str) {
+    let dir = crate::paths::tasks_dir().join(task);
+    for (name, text) in files {
+        let path = dir.join(name);
+        let committed =
+            std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(
+            &committed == text,
+            "{} differs: run `{command}`",
+            path.display()
+        );
+    }
+}
+
 /// An include path for a scene written outside the repository: the file's absolute path.
 fn include_path(p: &Path) -> anyhow::Result<String> {
     let abs = p
@@ -818,24 +835,25 @@ mod tests {
     #[test]
     fn the_committed_scenes_are_the_generators_output() {
         let dir = crate::paths::tasks_dir();
-        for (n, p) in PUZZLE_VARIANTS {
-            let path = dir.join(format!("insertion_puzzle/scene_{n}.xml"));
-            let committed = std::fs::read_to_string(&path).unwrap();
-            assert!(
-                committed == puzzle_scene(n, &p, &Includes::repo()),
-                "{} differs: run `studio generate puzzle --repo`",
-                path.display()
-            );
-        }
-        for (name, text) in drawer_repo_files() {
-            let path = dir.join("drawer").join(&name);
-            let committed = std::fs::read_to_string(&path).unwrap();
-            assert!(
-                committed == text,
-                "{} differs: run `studio generate drawer --repo`",
-                path.display()
-            );
-        }
+        let puzzles: Vec<_> = PUZZLE_VARIANTS
+            .iter()
+            .map(|(n, p)| {
+                (
+                    format!("scene_{n}.xml"),
+                    puzzle_scene(n, p, &Includes::repo()),
+                )
+            })
+            .collect();
+        assert_committed(
+            "insertion_puzzle",
+            &puzzles,
+            "studio generate puzzle --repo",
+        );
+        assert_committed(
+            "drawer",
+            &drawer_repo_files(),
+            "studio generate drawer --repo",
+        );
         // The repository's cabinet is the template itself.
         assert_eq!(
             cabinet_with_lever(LEVER_M),

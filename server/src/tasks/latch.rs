@@ -300,14 +300,11 @@ mod tests {
 
     #[test]
     fn the_committed_scenes_are_the_generators_output() {
-        let dir = crate::paths::tasks_dir().join("latches");
-        for (name, text) in latch_scenes(&Includes::repo()) {
-            let committed = std::fs::read_to_string(dir.join(&name)).unwrap();
-            assert!(
-                committed == text,
-                "{name} differs: run `studio generate latches --repo`"
-            );
-        }
+        super::super::generate::assert_committed(
+            "latches",
+            &latch_scenes(&Includes::repo()),
+            "studio generate latches --repo",
+        );
     }
 
     #[test]

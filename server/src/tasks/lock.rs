@@ -355,14 +355,11 @@ mod tests {
 
     #[test]
     fn the_committed_scenes_are_the_generators_output() {
-        let dir = crate::paths::tasks_dir().join("door_locks");
-        for (name, text) in lock_scenes(&Includes::repo()) {
-            let committed = std::fs::read_to_string(dir.join(&name)).unwrap();
-            assert!(
-                committed == text,
-                "{name} differs: run `studio generate locks --repo`"
-            );
-        }
+        super::super::generate::assert_committed(
+            "door_locks",
+            &lock_scenes(&Includes::repo()),
+            "studio generate locks --repo",
+        );
     }
 
     #[test]

@@ -199,14 +199,11 @@ mod tests {
 
     #[test]
     fn the_committed_scene_is_the_generators_output() {
-        let dir = crate::paths::tasks_dir().join("one_leg");
-        for (name, text) in one_leg_scenes(&Includes::repo()) {
-            let committed = std::fs::read_to_string(dir.join(&name)).unwrap();
-            assert!(
-                committed == text,
-                "{name} differs: run `studio generate one-leg --repo`"
-            );
-        }
+        super::super::generate::assert_committed(
+            "one_leg",
+            &one_leg_scenes(&Includes::repo()),
+            "studio generate one-leg --repo",
+        );
     }
 
     #[test]
