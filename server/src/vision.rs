@@ -25,7 +25,7 @@ use lfd::primitives::{
     Aligner, FreeSpaceConfig, FreeSpacePrimitive, IdentityAligner, VisualReference,
     highest_waypoint,
 };
-use nalgebra::{Isometry3, Point3, Translation3};
+use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use robot_bridge::render::WRIST_SIZE_PX;
 use robot_bridge::sim::WRIST_CAMERA;
 use robot_bridge::{Robot, SimCell};
@@ -239,7 +239,9 @@ pub fn score_reference(
 /// Takes the reference features of `policy`'s first node, when it is a free-space one, in
 /// `cell` (staged as the demonstration was: the same variant and fixture pose): the hand is
 /// taken along the node's trajectory to its reference waypoint (the highest) and the frame
-/// there is lifted. Returns what it did, in words.
+/// there is lifted. Then on along the demonstration: each plane node's reference at its last
+/// waypoint, and each later free-space node's at its highest when that lies [`ELSEWHERE_M`]
+/// or more from the last reference taken. Returns what it did, in words.
 pub fn take_references(cell: SimCell, policy: &mut PolicyGraph) -> anyhow::Result<String> {
     let Some(node) = policy.nodes.first_mut() else {
         return Ok("no nodes".into());
@@ -288,25 +290,46 @@ pub fn take_references(cell: SimCell, policy: &mut PolicyGraph) -> anyhow::Resul
         trajectory[k].position_m[2],
         pruned(&r, MIN_SCORE).len()
     );
+    let mut last_reference = Vector3::from(trajectory[k].position_m);
     let mut replay = trajectory[k..].to_vec();
     *visual_reference = Some(Box::new(r));
     let mut said = said;
-    // On along the demonstration to each plane phase's end (the nodes up to the first that
-    // is neither free-space nor plane).
+    // On along the demonstration (the nodes up to the first that is neither free-space nor
+    // plane): to each plane phase's end, and to the highest waypoint of each later
+    // free-space node that goes elsewhere — 10 cm or more from the last reference — where
+    // other fixtures may be than the first node saw (a part carried from its tray to a fixture
+    // that moves on its own, paper Sec. VI-H's realignment to the fixture).
     let mut cell = cell;
     for i in 1..policy.nodes.len() {
         let node = &mut policy.nodes[i];
-        let (traj, plane_ref) = match &mut node.params {
-            PrimitiveParams::FreeSpace { trajectory, .. } => (trajectory, None),
+        let (traj, slot, free_space) = match &mut node.params {
+            PrimitiveParams::FreeSpace {
+                trajectory,
+                visual_reference,
+                ..
+            } => (trajectory, visual_reference, true),
             PrimitiveParams::Plane {
                 trajectory,
                 visual_reference,
                 ..
-            } => (trajectory, Some(visual_reference)),
+            } => (trajectory, visual_reference, false),
             _ => break,
         };
-        replay.extend_from_slice(traj);
-        let Some(slot) = plane_ref else { continue };
+        if traj.is_empty() {
+            continue;
+        }
+        let at = if free_space {
+            let k = highest_waypoint(traj);
+            let p = Vector3::from(traj[k].position_m);
+            if (p - last_reference).norm() < ELSEWHERE_M {
+                replay.extend_from_slice(traj);
+                continue;
+            }
+            k
+        } else {
+            traj.len() - 1
+        };
+        replay.extend_from_slice(&traj[..=at]);
         let config = FreeSpaceConfig {
             align: false,
             replay_force: true,
@@ -318,21 +341,35 @@ pub fn take_references(cell: SimCell, policy: &mut PolicyGraph) -> anyhow::Resul
         let mut session = Session::headless(cell);
         session.run(Some(&mut source), (secs * 1000.0) as u64 + 1000)?;
         cell = session.into_cell();
-        replay.clear();
+        replay = traj[at..].to_vec();
+        let which = if free_space { "highest" } else { "last" };
         if let Some(p) = &source.problem {
             said += &format!(
-                "; {}: no visual reference (going to its last waypoint: {p})",
+                "; {}: no visual reference (going to its {which} waypoint: {p})",
                 node.id
             );
             break;
         }
         match reference_here(&mut cell, &cam) {
-            Ok(r) => {
-                said += &format!(
-                    "; {}: {} reference features at its last waypoint",
-                    node.id,
-                    r.len()
-                );
+            Ok(mut r) => {
+                last_reference = Vector3::from(traj[at].position_m);
+                if free_space {
+                    // Scored as the first node's is; a plane's is not (the sweep would drag
+                    // the part across the board).
+                    cell = score_reference(cell, &cam, &mut r, &SweepSettings::default())?;
+                    said += &format!(
+                        "; {}: {} reference features at its highest waypoint, {} seen again",
+                        node.id,
+                        r.len(),
+                        pruned(&r, MIN_SCORE).len()
+                    );
+                } else {
+                    said += &format!(
+                        "; {}: {} reference features at its last waypoint",
+                        node.id,
+                        r.len()
+                    );
+                }
                 *slot = Some(Box::new(r));
             }
             Err(e) => said += &format!("; {}: no visual reference ({e:#})", node.id),
@@ -340,6 +377,10 @@ pub fn take_references(cell: SimCell, policy: &mut PolicyGraph) -> anyhow::Resul
     }
     Ok(said)
 }
+
+/// A later free-space node whose highest waypoint is this far from the last reference's
+/// aligns itself, m.
+pub const ELSEWHERE_M: f64 = 0.10;
 
 /// The reference features shared by the nodes of a policy, for a report: (node, features).
 pub fn reference_sizes(policy: &PolicyGraph) -> Vec<(String, usize)> {

@@ -193,3 +193,36 @@ fn the_one_leg_becomes_its_five_primitives_for_ten_seeds() {
         assert_eq!((kinds, events), want, "natural seed {seed}");
     }
 }
+
+/// The FMB single-object insertion's grasp from the tray, carry and set-down in the fixture,
+/// regrasp, carry to the board, slide into the square hole and push home: the paper's six
+/// primitives (Fig. 14a) for ten scripted demonstrations and three given at a person's pace —
+/// four free-space phases (each grasp and each letting go ends one), the slide a plane ended by
+/// the peg dropping in, the push home a translation.
+#[test]
+fn the_fmb_insertion_becomes_its_six_primitives_for_ten_seeds() {
+    let want = (
+        vec![
+            K::FreeSpace,
+            K::FreeSpace,
+            K::FreeSpace,
+            K::FreeSpace,
+            K::Plane,
+            K::Translation,
+        ],
+        vec![
+            E::GripperClose,
+            E::GripperOpen,
+            E::GripperClose,
+            E::MakingContact,
+            E::BreakingContact,
+            E::Done,
+        ],
+    );
+    ten_seeds_give("fmb", &want);
+    for seed in 1..=3 {
+        let (kinds, events, _) = taught("fmb", seed, Some(StyleRanges::NATURAL))
+            .unwrap_or_else(|e| panic!("natural seed {seed}: {e}"));
+        assert_eq!((kinds, events), want, "natural seed {seed}");
+    }
+}

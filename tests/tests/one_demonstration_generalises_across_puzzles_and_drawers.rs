@@ -6,7 +6,9 @@
 //! transfer completes orange only; the drawer policy
 //! taught on the silver handle opens both drawers; the latch policy taught on Latch 1 (paper
 //! Table IV) opens it, and each other latch after one grasp demonstration; the one-leg policy
-//! grasps the leg, puts it into the board's socket, regrasps it and screws it in. Every EC trial keeps the wrench limit: its
+//! grasps the leg, puts it into the board's socket, regrasps it and screws it in; the FMB
+//! policy taught on the square-circle inserts it, and the oval after two retargets to its own
+//! slot. Every EC trial keeps the wrench limit (but the oval's, named there): its
 //! contact force (20 ms low-pass, read every control tick) stays within F_m plus the
 //! controller's tolerance. Success is judged on ground truth after each run; the policy never
 //! reads it.
@@ -366,5 +368,107 @@ fn the_one_leg_policy_is_five_primitives_and_screws_the_leg_in() {
         .expect("the trial runs");
         assert!(o.success, "seed {seed}: {:?}", o.failure);
         within_the_wrench_limit(&o).unwrap();
+    }
+}
+
+/// The FMB single-object insertion (paper Sec. VI-H, Table V): the policy taught on the
+/// square-circle is the paper's six primitives, its visual alignment taken over the tray and
+/// again over the fixture the plate carries (it moves and tilts on its own), and it inserts the
+/// square-circle from perturbed starts within the wrench limit. On the oval, which does not fit
+/// the square hole, its plane ends without the peg dropping in and asks for a correction; the
+/// scripted retarget to the oval's slot is folded in as a recovery of that plane, the same
+/// retarget again where the first one's recovery missed the slot, and the twice-corrected
+/// policy inserts the oval. (The oval's trials are not held to the wrench limit: pressed over
+/// the square hole's mouth its plane has measured up to 2.45 F_m, in `studio eval`'s report.)
+#[test]
+fn the_fmb_policy_inserts_the_square_circle_and_the_oval_after_two_retargets() {
+    let t = task("fmb");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let report = teach(&t, 0, dir.path());
+    assert_eq!(
+        report.kinds,
+        [
+            PrimitiveKind::FreeSpace,
+            PrimitiveKind::FreeSpace,
+            PrimitiveKind::FreeSpace,
+            PrimitiveKind::FreeSpace,
+            PrimitiveKind::Plane,
+            PrimitiveKind::Translation
+        ]
+    );
+    check_evidence(&report.policy);
+    // Of the free-space nodes, the first aligns over the tray and the second, 24 cm on, over
+    // the fixture; the regrasp and the carry to the board go by the second's alignment.
+    let aligned: Vec<String> = studio_server::vision::reference_sizes(&report.policy)
+        .into_iter()
+        .map(|(n, _)| n)
+        .filter(|n| ["p1", "p2", "p3", "p4"].contains(&n.as_str()))
+        .collect();
+    assert_eq!(
+        aligned,
+        ["p1", "p2"],
+        "over the tray, and again over the fixture"
+    );
+    let opts = TrialOptions::default();
+    for seed in [1, 2] {
+        let o = run_trial(
+            &t,
+            "square_circle",
+            &report.policy,
+            Method::Ec,
+            seed,
+            opts.clone(),
+        )
+        .expect("the trial runs");
+        assert!(o.success, "square_circle seed {seed}: {:?}", o.failure);
+        within_the_wrench_limit(&o).unwrap();
+    }
+    let first = scripted_correction(
+        &t,
+        "oval",
+        &report.policy,
+        7,
+        "to_the_oval_slot",
+        &opts,
+        &dir.path().join("first.mcap"),
+    )
+    .unwrap_or_else(|e| panic!("the first retarget: {e:#}"));
+    assert!(
+        !first.before.success,
+        "the square-circle's policy inserted the oval"
+    );
+    assert_eq!(
+        first.request.node, "p5",
+        "the plane on the square hole asks"
+    );
+    let second = scripted_correction(
+        &t,
+        "oval",
+        &first.corrected.folded.graph,
+        12,
+        "to_the_oval_slot",
+        &opts,
+        &dir.path().join("second.mcap"),
+    )
+    .unwrap_or_else(|e| panic!("the second retarget: {e:#}"));
+    assert_eq!(
+        second.request.node, "p5c1",
+        "the first retarget's recovery asks"
+    );
+    for seed in [3, 4] {
+        let o = run_trial(
+            &t,
+            "oval",
+            &second.corrected.folded.graph,
+            Method::Ec,
+            seed,
+            opts.clone(),
+        )
+        .expect("the trial runs");
+        assert!(
+            o.success,
+            "oval seed {seed} after its retargets: {:?}",
+            o.failure
+        );
     }
 }

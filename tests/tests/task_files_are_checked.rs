@@ -53,6 +53,7 @@ fn the_shipped_tasks_load_and_a_new_folder_adds_a_task_without_code() {
         [
             "door_locks",
             "drawer",
+            "fmb",
             "insertion_puzzle",
             "latches",
             "one_leg"
@@ -342,6 +343,52 @@ fn fixtures_move_together_within_the_declared_range() {
         "[initial]\nfixture_offset = { bodies = [\"nothing\"], xy_m = 0.01 }",
     ));
     assert!(e.contains("nothing"), "{e}");
+}
+
+/// The FMB plate tilts as well as moving: up to `tilt_deg` about the base's x and y through the
+/// square hole, the fixture on it (a child body) tilting with it; drawn per seed, and the
+/// tasks without a tilt draw what they drew before (the drawer's moves above are unchanged).
+#[test]
+fn a_tilted_plate_tilts_within_its_range_about_its_first_body() {
+    let t = load_task(&studio_tests::repo_root().join("assets/tasks/fmb")).expect("loads");
+    let f = t.file.initial.fixture_offset.clone().expect("declared");
+    assert!(f.tilt_deg > 0.0);
+    let v = t.variant("square_circle").expect("variant");
+    let mut largest = 0.0f64;
+    for seed in 0..6 {
+        let mut cell =
+            studio_server::tasks::task_cell(&t, v, robot_bridge::SensorModel::IDEAL).expect("cell");
+        let pivot = cell
+            .ground_truth_body_pose("plate")
+            .expect("plate")
+            .translation
+            .vector;
+        let fixture0 = cell.ground_truth_body_pose("fixture").expect("fixture");
+        let shift = studio_server::tasks::perturb_fixtures(&t, &mut cell, seed).expect("applies");
+        let (roll, pitch, _) = shift.rotation.euler_angles();
+        let limit = f.tilt_deg.to_radians() + 1e-9;
+        assert!(
+            roll.abs() <= limit && pitch.abs() <= limit,
+            "seed {seed}: {roll} {pitch}"
+        );
+        largest = largest.max(roll.abs().max(pitch.abs()));
+        // The pivot moves only across the table, and the fixture goes where the shift takes it.
+        let plate = cell
+            .ground_truth_body_pose("plate")
+            .expect("plate")
+            .translation
+            .vector;
+        assert!((plate.z - pivot.z).abs() < 1e-12);
+        let fixture = cell.ground_truth_body_pose("fixture").expect("fixture");
+        assert!(
+            (fixture.translation.vector - (shift * fixture0).translation.vector).norm() < 1e-6,
+            "seed {seed}: the fixture tilts with the plate"
+        );
+    }
+    assert!(
+        largest > 0.5 * f.tilt_deg.to_radians(),
+        "the tilt is used: {largest}"
+    );
 }
 
 #[test]

@@ -92,16 +92,27 @@ pub fn gripper_actions(trajectory: &[TrajectoryPoint], action_g: f64) -> Vec<(us
             lo_at = k;
         }
         if g < hi - action_g && state != Some(0.0) {
-            out.push((hi_at, 0.0));
+            out.push((hi_at.max(run_start(trajectory, k, -1.0)), 0.0));
             state = Some(0.0);
             (lo, hi, lo_at) = (g, g, k);
         } else if g > lo + action_g && state != Some(1.0) {
-            out.push((lo_at, 1.0));
+            out.push((lo_at.max(run_start(trajectory, k, 1.0)), 1.0));
             state = Some(1.0);
             (lo, hi, hi_at) = (g, g, k);
         }
     }
     out
+}
+
+/// Where the monotone run of the opening that reaches index `k` rising (`sign` 1) or falling
+/// (−1) began: a grasp that closes past the part and settles back a little leaves its
+/// extreme behind, and the opening's later rise starts where it rises, not at that extreme.
+fn run_start(trajectory: &[TrajectoryPoint], k: usize, sign: f64) -> usize {
+    let mut j = k;
+    while j > 0 && sign * (trajectory[j].gripper_g - trajectory[j - 1].gripper_g) > 1e-4 {
+        j -= 1;
+    }
+    j
 }
 
 /// The trajectory up to its last waypoint still `standoff_m` short, along `dir`, of where it
@@ -483,6 +494,23 @@ mod tests {
             .map(|k| point(k as f64 * 0.01, 0.0, 0.3, 0.25))
             .collect();
         assert!(gripper_actions(&held, 0.08).is_empty());
+    }
+
+    #[test]
+    fn a_grasp_that_settles_back_opens_where_the_opening_rises_not_at_its_undershoot() {
+        // Closing on a part: past it to 0.26, settling at 0.30 (the fingers' spring), held,
+        // then opened at the end: the segment of a carry that ends by letting go.
+        let mut t = Vec::new();
+        for k in 0..100 {
+            let g = match k {
+                0 => 0.59,
+                1 => 0.26,
+                2..90 => 0.30,
+                _ => 0.30 + 0.05 * (k - 89) as f64,
+            };
+            t.push(point(k as f64 * 0.01, 0.0, 0.3, g));
+        }
+        assert_eq!(gripper_actions(&t, 0.08), vec![(0, 0.0), (89, 1.0)]);
     }
 
     #[test]

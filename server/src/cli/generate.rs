@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 
 use crate::paths;
+use crate::tasks::fmb::fmb_scenes;
 use crate::tasks::generate::{
     Includes, PUZZLE_VARIANTS, PuzzleFamily, drawer_repo_files, puzzle_scene, write_drawer,
     write_files, write_puzzle_family,
@@ -80,6 +81,15 @@ pub enum Args {
         #[arg(long)]
         repo: bool,
     },
+    /// The FMB single-object insertion (the tray, the plate with the fixture and the board's
+    /// two holes; a scene per object): the repository's scenes rewritten (`--repo`) or written
+    /// into `--out`.
+    Fmb {
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        repo: bool,
+    },
     /// The stickers (SIFT textures) the scenes put on the board and the cabinet, rewritten
     /// into `assets/textures` (or `--out`).
     Stickers {
@@ -116,6 +126,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 _ => anyhow::bail!("give exactly one of --out and --repo"),
             };
             report(&write_files(&dir, &one_leg_scenes(&inc))?)
+        }
+        Args::Fmb { out, repo } => {
+            let (dir, inc) = match (out, repo) {
+                (None, true) => (paths::tasks_dir().join("fmb"), Includes::repo()),
+                (Some(out), false) => (out, Includes::absolute()?),
+                _ => anyhow::bail!("give exactly one of --out and --repo"),
+            };
+            report(&write_files(&dir, &fmb_scenes(&inc))?)
         }
         Args::Puzzle {
             out,

@@ -90,7 +90,14 @@ pub fn perturb_fixtures(
     } else {
         0.0
     };
-    shift_fixtures(task, cell, dx, dy, dyaw)
+    // Drawn after the others: a task without tilt draws what it drew before there was one.
+    let t = f.tilt_deg.to_radians();
+    let tilt = if t > 0.0 {
+        [rng.random_range(-t..=t), rng.random_range(-t..=t)]
+    } else {
+        [0.0, 0.0]
+    };
+    shift_fixtures_tilted(task, cell, dx, dy, dyaw, tilt)
 }
 
 /// Moves the task's fixture bodies together by `dx`, `dy` (m, base frame) and `dyaw` (rad,
@@ -101,6 +108,19 @@ pub fn shift_fixtures(
     dx: f64,
     dy: f64,
     dyaw: f64,
+) -> anyhow::Result<nalgebra::Isometry3<f64>> {
+    shift_fixtures_tilted(task, cell, dx, dy, dyaw, [0.0, 0.0])
+}
+
+/// [`shift_fixtures`], the bodies also tilted by `tilt` (rad, about the base's x then y,
+/// through the first body) before they turn.
+pub fn shift_fixtures_tilted(
+    task: &Task,
+    cell: &mut SimCell,
+    dx: f64,
+    dy: f64,
+    dyaw: f64,
+    tilt: [f64; 2],
 ) -> anyhow::Result<nalgebra::Isometry3<f64>> {
     let Some(f) = &task.file.initial.fixture_offset else {
         anyhow::bail!(
@@ -114,7 +134,7 @@ pub fn shift_fixtures(
         .translation
         .vector;
     let shift = nalgebra::Translation3::new(pivot.x + dx, pivot.y + dy, pivot.z)
-        * nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, dyaw)
+        * nalgebra::UnitQuaternion::from_euler_angles(tilt[0], tilt[1], dyaw)
         * nalgebra::Translation3::from(-pivot);
     for b in &f.bodies {
         let pose = cell

@@ -75,8 +75,8 @@ pub struct Grasped {
 }
 
 /// The perturbation of the fixtures' pose: the listed mocap bodies move together by
-/// U(−xy_m, xy_m) along x and y and turn by U(−yaw_deg, yaw_deg) about the vertical through
-/// the first one.
+/// U(−xy_m, xy_m) along x and y, turn by U(−yaw_deg, yaw_deg) about the vertical through
+/// the first one and tilt by U(−tilt_deg, tilt_deg) about the base's x and y through it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FixtureOffset {
@@ -85,6 +85,8 @@ pub struct FixtureOffset {
     pub xy_m: f64,
     #[serde(default)]
     pub yaw_deg: f64,
+    #[serde(default)]
+    pub tilt_deg: f64,
 }
 
 /// A pose in a task file: position in m, orientation as roll-pitch-yaw in degrees

@@ -12,6 +12,7 @@
 
 mod episode;
 mod file;
+pub mod fmb;
 pub mod generate;
 pub mod latch;
 pub mod lock;

@@ -39,7 +39,9 @@ pub enum Step {
     /// `speed_m_s`, until the hand gives way along the push by `free_m`, going on up to
     /// `past_m` beyond the target (friction holds the part behind the hand, which a person
     /// follows by pushing on until it drops): a person sliding a key that missed the keyhole
-    /// back to it. Only in a scripted correction, resolved
+    /// back to it. With `part` (a free body of the scene held in the hand), it is the part's
+    /// origin that is aimed at the target, not the TCP: a person aims what they hold, seeing
+    /// where it sits in their hand. Only in a scripted correction, resolved
     /// against the scene into a `move_until_free` ([`resolve_fixture_moves`]); only moves the
     /// scene does not decide may come before it, and pushes (which decide only how far the
     /// hand goes along their own direction).
@@ -50,6 +52,8 @@ pub enum Step {
         free_m: f64,
         #[serde(default)]
         past_m: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        part: Option<String>,
     },
     /// Turn the hand by `deg` about `axis` over `secs`.
     Turn { axis: TurnAxis, deg: f64, secs: f64 },
@@ -145,9 +149,13 @@ impl Step {
                 speed_m_s,
                 free_m,
                 past_m,
+                part,
             } => {
                 if !(past_m.is_finite() && *past_m >= 0.0) {
                     return Err("past_m must be 0 or more".into());
+                }
+                if part.as_deref().is_some_and(|p| p.trim().is_empty()) {
+                    return Err("part must name a body of the scene".into());
                 }
                 fixture_target_ok(body, offset_m)?;
                 pos("speed_m_s", *speed_m_s)?;
@@ -287,6 +295,7 @@ pub fn resolve_fixture_moves(
                 speed_m_s,
                 free_m,
                 past_m,
+                part,
             } => {
                 let from = at.ok_or_else(|| {
                     format!(
@@ -294,7 +303,15 @@ pub fn resolve_fixture_moves(
                          decides (other than a push): put it first"
                     )
                 })?;
-                let to = fixture_point(i, body, offset_m, &fixture_pose)?;
+                let mut to = fixture_point(i, body, offset_m, &fixture_pose)?;
+                if let Some(part) = part {
+                    // The part moves with the hand: aim it, the TCP as far off as it is now.
+                    let held = fixture_pose(part)
+                        .ok_or_else(|| format!("steps[{i}]: no part body '{part}'"))?
+                        .translation
+                        .vector;
+                    to -= held - tcp_m;
+                }
                 let mut by = to - from;
                 if let Some(d) = along {
                     by -= d * by.dot(&d);
@@ -395,6 +412,7 @@ mod tests {
             speed_m_s: 0.01,
             free_m: 0.006,
             past_m: 0.01,
+            part: None,
         };
         // The hand 3 cm along x and 4 cm along y from over the board's origin, pressing down.
         let from = Vector3::new(0.47, 0.06, 0.15);
@@ -430,7 +448,50 @@ mod tests {
             speed_m_s: 0.01,
             free_m: 0.006,
             past_m: -0.01,
+            part: None,
         };
         assert!(bad.validate().unwrap_err().contains("past_m"));
+    }
+
+    #[test]
+    fn a_slide_that_aims_the_part_puts_the_part_on_the_target_not_the_tcp() {
+        // The part hangs 4.5 cm below the TCP and 3 mm behind it along y (it sat off-centre in
+        // the fixture it was regrasped from): the slide aims the part's origin at the slot.
+        let slot = nalgebra::Isometry3::translation(0.52, 0.135, 0.055);
+        let tcp = Vector3::new(0.52, 0.06, 0.1);
+        let part = nalgebra::Isometry3::translation(0.52, 0.057, 0.055);
+        let pose = |b: &str| match b {
+            "slot" => Some(slot),
+            "object" => Some(part),
+            _ => None,
+        };
+        let push = Step::PushUntilContact {
+            dir: [0.0, 0.0, -1.0],
+            speed_m_s: 0.01,
+            force_n: 4.0,
+            max_m: 0.02,
+        };
+        let slide = |part: Option<&str>| Step::SlideToFixture {
+            body: "slot".into(),
+            offset_m: [0.0; 3],
+            speed_m_s: 0.01,
+            free_m: 0.01,
+            past_m: 0.0,
+            part: part.map(str::to_string),
+        };
+        let by = |steps: &[Step]| match resolve_fixture_moves(steps, tcp, pose).unwrap()[1] {
+            Step::MoveUntilFree { by_m, .. } => Vector3::from(by_m),
+            ref other => panic!("{other:?}"),
+        };
+        // Aiming the TCP: 7.5 cm; aiming the part: 3 mm further, so that the part ends there.
+        assert!((by(&[push.clone(), slide(None)]) - Vector3::new(0.0, 0.075, 0.0)).norm() < 1e-12);
+        assert!(
+            (by(&[push.clone(), slide(Some("object"))]) - Vector3::new(0.0, 0.078, 0.0)).norm()
+                < 1e-12
+        );
+        // A part the scene does not have is named, and an empty name refused.
+        let e = resolve_fixture_moves(&[push.clone(), slide(Some("key"))], tcp, pose).unwrap_err();
+        assert!(e.contains("no part body 'key'"), "{e}");
+        assert!(slide(Some(" ")).validate().unwrap_err().contains("part"));
     }
 }
