@@ -378,8 +378,9 @@ fn the_one_leg_policy_is_five_primitives_and_screws_the_leg_in() {
 /// the square hole, its plane ends without the peg dropping in and asks for a correction; the
 /// scripted retarget to the oval's slot is folded in as a recovery of that plane, the same
 /// retarget again where the first one's recovery missed the slot, and the twice-corrected
-/// policy inserts the oval. (The oval's trials are not held to the wrench limit: pressed over
-/// the square hole's mouth its plane has measured up to 2.45 F_m, in `studio eval`'s report.)
+/// policy inserts the oval. (The oval's trials are not held to the wrench limit: the fingers
+/// closing on it where it stands on its pocket's rim in the tray have measured up to 2.45 F_m
+/// at the wrist, in `studio eval`'s report; the square-circle, down in its pocket, ≤ 1.17.)
 #[test]
 fn the_fmb_policy_inserts_the_square_circle_and_the_oval_after_two_retargets() {
     let t = task("fmb");

@@ -16,10 +16,8 @@ use crate::recording::RecorderOptions;
 use crate::session::Session;
 use crate::tasks::{Sensor, Task, perturb_fixtures, perturbed_task_cell, shift_fixtures};
 
-/// The longest a trial may run, simulated s: a policy whose plane searched its whole spiral
-/// (70 s) before a correction's recovery takes over — the FMB oval's, 40 s of free space
-/// before it — runs up to 170 s.
-pub const MAX_TRIAL_SECS: f64 = 240.0;
+/// The longest a trial may run, simulated s.
+pub const MAX_TRIAL_SECS: f64 = 150.0;
 
 /// Whether a policy can run on `task`: taught on it (when it says) and every node's kind one
 /// the executor runs with the parameters it needs.
