@@ -114,7 +114,7 @@ pub fn shift_fixtures(
 
 /// [`shift_fixtures`], the bodies also tilted by `tilt` (rad, about the base's x then y,
 /// through the first body) before they turn.
-pub fn shift_fixtures_tilted(
+fn shift_fixtures_tilted(
     task: &Task,
     cell: &mut SimCell,
     dx: f64,

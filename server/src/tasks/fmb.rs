@@ -23,7 +23,7 @@
 //! [`fmb_scenes`] (`studio generate fmb --repo`); a test keeps the committed ones equal to it.
 
 use super::generate::Includes;
-use super::lock::{Socket, bx, chamfered_socket};
+use super::lock::{Socket, bx, chamfered_socket, wall_ring};
 use super::stickers::sticker_assets;
 
 /// Where the tray holds the object (base frame, m): its floor's centre.
@@ -173,44 +173,26 @@ impl Object {
 /// A square cup: its floor (half size `floor_half`) and four walls round the inner half size
 /// `inner`, `wall` above the floor, 5 mm thick.
 fn cup(inner: [f64; 2], wall: f64, floor_half: [f64; 2], rgba: &str) -> Vec<String> {
-    let [a, b] = inner;
-    let t = 0.005;
     let mut v = vec![bx(
         "board",
         [0.0, 0.0, FLOOR_M / 2.0],
         [floor_half[0], floor_half[1], FLOOR_M / 2.0],
         rgba,
     )];
-    let z = FLOOR_M + wall / 2.0;
-    for (pos, half) in [
-        ([a + t / 2.0, 0.0], [t / 2.0, b + t]),
-        ([-(a + t / 2.0), 0.0], [t / 2.0, b + t]),
-        ([0.0, b + t / 2.0], [a, t / 2.0]),
-        ([0.0, -(b + t / 2.0)], [a, t / 2.0]),
-    ] {
-        v.push(bx(
-            "board",
-            [pos[0], pos[1], z],
-            [half[0], half[1], wall / 2.0],
-            rgba,
-        ));
-    }
+    v.extend(wall_ring(
+        "board",
+        inner,
+        FLOOR_M + wall / 2.0,
+        wall / 2.0,
+        rgba,
+    ));
     v
 }
 
 /// The square peg's pocket in a cup's floor: four walls `POCKET_WALL_M` high, 5 mm thick.
 fn pocket(rgba: &str) -> Vec<String> {
-    let (a, t) = (POCKET_HALF_M, 0.005);
-    let (z, hw) = (FLOOR_M + POCKET_WALL_M / 2.0, POCKET_WALL_M / 2.0);
-    [
-        ([a + t / 2.0, 0.0], [t / 2.0, a + t]),
-        ([-(a + t / 2.0), 0.0], [t / 2.0, a + t]),
-        ([0.0, a + t / 2.0], [a, t / 2.0]),
-        ([0.0, -(a + t / 2.0)], [a, t / 2.0]),
-    ]
-    .into_iter()
-    .map(|(pos, half)| bx("board", [pos[0], pos[1], z], [half[0], half[1], hw], rgba))
-    .collect()
+    let h = POCKET_WALL_M / 2.0;
+    wall_ring("board", [POCKET_HALF_M; 2], FLOOR_M + h, h, rgba)
 }
 
 fn sticker(k: usize, half: f64, x: f64, y: f64, z: f64) -> String {

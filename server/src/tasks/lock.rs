@@ -102,6 +102,27 @@ pub(super) fn bx(class: &str, pos: [f64; 3], half: [f64; 3], rgba: &str) -> Stri
     )
 }
 
+/// Four 5 mm walls (class `class`) round the rectangle of half sizes `inner` about the origin,
+/// their middles at height `z`, `half_h` half high: a cup's or a pocket's sides.
+pub(super) fn wall_ring(
+    class: &str,
+    inner: [f64; 2],
+    z: f64,
+    half_h: f64,
+    rgba: &str,
+) -> Vec<String> {
+    let ([a, b], t) = (inner, 0.005);
+    [
+        ([a + t / 2.0, 0.0], [t / 2.0, b + t]),
+        ([-(a + t / 2.0), 0.0], [t / 2.0, b + t]),
+        ([0.0, b + t / 2.0], [a, t / 2.0]),
+        ([0.0, -(b + t / 2.0)], [a, t / 2.0]),
+    ]
+    .into_iter()
+    .map(|(pos, half)| bx(class, [pos[0], pos[1], z], [half[0], half[1], half_h], rgba))
+    .collect()
+}
+
 /// A rectangular socket cut into a square block's face (the face at z = −`recess_m`, the
 /// socket along −z): its half sizes, depth, the 45° chamfer of its mouth, and the block's half
 /// size.

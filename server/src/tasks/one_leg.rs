@@ -15,7 +15,7 @@
 //! generate one-leg --repo`); a test keeps the committed one equal to it.
 
 use super::generate::Includes;
-use super::lock::{Socket, bx, chamfered_socket};
+use super::lock::{Socket, bx, chamfered_socket, wall_ring};
 use super::stickers::sticker_assets;
 
 /// Where the stand holds the leg (base frame, m): its floor's centre.
@@ -93,20 +93,13 @@ pub fn one_leg_scene(inc: &Includes) -> String {
         [0.04, 0.04, STAND_FLOOR_M / 2.0],
         steel,
     )];
-    let (a, t) = (CUP_IN_M, 0.005);
-    for (pos, half) in [
-        ([a + t / 2.0, 0.0], [t / 2.0, a + t]),
-        ([-(a + t / 2.0), 0.0], [t / 2.0, a + t]),
-        ([0.0, a + t / 2.0], [a, t / 2.0]),
-        ([0.0, -(a + t / 2.0)], [a, t / 2.0]),
-    ] {
-        stand.push(bx(
-            "board",
-            [pos[0], pos[1], STAND_FLOOR_M + CUP_H_M / 2.0],
-            [half[0], half[1], CUP_H_M / 2.0],
-            steel,
-        ));
-    }
+    stand.extend(wall_ring(
+        "board",
+        [CUP_IN_M; 2],
+        STAND_FLOOR_M + CUP_H_M / 2.0,
+        CUP_H_M / 2.0,
+        steel,
+    ));
     for (k, y) in [-0.065, 0.065].into_iter().enumerate() {
         stand.push(format!(
             "<geom class=\"sticker\" type=\"box\" size=\"0.025 0.025 0.0004\" pos=\"-0.06 {y:.3} 0.0004\" material=\"sticker_{}\"/>",
