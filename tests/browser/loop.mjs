@@ -445,6 +445,9 @@ try {
   // Keyboard only: F5 opens the policy, Tab reaches a node, Enter shows what was found there.
   await page.keyboard.press('F5');
   await page.waitForSelector('nav.tabs [data-view="policy"][aria-current="page"]');
+  // The view key moves the keyboard's place to the view a tick later (main.tsx): wait for it,
+  // or it lands after the focus below and takes it back (CI, stop 32: "p3 → <main ...>").
+  await page.waitForFunction(() => document.activeElement?.id === 'main');
   await page.focus('svg.graph g.node[data-node="p3"]');
   const focused = await page.evaluate(() => document.activeElement?.getAttribute('data-node') ?? document.activeElement?.tagName);
   await page.keyboard.press('Tab');
