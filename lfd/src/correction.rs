@@ -272,7 +272,7 @@ fn new_id(graph: &PolicyGraph, failed: &str) -> String {
 
 /// `request` answered by `recording` (the technician's demonstration from the failed state)
 /// for `node` of `graph`: the new version, or why not. `reference` is the reference image the
-/// caller took where the corrected node will look (a free-space node's highest waypoint, a
+/// caller took where the corrected node will look (a free-space node's reference waypoint, a
 /// plane's recovery's end), if it could take one; `origin` names the recording and request.
 pub fn fold_correction(
     graph: &PolicyGraph,

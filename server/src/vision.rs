@@ -23,7 +23,7 @@ use lfd::executor::AlignerFactory;
 use lfd::policy::{PolicyGraph, PrimitiveParams};
 use lfd::primitives::{
     Aligner, FreeSpaceConfig, FreeSpacePrimitive, IdentityAligner, VisualReference,
-    highest_waypoint,
+    reference_waypoint,
 };
 use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use robot_bridge::render::WRIST_SIZE_PX;
@@ -263,7 +263,7 @@ pub fn take_references(cell: SimCell, policy: &mut PolicyGraph) -> anyhow::Resul
             node.id
         ));
     }
-    let k = highest_waypoint(trajectory);
+    let k = reference_waypoint(trajectory);
     let config = FreeSpaceConfig {
         align: false,
         ..FreeSpaceConfig::default()
@@ -283,7 +283,7 @@ pub fn take_references(cell: SimCell, policy: &mut PolicyGraph) -> anyhow::Resul
     let mut r = r;
     let cell = score_reference(cell, &cam, &mut r, &SweepSettings::default())?;
     let said = format!(
-        "{}: {} reference features at its highest waypoint ({:.3} m up), {} of them seen \
+        "{}: {} reference features at its reference waypoint ({:.3} m up), {} of them seen \
          again from the viewpoint sweep (score ≥ {MIN_SCORE})",
         node.id,
         r.len(),
@@ -295,7 +295,7 @@ pub fn take_references(cell: SimCell, policy: &mut PolicyGraph) -> anyhow::Resul
     *visual_reference = Some(Box::new(r));
     let mut said = said;
     // On along the demonstration (the nodes up to the first that is neither free-space nor
-    // plane): to each plane phase's end, and to the highest waypoint of each later
+    // plane): to each plane phase's end, and to the reference waypoint of each later
     // free-space node that goes elsewhere — 10 cm or more from the last reference — where
     // other fixtures may be than the first node saw (a part carried from its tray to a fixture
     // that moves on its own, paper Sec. VI-H's realignment to the fixture).
@@ -319,7 +319,7 @@ pub fn take_references(cell: SimCell, policy: &mut PolicyGraph) -> anyhow::Resul
             continue;
         }
         let at = if free_space {
-            let k = highest_waypoint(traj);
+            let k = reference_waypoint(traj);
             let p = Vector3::from(traj[k].position_m);
             if (p - last_reference).norm() < ELSEWHERE_M {
                 replay.extend_from_slice(traj);
@@ -358,7 +358,7 @@ pub fn take_references(cell: SimCell, policy: &mut PolicyGraph) -> anyhow::Resul
                     // the part across the board).
                     cell = score_reference(cell, &cam, &mut r, &SweepSettings::default())?;
                     said += &format!(
-                        "; {}: {} reference features at its highest waypoint, {} seen again",
+                        "; {}: {} reference features at its reference waypoint, {} seen again",
                         node.id,
                         r.len(),
                         pruned(&r, MIN_SCORE).len()
@@ -378,7 +378,7 @@ pub fn take_references(cell: SimCell, policy: &mut PolicyGraph) -> anyhow::Resul
     Ok(said)
 }
 
-/// A later free-space node whose highest waypoint is this far from the last reference's
+/// A later free-space node whose reference waypoint is this far from the last reference's
 /// aligns itself, m.
 pub const ELSEWHERE_M: f64 = 0.10;
 

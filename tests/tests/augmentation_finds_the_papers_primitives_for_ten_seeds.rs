@@ -226,3 +226,44 @@ fn the_fmb_insertion_becomes_its_six_primitives_for_ten_seeds() {
         assert_eq!((kinds, events), want, "natural seed {seed}");
     }
 }
+
+/// The coffee machine's push up onto the group head's lip, slide until the lug rises into the
+/// opening, push home and turn about the basket's axis: the paper's three primitives (Sec.
+/// VI-E) — free-space until the lip is met, a plane ended by the lug rising into the opening
+/// (the next phase, tried at the slide's midpoint, is the push along the basket's axis, blocked
+/// by the lip), a rotation about a fitted axis 6.5 cm from the hand, turned to its end — for
+/// ten scripted demonstrations and three given at a person's pace.
+#[test]
+fn the_coffee_machine_becomes_free_space_plane_rotation_for_ten_seeds() {
+    let want = (
+        vec![K::FreeSpace, K::Plane, K::Rotation],
+        vec![E::MakingContact, E::BreakingContact, E::Done],
+    );
+    ten_seeds_give("coffee_machine", &want);
+    for seed in 1..=3 {
+        let (kinds, events, policy) = taught("coffee_machine", seed, Some(StyleRanges::NATURAL))
+            .unwrap_or_else(|e| panic!("natural seed {seed}: {e}"));
+        assert_eq!((kinds, events), want, "natural seed {seed}");
+        // The turn's axis is the basket's, not the hand's: vertical, its point 6.5 cm from
+        // where the hand starts the turn.
+        let Some(lfd::policy::PrimitiveParams::Rotation {
+            axis,
+            point_m,
+            about_tool_axis,
+            hand_start: Some(h),
+            ..
+        }) = policy.nodes.last().map(|n| &n.params)
+        else {
+            panic!("natural seed {seed}: the last node is no rotation with its hand start");
+        };
+        assert!(!about_tool_axis, "natural seed {seed}");
+        assert!(axis[2].abs() > 0.99, "natural seed {seed}: axis {axis:?}");
+        let r = ((point_m[0] - h.position_m[0]).powi(2) + (point_m[1] - h.position_m[1]).powi(2))
+            .sqrt();
+        assert!(
+            (r - 0.065).abs() < 0.005,
+            "natural seed {seed}: the axis {:.1} cm from the hand",
+            r * 100.0
+        );
+    }
+}

@@ -473,3 +473,66 @@ fn the_fmb_policy_inserts_the_square_circle_and_the_oval_after_two_retargets() {
         );
     }
 }
+
+/// The coffee machine (paper Sec. VI-E, Fig. 10): the policy taught in pose 1 is the paper's
+/// free-space, plane and rotation; it pushes the portafilter up into the group head, slides
+/// its lug into the lip's opening and turns it about the basket's axis, 6.5 cm from the hand,
+/// to the ring's stop, in both poses. Started from a turn model 20° and 10 cm off, the
+/// adaptive turn still locks it; the fixed-axis replay of the same wrong model does not.
+/// (Not held to the wrench limit: the turn's end against the ring's stop has measured up to
+/// 1.44 F_m at the wrist, and the wrong model's first turns up to 3.2 F_m, in `studio eval`'s
+/// report.)
+#[test]
+fn the_coffee_machine_policy_locks_the_portafilter_and_adapts_a_wrong_turn_model() {
+    let t = task("coffee_machine");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let report = teach(&t, 0, dir.path());
+    assert_eq!(
+        report.kinds,
+        [
+            PrimitiveKind::FreeSpace,
+            PrimitiveKind::Plane,
+            PrimitiveKind::Rotation
+        ]
+    );
+    check_evidence(&report.policy);
+    for (variant, seed) in [("pose1", 1), ("pose2", 2)] {
+        let o = run_trial(
+            &t,
+            variant,
+            &report.policy,
+            Method::Ec,
+            seed,
+            TrialOptions::default(),
+        )
+        .expect("the trial runs");
+        assert!(o.success, "{variant} seed {seed}: {:?}", o.failure);
+    }
+    let wrong = TrialOptions {
+        rotation_model_error: Some([20.0, 0.1]),
+        ..TrialOptions::default()
+    };
+    let fixed = TrialOptions {
+        fixed_axis: true,
+        ..wrong.clone()
+    };
+    for seed in [4, 5] {
+        let adapting = run_trial(&t, "pose1", &report.policy, Method::Ec, seed, wrong.clone())
+            .expect("the trial runs");
+        assert!(
+            adapting.success,
+            "adapting, seed {seed}: {:?}",
+            adapting.failure
+        );
+        let o = run_trial(&t, "pose1", &report.policy, Method::Ec, seed, fixed.clone())
+            .expect("the trial runs");
+        assert!(!o.success, "the fixed axis locked it, seed {seed}");
+        // It ran its turn out along the wrong arc, the hand held back by the constraint at
+        // the wrench limit, and ended without the ring turned home.
+        assert!(
+            o.stages.iter().any(|s| s.stage == "locked" && !s.reached),
+            "seed {seed}: {:?}",
+            o.failure
+        );
+    }
+}

@@ -51,6 +51,7 @@ fn the_shipped_tasks_load_and_a_new_folder_adds_a_task_without_code() {
     assert_eq!(
         names,
         [
+            "coffee_machine",
             "door_locks",
             "drawer",
             "fmb",

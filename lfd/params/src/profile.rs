@@ -60,11 +60,13 @@ const fn column(
 /// Table I's parameters (the paper lists none changed for FurnitureBench) with the door locks'
 /// approach speed — a 13 cm leg held at its top meets the board at 2 cm/s with 1.4 `F_m`;
 /// and `fmb`, ours as well, the same for the FMB insertion (a peg held 4.4 cm above its bottom
-/// meets the board at 2 cm/s with 1.45 `F_m`).
+/// meets the board at 2 cm/s with 1.45 `F_m`). The coffee machine's approach speed is the door
+/// locks' too: a light portafilter held 6.5 cm from its lug meets the steel lip at 2 cm/s with
+/// up to 1.7 `F_m`.
 pub const PROFILES: [Profile; 7] = [
     column("default", 5.0, 5.0, 0.008, 40.0, 0.02),
     column("door_locks", 5.0, 5.0, 0.007, 40.0, 0.01),
-    column("coffee_machine", 5.0, 8.0, 0.008, 40.0, 0.02),
+    column("coffee_machine", 5.0, 8.0, 0.008, 40.0, 0.01),
     column("latches", 10.0, 5.0, 0.015, 50.0, 0.02),
     column("drawers", 25.0, 5.0, 0.02, 70.0, 0.02),
     column("one_leg", 5.0, 5.0, 0.008, 40.0, 0.01),

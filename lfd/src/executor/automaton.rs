@@ -105,7 +105,8 @@ struct Active {
     /// A correction's recovery, replayed before the primitive's EC motion.
     recovery: Option<Box<FreeSpacePrimitive>>,
     after: Option<After>,
-    /// The force kept while breaking-contact is expected.
+    /// The force kept while breaking-contact is expected, or while a turn about a fitted
+    /// axis keeps a part pressed into the seat the node before pushed it into.
     hold: Option<HeldForce>,
     /// Whether a plane's servo result has been reported.
     servo_said: bool,
@@ -194,6 +195,15 @@ fn carried(node: &Node, t: &Isometry3<f64>) -> Node {
 
 /// The anticipated constraint direction of a node: into a plane, along a translation,
 /// carried into the scene by `t` (what the last alignment found), as the node itself will be.
+/// The share of the rotational stiffness a turn about a fitted axis keeps across the axis
+/// ([`crate::primitives::RotationConfig::across_rot_stiffness`]): 5 %, 10 N·m/rad of Table
+/// I's 200, so that a model 20° off leans on the part with a few tenths of a newton-metre.
+const FITTED_AXIS_ACROSS_STIFFNESS: f64 = 0.05;
+
+/// A node's constraint direction within this angle's cosine (45°) of a turn's axis presses
+/// the part along it.
+const PRESSED_ALONG_AXIS_COS: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
 fn constraint_direction(node: &Node, t: &Isometry3<f64>) -> Option<Vector3<f64>> {
     let d = match &node.params {
         PrimitiveParams::Plane { normal, .. } => -Vector3::from(*normal),
@@ -204,6 +214,15 @@ fn constraint_direction(node: &Node, t: &Isometry3<f64>) -> Option<Vector3<f64>>
 }
 
 impl Executor {
+    /// The index of the node that ended last, if any.
+    fn last_ended(&self) -> Option<usize> {
+        let id = self.events.iter().rev().find_map(|e| match e {
+            ExecEvent::NodeEnded { node, .. } => Some(node.as_str()),
+            _ => None,
+        })?;
+        self.graph.nodes.iter().position(|n| n.id == id)
+    }
+
     /// An executor of `graph` (validated) with the identity aligner.
     pub fn new(graph: PolicyGraph, config: ExecutorConfig) -> Self {
         let mut e = Self::with_aligners(graph, config, Box::new(|_| Box::new(IdentityAligner)));
@@ -338,6 +357,9 @@ impl Executor {
                     u = now_from_demo.rotation * u;
                     p = (now_from_demo * nalgebra::Point3::from(p)).coords;
                 }
+                if !*about_tool_axis {
+                    rc.across_rot_stiffness = FITTED_AXIS_ACROSS_STIFFNESS;
+                }
                 if *about_tool_axis {
                     // The grasped part's own axis, where the hand is now: the tool's z
                     // (pointing the way the fitted axis does) through the TCP.
@@ -394,6 +416,27 @@ impl Executor {
         if let (Some(d), Running::Rotation(r)) = (hold, &primitive) {
             let u = r.initial_axis();
             hold = (u.dot(&d).abs() > 0.5).then(|| u * u.dot(&d).signum());
+        }
+        // A turn about a fitted axis (not the grasped part's own) that follows a node which
+        // pressed the part along that axis (within 45°) keeps pressing it as that node did: a
+        // portafilter pushed up into its group head is turned held up against it, so that a
+        // turn about a model still wrong, which moves the hand along the true axis too, does
+        // not draw the part back out of its seat before the tracker has found the axis.
+        if let (None, Running::Rotation(r)) = (hold, &primitive)
+            && matches!(
+                node.params,
+                PrimitiveParams::Rotation {
+                    about_tool_axis: false,
+                    ..
+                }
+            )
+            && let Some(d) = self.last_ended().and_then(|prev| {
+                constraint_direction(&self.graph.nodes[prev], &self.scene_from_demo)
+            })
+        {
+            // Along the way that node pressed (what the scene showed, not the turn's model,
+            // which may be tilted).
+            hold = (r.initial_axis().dot(&d).abs() > PRESSED_ALONG_AXIS_COS).then_some(d);
         }
         self.events.push(ExecEvent::NodeStarted {
             node: node.id.clone(),

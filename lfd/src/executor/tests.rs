@@ -453,6 +453,54 @@ fn a_turn_about_the_tool_axis_turns_in_place_whatever_the_fit_says() {
     assert!((orbit.translation.vector - start.translation.vector).norm() > 5e-4);
 }
 
+#[test]
+fn a_turn_about_a_fitted_axis_is_stiff_only_about_it() {
+    // The first step's compliance: a fitted vertical axis 6.5 cm from the hand (a portafilter's
+    // basket beside the hand on its handle) keeps Table I's stiffness about the axis — the
+    // tool's z, the hand pointing down — and 5 % across it; a turn about the tool's own axis
+    // keeps all of it.
+    let stiffness = |about_tool_axis: bool| {
+        let start = Isometry3::from_parts(
+            Translation3::new(0.45, 0.0, 0.1),
+            UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0),
+        );
+        let g = graph(vec![node(
+            "p1",
+            PrimitiveKind::Rotation,
+            PrimitiveParams::Rotation {
+                axis: [0.0, 0.0, 1.0],
+                point_m: [0.515, 0.0, 0.1],
+                angle_rad: 0.8,
+                residual_m: 0.0,
+                hand_start: Some(TrajectoryPoint::new(0.0, &start, 0.2)),
+                about_tool_axis,
+            },
+            TransitionEvent::Done,
+        )]);
+        let mut exec = Executor::new(g, ExecutorConfig::default());
+        let obs = |t: f64| Observation {
+            time_secs: t,
+            base_from_ee: start,
+            wrench_ee: [0.0; 6],
+            wrench_base: [0.0; 6],
+            gripper_g: 0.2,
+        };
+        exec.step(&obs(0.0));
+        exec.step(&obs(0.05)).setpoint.compliance.stiffness
+    };
+    let full = ExecutorConfig::default().rotation.compliance.stiffness;
+    let fitted = stiffness(false);
+    assert!((fitted[5] - full[5]).abs() < 1e-6 * full[5], "{fitted:?}");
+    for k in [3, 4] {
+        assert!(
+            (fitted[k] - 0.05 * full[k]).abs() < 1e-6 * full[k],
+            "about the hand's axis {k}: {fitted:?}"
+        );
+    }
+    assert_eq!(fitted[..3], full[..3], "translation untouched");
+    assert_eq!(stiffness(true), full);
+}
+
 /// What the technician shows from where a run stopped: the hand's path from there by `by` over
 /// `secs`, pressing on the floor with `force_z` N.
 fn correction(

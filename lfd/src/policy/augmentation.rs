@@ -58,7 +58,8 @@ pub struct AugmentConfig {
     pub turn_rad: f64,
     /// A next phase that advances along its axis by more than this before it has turned a
     /// third of its angle is tried as the advance (a key pushed on into its keyhole before it
-    /// turns), m.
+    /// turns; a portafilter pushed home into its group head, 5 mm after its lug rose into the
+    /// lip's opening, where the phases' boundary falls), m.
     pub turn_advance_m: f64,
     /// How long each probe pushes, s.
     pub probe_secs: f64,
@@ -106,7 +107,7 @@ impl Default for AugmentConfig {
         AugmentConfig {
             probe_m: 0.02,
             turn_rad: 0.26,
-            turn_advance_m: 0.005,
+            turn_advance_m: 0.004,
             probe_secs: 1.5,
             blocked_fraction: 0.4,
             resisting_fraction: 0.5,

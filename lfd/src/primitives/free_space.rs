@@ -1,5 +1,6 @@
 //! The free-space primitive (paper Sec. V-B): trajectory transfer. It replays the demonstrated
-//! trajectory up to its highest waypoint (peak z relative to the start), asks an [`Aligner`]
+//! trajectory up to its reference waypoint ([`reference_waypoint`]: its highest, or its
+//! lowest for a part brought up from below), asks an [`Aligner`]
 //! for the transform that puts the demonstration's frame onto the scene as seen there,
 //! replays the rest of the trajectory transformed by it, and commands the gripper as the
 //! demonstration's gripper states change. It ends with `Done` once the last waypoint is
@@ -116,7 +117,7 @@ fn run_start(trajectory: &[TrajectoryPoint], k: usize, sign: f64) -> usize {
 }
 
 /// The trajectory up to its last waypoint still `standoff_m` short, along `dir`, of where it
-/// ends — never shorter than up to its highest waypoint, where the alignment looks from. A
+/// ends — never shorter than up to its [`reference_waypoint`], where the alignment looks from. A
 /// free-space node that ends in a contact stops short of it, and the funnel makes the contact
 /// at the approach speed instead of the replay at the demonstration's.
 pub fn short_of_contact(
@@ -132,12 +133,12 @@ pub fn short_of_contact(
         .iter()
         .rposition(|p| (end - nalgebra::Vector3::from(p.position_m)).dot(dir) >= standoff_m)
         .unwrap_or(0)
-        .max(highest_waypoint(trajectory));
+        .max(reference_waypoint(trajectory));
     trajectory[..=short].to_vec()
 }
 
 /// The index of the highest waypoint (peak z relative to the first).
-pub fn highest_waypoint(trajectory: &[TrajectoryPoint]) -> usize {
+fn highest_waypoint(trajectory: &[TrajectoryPoint]) -> usize {
     let mut best = (0usize, f64::NEG_INFINITY);
     for (k, p) in trajectory.iter().enumerate() {
         if p.position_m[2] > best.1 + 1e-9 {
@@ -145,6 +146,42 @@ pub fn highest_waypoint(trajectory: &[TrajectoryPoint]) -> usize {
         }
     }
     best.0
+}
+
+/// How far back from its end a trajectory's final approach is measured, m.
+const APPROACH_M: f64 = 0.02;
+/// A final approach whose direction's upward component is above this comes from below.
+const FROM_BELOW: f64 = 0.7;
+
+/// The index of the waypoint a free-space node's wrist camera looks from: the one farthest
+/// back from where the node's final approach goes — the highest for a part brought down onto
+/// its fixture (the camera sees the most of the scene from there, before the part is near
+/// anything), the lowest for one brought up into it from below (a portafilter pushed up into
+/// its group head: the highest waypoint is its contact with the head, the worst place to look
+/// from and then move sideways to where the camera says).
+pub fn reference_waypoint(trajectory: &[TrajectoryPoint]) -> usize {
+    let Some(last) = trajectory.last() else {
+        return 0;
+    };
+    let end = nalgebra::Vector3::from(last.position_m);
+    let approach = trajectory
+        .iter()
+        .rposition(|p| (end - nalgebra::Vector3::from(p.position_m)).norm() >= APPROACH_M)
+        .and_then(|k| {
+            (end - nalgebra::Vector3::from(trajectory[k].position_m)).try_normalize(1e-9)
+        });
+    match approach {
+        Some(a) if a.z > FROM_BELOW => {
+            let mut best = (0usize, f64::INFINITY);
+            for (k, p) in trajectory.iter().enumerate() {
+                if p.position_m[2] < best.1 - 1e-9 {
+                    best = (k, p.position_m[2]);
+                }
+            }
+            best.0
+        }
+        _ => highest_waypoint(trajectory),
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -206,7 +243,7 @@ impl FreeSpacePrimitive {
         let aligner = Some(aligner);
         let actions = gripper_actions(&trajectory, config.gripper_action_g);
         let reference = if config.align {
-            highest_waypoint(&trajectory)
+            reference_waypoint(&trajectory)
         } else {
             usize::MAX
         };
@@ -446,6 +483,28 @@ mod tests {
             wrench_base: [0.0; 6],
             gripper_g: g,
         }
+    }
+
+    #[test]
+    fn the_camera_looks_from_the_top_coming_down_and_from_the_bottom_coming_up() {
+        let path = |zs: &[f64]| -> Vec<TrajectoryPoint> {
+            zs.iter()
+                .enumerate()
+                .map(|(k, z)| {
+                    let pose = nalgebra::Isometry3::translation(0.4 + 0.01 * k as f64, 0.0, *z);
+                    TrajectoryPoint::new(k as f64 * 0.1, &pose, 1.0)
+                })
+                .collect()
+        };
+        // Up over the fixture and down onto it: from the top of the arc.
+        assert_eq!(
+            reference_waypoint(&path(&[0.2, 0.25, 0.3, 0.25, 0.15, 0.1])),
+            2
+        );
+        // Sideways into a contact (a drawer's handle): still the highest.
+        assert_eq!(reference_waypoint(&path(&[0.2, 0.3, 0.3, 0.3])), 1);
+        // Down, then up into a group head from below: from the lowest, before the climb.
+        assert_eq!(reference_waypoint(&path(&[0.35, 0.3, 0.34, 0.38, 0.42])), 1);
     }
 
     #[test]

@@ -15,7 +15,7 @@ mod translation;
 
 pub use aligner::{AlignStep, Aligner, Aligning, Frame, IdentityAligner, VisualReference};
 pub use free_space::{
-    FreeSpaceConfig, FreeSpacePrimitive, gripper_actions, highest_waypoint, short_of_contact,
+    FreeSpaceConfig, FreeSpacePrimitive, gripper_actions, reference_waypoint, short_of_contact,
 };
 pub use interface::{Observation, Primitive, Setpoint, Step};
 pub use plane::{PlaneConfig, PlanePrimitive};

@@ -10,8 +10,10 @@
 //! gap drops straight instead of jamming against the gap's far side; such a turn may first wait
 //! for the part to come to rest (`settle_secs`).
 //! With `done_at_rad` it ends with **done** once the estimated angle has turned that far (the
-//! last phase of a task, turned as far as demonstrated), judged only on an update from the
-//! observed pose: a prediction alone would turn on with the rate while the hand stands still.
+//! last phase of a task, turned as far as demonstrated) and so has the hand itself about the
+//! estimated axis, judged only on an update from the observed pose: a prediction alone would
+//! turn on with the rate while the hand stands still, and a model still centimetres off reads
+//! a small turn as a large one.
 //! With `adapt = false` the belief is never updated: a fixed-axis replay of the fitted model,
 //! for comparison.
 
@@ -73,6 +75,15 @@ pub struct RotationConfig {
     pub settle_secs: f64,
     /// The speed below which the settling hand counts as at rest, m/s.
     pub settle_speed_m_s: f64,
+    /// The share of the rotational stiffness kept about the directions across the estimated
+    /// axis (1: Table I's about every axis). Below 1, the hand turns about the estimated axis
+    /// at full stiffness and lets the constraint set its orientation across it: a turn about
+    /// a model still 20° off, at full stiffness, would lean on the part with the whole
+    /// torque limit (2 N·m on a portafilter held 6.5 cm from its axis is 30 N at its lug),
+    /// and the hand's orientation, free to follow the part, tells the tracker the axis. The
+    /// executor sets it for turns about a fitted axis; a turn of the grasped part about its
+    /// own axis keeps the part square in its bore at full stiffness.
+    pub across_rot_stiffness: f64,
     pub compliance: Gains,
 }
 
@@ -93,6 +104,7 @@ impl Default for RotationConfig {
             done_at_rad: None,
             settle_secs: 0.0,
             settle_speed_m_s: 0.005,
+            across_rot_stiffness: 1.0,
             compliance: Gains::TABLE_I,
         }
     }
@@ -243,7 +255,22 @@ impl Primitive for RotationPrimitive {
             if along.abs() > c.bce_m {
                 self.ended = Some(TransitionEvent::BreakingContact);
             } else if (updated || !c.adapt)
-                && c.done_at_rad.is_some_and(|d| q_now * c.direction >= d)
+                && c.done_at_rad.is_some_and(|d| {
+                    // Adapting about an axis away from the hand, the hand's own turn about the
+                    // estimated axis must be there too: while the model is still wrong (its
+                    // point centimetres off), the estimated angle runs ahead of the turn the
+                    // hand has made. (With the hand on the axis, the angle is the hand's turn.)
+                    let turned = (obs.base_from_ee.rotation * r.base_from_init.rotation.inverse())
+                        .scaled_axis()
+                        .dot(&u);
+                    let q_along = q_now * c.direction;
+                    let done = if c.adapt && !c.tracker.hand_on_axis {
+                        q_along.min(turned * c.direction)
+                    } else {
+                        q_along
+                    };
+                    done >= d
+                })
             {
                 self.ended = Some(TransitionEvent::Done);
             } else if r.tracker.attempts_without_update >= c.mce_attempts {
@@ -266,10 +293,25 @@ impl Primitive for RotationPrimitive {
                 }
             }
         }
+        let mut compliance = c.compliance;
+        if c.across_rot_stiffness < 1.0
+            && let Some(r) = self.running.as_ref()
+        {
+            // Per axis of the hand's frame (the controller's stiffness is diagonal there): full
+            // about the estimated axis, the share across it, in between by the axis's share.
+            let (u, _, _, _) = r.tracker.estimate();
+            let u_ee = obs.base_from_ee.rotation.inverse() * u;
+            let f = c.across_rot_stiffness.max(0.0);
+            for i in 0..3 {
+                let along = u_ee[i] * u_ee[i];
+                compliance.stiffness[3 + i] *= f + (1.0 - f) * along;
+                compliance.damping[3 + i] *= (f + (1.0 - f) * along).sqrt();
+            }
+        }
         Step::toward(
             obs,
             self.running.as_ref().map(|r| r.goal),
-            c.compliance,
+            compliance,
             self.ended,
         )
     }

@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 
 use crate::paths;
+use crate::tasks::coffee::coffee_scenes;
 use crate::tasks::fmb::fmb_scenes;
 use crate::tasks::generate::{
     Includes, PUZZLE_VARIANTS, PuzzleFamily, drawer_repo_files, puzzle_scene, write_drawer,
@@ -81,6 +82,15 @@ pub enum Args {
         #[arg(long)]
         repo: bool,
     },
+    /// The coffee machine (the group head's bayonet, the ring that turns in it, the portafilter;
+    /// a scene per machine pose): the repository's scenes rewritten (`--repo`) or written into
+    /// `--out`.
+    Coffee {
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        repo: bool,
+    },
     /// The FMB single-object insertion (the tray, the plate with the fixture and the board's
     /// two holes; a scene per object): the repository's scenes rewritten (`--repo`) or written
     /// into `--out`.
@@ -126,6 +136,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 _ => anyhow::bail!("give exactly one of --out and --repo"),
             };
             report(&write_files(&dir, &one_leg_scenes(&inc))?)
+        }
+        Args::Coffee { out, repo } => {
+            let (dir, inc) = match (out, repo) {
+                (None, true) => (paths::tasks_dir().join("coffee_machine"), Includes::repo()),
+                (Some(out), false) => (out, Includes::absolute()?),
+                _ => anyhow::bail!("give exactly one of --out and --repo"),
+            };
+            report(&write_files(&dir, &coffee_scenes(&inc))?)
         }
         Args::Fmb { out, repo } => {
             let (dir, inc) = match (out, repo) {

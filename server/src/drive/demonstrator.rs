@@ -32,6 +32,27 @@ fn smooth(a: f64) -> f64 {
     a * a * a * (10.0 + a * (-15.0 + 6.0 * a)) // minimum-jerk profile
 }
 
+/// `pose` turned by `rad` about `axis` through `about` (a point in the pose's own frame; the
+/// TCP when None).
+fn turn_about(
+    axis: TurnAxis,
+    pose: &Isometry3<f64>,
+    rad: f64,
+    about: Option<[f64; 3]>,
+) -> Isometry3<f64> {
+    let turned = turn(axis, pose, rad);
+    let Some(p) = about else {
+        return turned;
+    };
+    // The pivot stays where it is: the hand swings round it.
+    let pivot = pose * nalgebra::Point3::from(Vector3::from(p));
+    let swung = turned * nalgebra::Point3::from(Vector3::from(p));
+    Isometry3::from_parts(
+        (turned.translation.vector + (pivot - swung)).into(),
+        turned.rotation,
+    )
+}
+
 fn turn(axis: TurnAxis, pose: &Isometry3<f64>, rad: f64) -> Isometry3<f64> {
     let (r, local) = match axis {
         TurnAxis::ToolZ => (Vector3::z(), true),
@@ -288,9 +309,19 @@ impl Demonstrator {
                 );
                 true
             }
-            Step::Turn { axis, deg, secs } => {
+            Step::Turn {
+                axis,
+                deg,
+                secs,
+                about_m,
+            } => {
                 let secs = secs / scale;
-                *nominal = turn(axis, &run.from, deg.to_radians() * smooth(tau / secs));
+                *nominal = turn_about(
+                    axis,
+                    &run.from,
+                    deg.to_radians() * smooth(tau / secs),
+                    about_m,
+                );
                 tau >= secs
             }
             Step::Gripper { g, secs } => {
@@ -470,5 +501,35 @@ impl SetpointSource for Demonstrator {
                 Flow::Finished
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_turn_about_a_point_swings_the_hand_round_it() {
+        // The hand pointing along −y, a portafilter's basket 6.5 cm ahead of the TCP and
+        // 2.6 cm above it (the hand's y is up): turned 45° about the vertical through it.
+        let hand = Isometry3::from_parts(
+            nalgebra::Translation3::new(0.5, -0.06, 0.37),
+            UnitQuaternion::from_euler_angles(std::f64::consts::FRAC_PI_2, 0.0, 0.0),
+        );
+        let about = [0.0, 0.026, 0.065];
+        let pivot = hand * nalgebra::Point3::from(Vector3::from(about));
+        assert!((pivot.coords - Vector3::new(0.5, -0.125, 0.396)).norm() < 1e-9);
+        let q = std::f64::consts::FRAC_PI_4;
+        let turned = turn_about(TurnAxis::BaseZ, &hand, q, Some(about));
+        // The pivot stays; the TCP swings on a 6.5 cm circle round it; the hand turns 45°.
+        let after = turned * nalgebra::Point3::from(Vector3::from(about));
+        assert!((after - pivot).norm() < 1e-9);
+        let r = |p: &Vector3<f64>| ((p.x - pivot.x).powi(2) + (p.y - pivot.y).powi(2)).sqrt();
+        assert!((r(&turned.translation.vector) - 0.065).abs() < 1e-9);
+        assert!((turned.translation.z - 0.37).abs() < 1e-9);
+        assert!((turned.rotation.angle_to(&hand.rotation) - q).abs() < 1e-9);
+        // Without a point, the TCP stays.
+        let in_place = turn_about(TurnAxis::BaseZ, &hand, q, None);
+        assert_eq!(in_place.translation, hand.translation);
     }
 }

@@ -51,6 +51,15 @@ pub struct TrialFlags {
     /// free-space and plane trajectories replayed alone (paper Table III's remark).
     #[arg(long)]
     pub no_plane_hold: bool,
+    /// Start every rotation node about a fitted axis from a wrong model: `TILT_DEG,OFFSET_M`
+    /// (its axis tilted, its point moved across it, each the way the trial's seed draws; the
+    /// paper's Fig. 10 is `20,0.1`).
+    #[arg(long, value_delimiter = ',', value_name = "TILT_DEG,OFFSET_M")]
+    pub rotation_model_error: Vec<f64>,
+    /// Rotation nodes turn about the model they start with and never update it (the
+    /// fixed-axis comparison of Fig. 10).
+    #[arg(long)]
+    pub fixed_axis: bool,
 }
 
 impl TrialFlags {
@@ -93,7 +102,22 @@ impl TrialFlags {
             "extra" => true,
             other => anyhow::bail!("--light: '{other}' is neither 'default' nor 'extra'"),
         };
+        let rotation_model_error = match self.rotation_model_error.as_slice() {
+            [] => None,
+            [tilt, off] => {
+                if !(tilt.is_finite() && (0.0..=45.0).contains(tilt)) {
+                    anyhow::bail!("--rotation-model-error: TILT_DEG {tilt} is outside [0, 45]°");
+                }
+                if !(off.is_finite() && (0.0..=0.3).contains(off)) {
+                    anyhow::bail!("--rotation-model-error: OFFSET_M {off} is outside [0, 0.3] m");
+                }
+                Some([*tilt, *off])
+            }
+            other => anyhow::bail!("--rotation-model-error: give TILT_DEG,OFFSET_M, not {other:?}"),
+        };
         Ok(TrialOptions {
+            rotation_model_error,
+            fixed_axis: self.fixed_axis,
             extra_light,
             vision_augmentation: !self.no_vision_augmentation,
             free_space_alignment: !self.no_free_space_alignment,
@@ -121,6 +145,8 @@ impl Default for TrialFlags {
             no_plane_servo: false,
             no_spiral: false,
             no_plane_hold: false,
+            rotation_model_error: Vec::new(),
+            fixed_axis: false,
         }
     }
 }
@@ -182,5 +208,38 @@ mod tests {
         assert!(TrialFlags::default().words().is_empty());
         let e = toml::from_str::<TrialFlags>("no_servo = true").expect_err("unknown");
         assert!(e.to_string().contains("no_servo"), "{e}");
+    }
+
+    #[test]
+    fn the_rotation_model_error_is_read_checked_and_said() {
+        let f: TrialFlags = toml::from_str("rotation_model_error = [20.0, 0.1]\nfixed_axis = true")
+            .expect("parses");
+        let o = f.options().expect("valid");
+        assert_eq!(o.rotation_model_error, Some([20.0, 0.1]));
+        assert!(o.fixed_axis);
+        assert_eq!(
+            f.words(),
+            ["--fixed-axis", "--rotation-model-error", "20.0,0.1"]
+        );
+        assert_eq!(
+            TrialFlags::default()
+                .options()
+                .unwrap()
+                .rotation_model_error,
+            None
+        );
+        for (bad, names) in [
+            (vec![50.0, 0.1], "TILT_DEG"),
+            (vec![20.0, -0.1], "OFFSET_M"),
+            (vec![20.0], "give TILT_DEG,OFFSET_M"),
+            (vec![f64::NAN, 0.1], "TILT_DEG"),
+        ] {
+            let f = TrialFlags {
+                rotation_model_error: bad.clone(),
+                ..TrialFlags::default()
+            };
+            let e = f.options().expect_err("refused").to_string();
+            assert!(e.contains(names), "{bad:?}: {e}");
+        }
     }
 }

@@ -107,7 +107,7 @@ pub fn policy_for(
             g.taught_from = Some(from);
             if method == Method::TrajectoryTransfer {
                 // Trajectory transfer aligns with the same visual aligner as the EC policy:
-                // reference features at the demonstration's highest waypoint.
+                // reference features at the demonstration's reference waypoint.
                 let v = task.variant(&demo_variant)?;
                 let cell = crate::tasks::task_cell(task, v, robot_bridge::SensorModel::IDEAL)?;
                 match crate::vision::take_references(cell, &mut g) {

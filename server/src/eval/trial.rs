@@ -137,6 +137,13 @@ pub struct TrialOptions {
     /// Plane nodes stop sliding where the surface gives way (false: they slide on, and only
     /// breaking-contact stops them).
     pub plane_hold: bool,
+    /// Start every rotation node about a fitted axis from a wrong model: its axis tilted by
+    /// this many degrees and moved this far (m) across itself, each the way drawn from the
+    /// trial's seed (the paper's Fig. 10: 20° and 10 cm).
+    pub rotation_model_error: Option<[f64; 2]>,
+    /// Rotation nodes turn about the model they start with, never updating it (the fixed-axis
+    /// comparison of Fig. 10).
+    pub fixed_axis: bool,
 }
 
 impl Default for TrialOptions {
@@ -155,8 +162,59 @@ impl Default for TrialOptions {
             plane_servo: true,
             plane_spiral: true,
             plane_hold: true,
+            rotation_model_error: None,
+            fixed_axis: false,
         }
     }
+}
+
+/// `policy` with every rotation node about a fitted axis (not the grasped part's own axis,
+/// which the executor takes from the hand) started from a model `tilt_deg` and `offset_m`
+/// off: the axis turned by `tilt_deg` towards a direction across it, and its point moved
+/// `offset_m` across the axis, both directions drawn from `seed`. Errors when the policy has
+/// no such node.
+pub fn with_rotation_model_error(
+    policy: &PolicyGraph,
+    [tilt_deg, offset_m]: [f64; 2],
+    seed: u64,
+) -> anyhow::Result<PolicyGraph> {
+    use nalgebra::Vector3;
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x0f1a_0010);
+    let mut g = policy.clone();
+    let mut changed = 0;
+    for node in &mut g.nodes {
+        if let PrimitiveParams::Rotation {
+            axis,
+            point_m,
+            about_tool_axis: false,
+            ..
+        } = &mut node.params
+        {
+            let u = Vector3::from(*axis).normalize();
+            let e1 = u
+                .cross(&Vector3::x())
+                .try_normalize(1e-6)
+                .unwrap_or_else(|| u.cross(&Vector3::y()).normalize());
+            let e2 = u.cross(&e1);
+            let across = |a: f64| e1 * a.cos() + e2 * a.sin();
+            let (tilt, shift) = (
+                across(rng.random_range(0.0..std::f64::consts::TAU)),
+                across(rng.random_range(0.0..std::f64::consts::TAU)),
+            );
+            let t = tilt_deg.to_radians();
+            *axis = (u * t.cos() + tilt * t.sin()).into();
+            *point_m = (Vector3::from(*point_m) + shift * offset_m).into();
+            changed += 1;
+        }
+    }
+    if changed == 0 {
+        anyhow::bail!(
+            "the rotation model error needs a rotation node about a fitted axis; the policy for '{}' has none",
+            policy.task.as_deref().unwrap_or("?")
+        );
+    }
+    Ok(g)
 }
 
 /// The cell of a trial before it runs: `variant` staged at the start pose perturbed by `seed`,
@@ -206,7 +264,13 @@ pub fn run_trial_keeping_cell(
     let v = task.variant(variant)?;
     let (mut cell, start_draw, fixtures_moved) = stage_trial(task, variant, seed, &opts)?;
     let aligns = !crate::vision::reference_sizes(policy).is_empty();
+    let perturbed = match opts.rotation_model_error {
+        Some(e) => Some(with_rotation_model_error(policy, e, seed)?),
+        None => None,
+    };
+    let policy = perturbed.as_ref().unwrap_or(policy);
     let mut config = ExecutorConfig::for_profile(cell.profile(), seed);
+    config.rotation.adapt = !opts.fixed_axis;
     if let Some(v) = opts.approach_speed_m_s {
         config = config.with_approach_speed(v);
     }

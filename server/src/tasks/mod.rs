@@ -10,6 +10,7 @@
 //! - `success`: the ground-truth success stages; `generate`: the task families' scenes;
 //! - `episode`: a variant's cell staged for an episode, with the seeded perturbations.
 
+pub mod coffee;
 mod episode;
 mod file;
 pub mod fmb;

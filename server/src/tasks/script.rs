@@ -55,8 +55,16 @@ pub enum Step {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         part: Option<String>,
     },
-    /// Turn the hand by `deg` about `axis` over `secs`.
-    Turn { axis: TurnAxis, deg: f64, secs: f64 },
+    /// Turn the hand by `deg` about `axis` over `secs`; with `about_m`, about the axis through
+    /// that point of the hand's frame (m: a portafilter's basket beside the hand on its handle)
+    /// instead of through the TCP.
+    Turn {
+        axis: TurnAxis,
+        deg: f64,
+        secs: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        about_m: Option<[f64; 3]>,
+    },
     /// Open or close the gripper to g and wait `secs` for it.
     Gripper { g: f64, secs: f64 },
     /// Keep still for `secs`.
@@ -161,9 +169,16 @@ impl Step {
                 pos("speed_m_s", *speed_m_s)?;
                 pos("free_m", *free_m)
             }
-            Step::Turn { deg, secs, .. } => {
+            Step::Turn {
+                deg, secs, about_m, ..
+            } => {
                 if !deg.is_finite() {
                     return Err("deg must be finite".into());
+                }
+                if let Some(p) = about_m
+                    && !(p.iter().all(|x| x.is_finite()) && Vector3::from(*p).norm() <= 0.5)
+                {
+                    return Err("about_m must be a point within 0.5 m of the TCP".into());
                 }
                 pos("secs", *secs)
             }

@@ -3,7 +3,7 @@
 //! the corrected node will look for, in a cell staged as the failed run's scene (the same
 //! variant, its fixtures where they were), and folds again with it.
 //!
-//! Where it looks: a free-space node's new highest waypoint (scored by the viewpoint sweep,
+//! Where it looks: a free-space node's new reference waypoint (scored by the viewpoint sweep,
 //! as teaching scores its reference), a plane recovery's last waypoint (where the technician
 //! brought the part; unscored, as teaching leaves a plane's). The other kinds look nowhere.
 //! A reference that cannot be taken (too few features) is said, and the node keeps none: a
@@ -14,7 +14,7 @@ use lfd::Demonstration;
 use lfd::correction::{CorrectionConfig, CorrectionError, Folded, fold_correction};
 use lfd::executor::CorrectionRequest;
 use lfd::policy::{PolicyGraph, PrimitiveParams};
-use lfd::primitives::highest_waypoint;
+use lfd::primitives::reference_waypoint;
 use robot_bridge::SimCell;
 
 use crate::vision::{SweepSettings, WristCamera, move_to, reference_here, score_reference};
@@ -42,7 +42,7 @@ pub struct Corrected {
 fn look_pose(g: &PolicyGraph, node: &str) -> Option<lfd::policy::TrajectoryPoint> {
     match &g.node(node)?.params {
         PrimitiveParams::FreeSpace { trajectory, .. } if !trajectory.is_empty() => {
-            Some(trajectory[highest_waypoint(trajectory)])
+            Some(trajectory[reference_waypoint(trajectory)])
         }
         PrimitiveParams::Plane { trajectory, .. } => trajectory.last().copied(),
         _ => None,
