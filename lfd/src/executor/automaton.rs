@@ -193,8 +193,6 @@ fn carried(node: &Node, t: &Isometry3<f64>) -> Node {
     n
 }
 
-/// The anticipated constraint direction of a node: into a plane, along a translation,
-/// carried into the scene by `t` (what the last alignment found), as the node itself will be.
 /// The share of the rotational stiffness a turn about a fitted axis keeps across the axis
 /// ([`crate::primitives::RotationConfig::across_rot_stiffness`]): 5 %, 10 N·m/rad of Table
 /// I's 200, so that a model 20° off leans on the part with a few tenths of a newton-metre.
@@ -204,6 +202,8 @@ const FITTED_AXIS_ACROSS_STIFFNESS: f64 = 0.05;
 /// the part along it.
 const PRESSED_ALONG_AXIS_COS: f64 = std::f64::consts::FRAC_1_SQRT_2;
 
+/// The anticipated constraint direction of a node: into a plane, along a translation,
+/// carried into the scene by `t` (what the last alignment found), as the node itself will be.
 fn constraint_direction(node: &Node, t: &Isometry3<f64>) -> Option<Vector3<f64>> {
     let d = match &node.params {
         PrimitiveParams::Plane { normal, .. } => -Vector3::from(*normal),

@@ -126,6 +126,10 @@ struct Running {
     /// where the hand is, so the part drops straight instead of jamming its lug on the gap's
     /// far side.
     giving_way: bool,
+    /// How far the hand itself has turned about the estimated axis, summed sample by sample
+    /// (so a turn past half a revolution counts on), rad; and its orientation at the last sample.
+    hand_turned: f64,
+    last_rotation: nalgebra::UnitQuaternion<f64>,
 }
 
 /// The rotation primitive's state.
@@ -209,6 +213,8 @@ impl Primitive for RotationPrimitive {
                 q_cmd,
                 goal,
                 giving_way: false,
+                hand_turned: 0.0,
+                last_rotation: obs.base_from_ee.rotation,
             });
         }
         if let Some(r) = self.running.as_mut()
@@ -247,6 +253,10 @@ impl Primitive for RotationPrimitive {
             }
             let (u, p, q, _) = r.tracker.estimate();
             let q_now = if c.adapt { q } else { r.q_cmd };
+            r.hand_turned += (obs.base_from_ee.rotation * r.last_rotation.inverse())
+                .scaled_axis()
+                .dot(&u);
+            r.last_rotation = obs.base_from_ee.rotation;
             // Breaking-contact: the hand moved along the axis, a direction the revolute
             // constraint held (the radial direction is where an imprecise model shows first,
             // and the tracker's to learn).
@@ -260,12 +270,9 @@ impl Primitive for RotationPrimitive {
                     // estimated axis must be there too: while the model is still wrong (its
                     // point centimetres off), the estimated angle runs ahead of the turn the
                     // hand has made. (With the hand on the axis, the angle is the hand's turn.)
-                    let turned = (obs.base_from_ee.rotation * r.base_from_init.rotation.inverse())
-                        .scaled_axis()
-                        .dot(&u);
                     let q_along = q_now * c.direction;
                     let done = if c.adapt && !c.tracker.hand_on_axis {
-                        q_along.min(turned * c.direction)
+                        q_along.min(r.hand_turned * c.direction)
                     } else {
                         q_along
                     };
