@@ -22,7 +22,7 @@
 //! top, z up, its handle along −x. The scenes are written by [`coffee_scenes`] (`studio
 //! generate coffee --repo`); a test keeps the committed ones equal to it.
 
-use super::generate::Includes;
+use super::generate::{Includes, indent};
 use super::lock::{Socket, bx, chamfered_socket};
 use super::stickers::sticker_assets;
 
@@ -127,12 +127,6 @@ pub const LOOK: Look = Look {
     body_rgba: "0.2 0.2 0.22 1",
     stickers: [0, 1, 2, 3],
 };
-
-fn indent(v: &[String], n: usize) -> String {
-    v.iter()
-        .map(|g| format!("{}{g}\n", " ".repeat(n)))
-        .collect::<String>()
-}
 
 /// The portafilter's geoms, its origin at the basket's top centre.
 fn portafilter() -> Vec<String> {

@@ -22,7 +22,7 @@
 //! (`object`, a free body) has its origin at its bottom's centre. The scenes are written by
 //! [`fmb_scenes`] (`studio generate fmb --repo`); a test keeps the committed ones equal to it.
 
-use super::generate::Includes;
+use super::generate::{Includes, indent};
 use super::lock::{Socket, bx, chamfered_socket, wall_ring};
 use super::stickers::sticker_assets;
 
@@ -250,11 +250,6 @@ pub fn fmb_scene(object: Object, inc: &Includes) -> String {
     for (k, x) in [(4, -0.055), (5, 0.055)] {
         tray.push(sticker(k, 0.025, x, 0.055, 0.0004));
     }
-    let indent = |v: &[String], n: usize| {
-        v.iter()
-            .map(|g| format!("{}{g}\n", " ".repeat(n)))
-            .collect::<String>()
-    };
     let square = chamfered_socket(&SQUARE_HOLE, "board", steel);
     let oval = chamfered_socket(&OVAL_HOLE, "board", steel);
     let object_geoms = object.geoms();

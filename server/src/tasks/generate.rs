@@ -252,6 +252,15 @@ impl PuzzleFamily {
     }
 }
 
+/// MJCF lines (geoms) each indented by `n` spaces and ended with a newline, as the family
+/// generators put them inside a body.
+pub(super) fn indent(lines: &[String], n: usize) -> String {
+    lines
+        .iter()
+        .map(|g| format!("{}{g}\n", " ".repeat(n)))
+        .collect()
+}
+
 fn board_box(name: Option<&str>, c: [f64; 3], h: [f64; 3], rgba: &str) -> String {
     let n = name.map_or(String::new(), |n| format!(" name=\"{n}\""));
     format!(

@@ -15,7 +15,7 @@
 //! y along the slide, z up. Every scene is written by [`latch_scene`] (`studio generate latches
 //! --repo`); a test keeps the committed ones equal to it.
 
-use super::generate::Includes;
+use super::generate::{Includes, indent};
 use super::stickers::sticker_assets;
 
 /// A latch's slot, knob and look.
@@ -214,11 +214,6 @@ pub fn latch_scene(p: &LatchParams, inc: &Includes) -> String {
             (p.knob_height_m + 0.006) / 2.0,
             p.knob_rgba
         )
-    };
-    let indent = |v: &[String], n: usize| {
-        v.iter()
-            .map(|g| format!("{}{g}\n", " ".repeat(n)))
-            .collect::<String>()
     };
     let [mx, my, mz] = MOUNT_M;
     format!(
